@@ -1,0 +1,106 @@
+use serde::{Deserialize, Serialize};
+
+/// The raw parts of a step that a [`RewardScheme`] needs. Environments report these; they do not
+/// shape rewards themselves.
+///
+/// ```
+/// use vts_core::RewardParts;
+/// let p = RewardParts { task_reward: 0.02, duration: 0.1, elapsed: 0.1, terminal: false };
+/// assert!(!p.terminal);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RewardParts {
+    /// The environment's task reward R_t (for the kinematics env: progress towards the goal in
+    /// metres, or +500 / -500 on a terminal step).
+    pub task_reward: f64,
+    /// The duration the agent commanded, in seconds, after clamping to the env's range.
+    pub duration: f64,
+    /// The time that actually passed, in seconds (shorter than `duration` when the episode ended
+    /// mid-step).
+    pub elapsed: f64,
+    /// Whether the step ended the episode in a terminal state (goal or crash).
+    pub terminal: bool,
+}
+
+/// What a [`RewardScheme`] learns about a finished episode.
+///
+/// ```
+/// use vts_core::EpisodeStats;
+/// let e = EpisodeStats { shaped_return: 3.0, task_return: 1.0, steps: 3, elapsed: 0.9 };
+/// assert_eq!(e.average_reward(), 1.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeStats {
+    /// The sum of the shaped rewards the learner saw.
+    pub shaped_return: f64,
+    /// The sum of the task rewards.
+    pub task_return: f64,
+    /// The number of actions taken (the paper's energy).
+    pub steps: u64,
+    /// The time that passed, in seconds.
+    pub elapsed: f64,
+}
+
+impl EpisodeStats {
+    /// The average shaped reward per action (0 for an episode of no steps), the paper's
+    /// per-episode R_a of Algorithm 1.
+    pub fn average_reward(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.shaped_return / self.steps as f64
+        }
+    }
+}
+
+/// When a training loop reaches an update point (after its block of gradient steps).
+///
+/// ```
+/// use vts_core::UpdateTick;
+/// let t = UpdateTick { env_steps: 3000, episodes: 12, gradient_steps: 500 };
+/// assert_eq!(t.env_steps, 3000);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UpdateTick {
+    /// Environment steps taken so far in training.
+    pub env_steps: u64,
+    /// Episodes finished so far in training.
+    pub episodes: u64,
+    /// Gradient steps taken so far.
+    pub gradient_steps: u64,
+}
+
+/// Turns a step's [`RewardParts`] into the reward a learner trains on, and may adapt itself as
+/// training goes (MOSEAC's scheduler does).
+///
+/// ```
+/// use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
+///
+/// /// Pays the task reward minus a cost per second.
+/// struct TimeCost(f64);
+///
+/// impl RewardScheme for TimeCost {
+///     fn reward(&self, p: &RewardParts) -> f64 { p.task_reward - self.0 * p.elapsed }
+///     fn on_episode_end(&mut self, _episode: &EpisodeStats) {}
+///     fn on_update_tick(&mut self, _tick: &UpdateTick) -> bool { false }
+///     fn gauges(&self) -> Vec<(&'static str, f64)> { vec![("time_cost", self.0)] }
+/// }
+///
+/// let s = TimeCost(1.0);
+/// let r = s.reward(&RewardParts { task_reward: 0.5, duration: 0.2, elapsed: 0.2, terminal: false });
+/// assert!((r - 0.3).abs() < 1e-12);
+/// ```
+pub trait RewardScheme {
+    /// The shaped reward of one step.
+    fn reward(&self, parts: &RewardParts) -> f64;
+
+    /// Called by the training loop when an episode ends (terminated or truncated).
+    fn on_episode_end(&mut self, episode: &EpisodeStats);
+
+    /// Called by the training loop at each update point, after the gradient steps. Returns whether
+    /// the scheme changed itself (so that the loop can log it).
+    fn on_update_tick(&mut self, tick: &UpdateTick) -> bool;
+
+    /// Named values worth logging (MOSEAC: `alpha_m`, `alpha_eps`); empty for a fixed scheme.
+    fn gauges(&self) -> Vec<(&'static str, f64)>;
+}
