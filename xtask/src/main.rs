@@ -1,1 +1,97 @@
-fn main() {}
+//! Project tasks for moseac-rs, run as `cargo xtask <task>`.
+//!
+//! xtask links no libtorch: it provisions libtorch on a bare machine (`setup`) and drives the
+//! `vts` binary as processes (`experiments`), so it builds before libtorch exists.
+
+mod setup;
+mod stats;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+
+/// Project tasks for moseac-rs.
+#[derive(Parser)]
+#[command(name = "cargo xtask", bin_name = "cargo xtask")]
+struct Cli {
+    #[command(subcommand)]
+    task: Option<Task>,
+}
+
+#[derive(Subcommand)]
+enum Task {
+    /// Make libtorch 2.15 available to the build (idempotent; downloads torch from PyPI if needed).
+    Setup,
+    /// Set up, then run every test, clippy with -D warnings and rustfmt --check.
+    Test,
+    /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.
+    Stats {
+        /// The CSV file (header row).
+        file: PathBuf,
+        /// The first column; differences are a - b.
+        #[arg(long)]
+        a: String,
+        /// The second column.
+        #[arg(long)]
+        b: String,
+        /// Print one JSON object instead of markdown tables.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let Some(task) = cli.task else {
+        use clap::CommandFactory;
+        Cli::command().print_help().expect("help prints");
+        return;
+    };
+    if let Err(e) = run(task) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(task: Task) -> Result<()> {
+    let root = workspace_root();
+    match task {
+        Task::Setup => setup::run(&root).map(|_| ()),
+        Task::Test => test(&root),
+        Task::Stats { file, a, b, json } => {
+            print!("{}", stats::run(&file, &a, &b, json)?);
+            Ok(())
+        }
+    }
+}
+
+/// The workspace root: xtask lives one level below it.
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask is inside the workspace").to_owned()
+}
+
+fn test(root: &Path) -> Result<()> {
+    setup::run(root)?;
+    cargo(root, &["test", "--workspace"])?;
+    cargo(root, &["clippy", "--workspace", "--all-targets", "--", "-D", "warnings"])?;
+    cargo(root, &["fmt", "--all", "--check"])?;
+    eprintln!("all tests, clippy and rustfmt passed");
+    Ok(())
+}
+
+/// Runs cargo in the workspace root, failing with the command line when it fails.
+fn cargo(root: &Path, args: &[&str]) -> Result<()> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    eprintln!("$ cargo {}", args.join(" "));
+    let status = Command::new(cargo)
+        .args(args)
+        .current_dir(root)
+        .status()
+        .with_context(|| format!("starting cargo {}", args.join(" ")))?;
+    if !status.success() {
+        bail!("cargo {} failed ({status})", args.join(" "));
+    }
+    Ok(())
+}

@@ -1,1 +1,94 @@
-//! placeholder during bootstrap
+//! Soft Actor-Critic (Haarnoja et al., 2018) on libtorch through `tch`, for variable time step
+//! agents: the action's duration is one more dimension of the action.
+//!
+//! - [`Sac`]: a tanh-squashed Gaussian actor, twin critics with Polyak-averaged targets and a
+//!   learned temperature; [`Sac::update`] is one gradient step in CleanRL's order.
+//! - [`ReplayBuffer`]: one preallocated contiguous `f32` array; [`Batch`] is a sample as tensors.
+//! - [`save_checkpoint`] / [`load_checkpoint`]: everything needed to resume a run bit for bit,
+//!   written atomically.
+//! - [`SacConfig`]: the paper's Appendix C as defaults.
+//!
+//! The design decision a newcomer asks about: each network keeps all its parameters in one flat
+//! tensor, and this crate owns its Adam. One flat tensor makes Adam, the Polyak update and the
+//! checkpoint one operation per network, and owning Adam puts its moments in our checkpoint (tch's
+//! optimiser cannot save them). All randomness (initial weights, policy noise, replay sampling)
+//! comes from seeded Rust generators, never from libtorch's global generator, so one seed fixes a
+//! run and one thread repeats it bit for bit.
+//!
+//! ```
+//! use sac::{ReplayBuffer, Sac, SacConfig};
+//! use rand::SeedableRng;
+//! use vts_core::Transition;
+//!
+//! let cfg = SacConfig { hidden: vec![32, 32], batch_size: 8, ..SacConfig::default() };
+//! let mut agent = Sac::new(2, 1, &cfg, 0).unwrap();
+//! let mut buffer = ReplayBuffer::new(2, 1, 100);
+//! for i in 0..20 {
+//!     let x = i as f32 / 20.0;
+//!     let a = agent.act(&[x, 0.0], false);
+//!     buffer.push(&Transition { obs: &[x, 0.0], action: &a, reward: -x, next_obs: &[x, 0.0],
+//!                               terminated: false, truncated: false, discount: 0.99 });
+//! }
+//! let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+//! let batch = buffer.sample(cfg.batch_size, &mut rng, tch::Device::Cpu);
+//! let stats = agent.update(&batch).unwrap();
+//! assert!(stats.critic_loss.is_finite());
+//! ```
+
+mod adam;
+mod agent;
+mod buffer;
+mod checkpoint;
+mod config;
+mod flat;
+
+pub use agent::{Sac, UpdateStats};
+pub use buffer::{Batch, ReplayBuffer};
+pub use checkpoint::{Checkpoint, load_checkpoint, save_checkpoint};
+pub use config::{Device, Entropy, SacConfig};
+
+/// What can go wrong in the learner.
+#[derive(Debug, thiserror::Error)]
+pub enum SacError {
+    /// A configuration value is out of range; the message names the key.
+    #[error("invalid SAC configuration: {0}")]
+    Config(String),
+    /// A loss became NaN or infinite: training must stop.
+    #[error("the {loss} became {value} at update {update}; training stopped (the last checkpoint is kept)")]
+    NonFinite {
+        /// Which loss.
+        loss: &'static str,
+        /// The 1-based gradient step it happened at.
+        update: u64,
+        /// The value it took.
+        value: f64,
+    },
+    /// A checkpoint could not be written or read.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+/// Sets libtorch's intra-op thread count (call it once, before training). One thread gives
+/// bit-identical runs for the same seed.
+pub fn set_threads(n: usize) {
+    tch::set_num_threads(n.max(1) as i32);
+}
+
+/// Serde helpers that store a [`rand_pcg::Pcg64`] as a string: its 128-bit state does not fit a
+/// JSON number, so a checkpoint's JSON keeps it as text. Use with
+/// `#[serde(with = "sac::pcg_as_string")]`.
+pub mod pcg_as_string {
+    use rand_pcg::Pcg64;
+    use serde::{Deserialize, Deserializer, Serializer, de::Error as _, ser::Error as _};
+
+    /// Writes the generator's state as a string.
+    pub fn serialize<S: Serializer>(rng: &Pcg64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&serde_json::to_string(rng).map_err(S::Error::custom)?)
+    }
+
+    /// Reads a generator written by [`serialize`].
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Pcg64, D::Error> {
+        let text = String::deserialize(d)?;
+        serde_json::from_str(&text).map_err(D::Error::custom)
+    }
+}

@@ -1,0 +1,268 @@
+use std::fmt;
+use std::str::FromStr;
+
+use moseac_sched::MoseacConfig;
+use serde::{Deserialize, Serialize};
+use vts_env::EnvConfig;
+
+use crate::reward::SeacConfig;
+
+/// The five algorithms of the paper's Section 5, each a preset of [`RunConfig`].
+///
+/// ```
+/// use baselines::Algo;
+/// let a: Algo = "sac-20hz".parse().unwrap();
+/// assert_eq!(a, Algo::Sac20Hz);
+/// assert_eq!(a.to_string(), "sac-20hz");
+/// assert!("sac".parse::<Algo>().unwrap_err().contains("moseac"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Algo {
+    /// MOSEAC: duration as an action dimension, the adaptive reward of `moseac-sched`.
+    #[serde(rename = "moseac")]
+    Moseac,
+    /// SEAC: duration as an action dimension, a fixed linear reward.
+    #[serde(rename = "seac")]
+    Seac,
+    /// CTCO: options of a duration and radial-basis force profiles.
+    #[serde(rename = "ctco")]
+    Ctco,
+    /// SAC at a fixed 20 Hz.
+    #[serde(rename = "sac-20hz")]
+    Sac20Hz,
+    /// SAC at a fixed 60 Hz.
+    #[serde(rename = "sac-60hz")]
+    Sac60Hz,
+}
+
+impl Algo {
+    /// Every algorithm, in the paper's order.
+    pub const ALL: [Algo; 5] = [Algo::Moseac, Algo::Seac, Algo::Ctco, Algo::Sac20Hz, Algo::Sac60Hz];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Moseac => "moseac",
+            Algo::Seac => "seac",
+            Algo::Ctco => "ctco",
+            Algo::Sac20Hz => "sac-20hz",
+            Algo::Sac60Hz => "sac-60hz",
+        }
+    }
+
+    /// The text of `configs/<name>.toml`, the preset with every value.
+    pub fn preset_toml(self) -> &'static str {
+        match self {
+            Algo::Moseac => include_str!("../../../configs/moseac.toml"),
+            Algo::Seac => include_str!("../../../configs/seac.toml"),
+            Algo::Ctco => include_str!("../../../configs/ctco.toml"),
+            Algo::Sac20Hz => include_str!("../../../configs/sac-20hz.toml"),
+            Algo::Sac60Hz => include_str!("../../../configs/sac-60hz.toml"),
+        }
+    }
+
+    /// The preset as a configuration.
+    pub fn preset(self) -> RunConfig {
+        RunConfig::from_toml(self.preset_toml()).expect("the shipped presets are valid")
+    }
+}
+
+impl fmt::Display for Algo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Algo {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Algo::ALL.into_iter().find(|a| a.name() == s).ok_or_else(|| {
+            let names: Vec<_> = Algo::ALL.iter().map(|a| a.name()).collect();
+            format!("unknown algorithm {s:?}; valid: {}", names.join(", "))
+        })
+    }
+}
+
+/// How the policy's output becomes an action.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ActionConfig {
+    /// Duration and force: the policy outputs `[duration, fx, fy]`, each in `[-1, 1]`, mapped to
+    /// `[t_min, t_max]` seconds and `[-max_force, max_force]` newtons (MOSEAC, SEAC).
+    Variable,
+    /// Force only, held for a fixed duration (fixed-rate SAC).
+    Fixed {
+        /// The duration of every action, in seconds (1/20 or 1/60).
+        duration: f64,
+    },
+    /// A CTCO option: a duration and `n_basis` radial-basis weights per force axis, executed as
+    /// base steps of `dt` seconds.
+    Ctco {
+        /// Radial basis functions per force axis.
+        n_basis: usize,
+        /// The base step, in seconds (the env's t_min).
+        dt: f64,
+    },
+}
+
+/// The reward the learner trains on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum RewardConfig {
+    /// MOSEAC's adaptive reward (Definitions 1-5).
+    Moseac(MoseacConfig),
+    /// SEAC's linear reward.
+    Seac(SeacConfig),
+    /// The environment's task reward alone.
+    Task,
+}
+
+/// The training loop's schedule (Algorithm 1 of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    /// Environment steps (decisions) of uniformly random actions at the start (5 * max_steps).
+    pub random_steps: u64,
+    /// Environment steps before the first gradient step (5 * max_steps).
+    pub learning_starts: u64,
+    /// Environment steps between update blocks (k_update).
+    pub update_every: u64,
+    /// Gradient steps per update block (update_every of them: one per environment step).
+    pub gradient_steps: u64,
+    /// Divide the observation's last-force components by max_force, so every input is O(1).
+    pub normalize_obs: bool,
+    /// Environment steps between evaluations.
+    pub eval_every: u64,
+    /// Episodes per evaluation (deterministic policy, fixed tasks).
+    pub eval_episodes: usize,
+    /// Seed of the tasks evaluations run on.
+    pub eval_seed: u64,
+    /// Environment steps between checkpoints.
+    pub checkpoint_every: u64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        Self {
+            random_steps: 2500,
+            learning_starts: 2500,
+            update_every: 50,
+            gradient_steps: 50,
+            normalize_obs: true,
+            eval_every: 1000,
+            eval_episodes: 5,
+            eval_seed: 1_000_003,
+            checkpoint_every: 10_000,
+        }
+    }
+}
+
+/// Everything one training run needs: `configs/<algo>.toml` holds one of these in full.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The algorithm this configuration is a preset of (names the run).
+    pub algo: Algo,
+    /// Seeds the learner, the exploration, the replay sampling and the training tasks.
+    pub seed: u64,
+    /// Environment steps (decisions) to train for.
+    pub total_steps: u64,
+    /// The environment.
+    pub env: EnvConfig,
+    /// The learner.
+    pub sac: sac::SacConfig,
+    /// The training loop.
+    #[serde(default)]
+    pub train: LoopConfig,
+    /// The reward.
+    pub reward: RewardConfig,
+    /// The action parameterisation.
+    pub action: ActionConfig,
+}
+
+/// A configuration that cannot run; the message names the key and what would be valid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+impl RunConfig {
+    /// Parses and validates a complete configuration.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| ConfigError(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every section and how they fit together.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let err = |s: String| Err(ConfigError(s));
+        self.env.validate().map_err(|e| ConfigError(format!("env.{e}")))?;
+        self.sac.validate().map_err(|e| ConfigError(format!("sac: {e}")))?;
+        let t = &self.train;
+        for (key, v) in [
+            ("train.update_every", t.update_every),
+            ("train.eval_every", t.eval_every),
+            ("train.checkpoint_every", t.checkpoint_every),
+        ] {
+            if v == 0 {
+                return err(format!("{key} must be >= 1 environment steps, got 0"));
+            }
+        }
+        if t.eval_episodes == 0 {
+            return err("train.eval_episodes must be >= 1, got 0".into());
+        }
+        if self.total_steps == 0 {
+            return err("total_steps must be >= 1, got 0".into());
+        }
+        match self.reward {
+            RewardConfig::Moseac(m) => {
+                m.validate().map_err(|e| ConfigError(format!("reward.{e}")))?;
+                if m.t_min != self.env.t_min {
+                    return err(format!(
+                        "reward.t_min must equal env.t_min ({}), got {}",
+                        self.env.t_min, m.t_min
+                    ));
+                }
+            }
+            RewardConfig::Seac(s) => s.validate().map_err(|e| ConfigError(format!("reward.{e}")))?,
+            RewardConfig::Task => {}
+        }
+        match self.action {
+            ActionConfig::Variable => {}
+            ActionConfig::Fixed { duration } => {
+                if !(duration.is_finite() && duration >= self.env.t_min && duration <= self.env.t_max) {
+                    return err(format!(
+                        "action.duration must be in [env.t_min, env.t_max] = [{}, {}] seconds, got {duration}",
+                        self.env.t_min, self.env.t_max
+                    ));
+                }
+            }
+            ActionConfig::Ctco { n_basis, dt } => {
+                if n_basis == 0 {
+                    return err("action.n_basis must be >= 1, got 0".into());
+                }
+                if !(dt.is_finite() && dt >= self.env.t_min && dt <= self.env.t_max) {
+                    return err(format!(
+                        "action.dt must be in [env.t_min, env.t_max] = [{}, {}] seconds, got {dt}",
+                        self.env.t_min, self.env.t_max
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The number of policy outputs for this action parameterisation.
+    pub fn action_dim(&self) -> usize {
+        match self.action {
+            ActionConfig::Variable => 3,
+            ActionConfig::Fixed { .. } => 2,
+            ActionConfig::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+        }
+    }
+
+    /// The configuration as TOML, every value written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a RunConfig serialises to TOML")
+    }
+}

@@ -1,0 +1,135 @@
+//! One decision of the agent, executed in the environment: the part of the training loop that
+//! differs between algorithms.
+
+use vts_core::{Action, Event, RewardScheme, StepError, VtsEnv};
+use vts_env::KinematicsEnv;
+
+use crate::ActionConfig;
+
+/// What one decision did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// The observation after the decision.
+    pub obs: Vec<f64>,
+    /// The shaped reward the learner stores (CTCO: the discounted sum over its base steps).
+    pub reward: f64,
+    /// The sum of the task rewards of the decision's base steps.
+    pub task_reward: f64,
+    /// Seconds that passed.
+    pub elapsed: f64,
+    /// The duration the decision commanded, in seconds.
+    pub duration: f64,
+    /// The episode reached a terminal state.
+    pub terminated: bool,
+    /// The environment cut the episode (its own step limit).
+    pub truncated: bool,
+    /// The last event.
+    pub event: Event,
+    /// The bootstrap discount: gamma, or gamma^k for a CTCO option of k base steps.
+    pub discount: f64,
+    /// Environment steps executed (1, or k for CTCO).
+    pub base_steps: u32,
+}
+
+/// The force of normalised weights `w` (one per basis function, each in `[-1, 1]`) at phase `tau`
+/// of an option, as a fraction of the maximum force: normalised Gaussian radial basis functions,
+/// centres `linspace(-0.5/n, 1 + 0.5/n, n)` and variance `0.5 * ((1 + 1/n) / n)^2`, as in the CTCO
+/// authors' code.
+///
+/// ```
+/// // One basis function: the profile is its weight, whatever the phase.
+/// assert!((baselines::rbf_profile(&[0.4], 0.7) - 0.4).abs() < 1e-12);
+/// ```
+pub fn rbf_profile(w: &[f32], tau: f64) -> f64 {
+    let n = w.len();
+    let nf = n as f64;
+    let variance = 0.5 * ((1.0 + 1.0 / nf) / nf).powi(2);
+    let (lo, hi) = (-0.5 / nf, 1.0 + 0.5 / nf);
+    let mut num = 0.0;
+    let mut den = 0.0;
+    for (j, &wj) in w.iter().enumerate() {
+        let c = if n == 1 { lo } else { lo + (hi - lo) * j as f64 / (nf - 1.0) };
+        let phi = (-(tau - c).powi(2) / (2.0 * variance)).exp();
+        num += wj as f64 * phi;
+        den += phi;
+    }
+    if den > 0.0 { num / den } else { 0.0 }
+}
+
+/// The number of base steps of `dt` seconds in an option of `d` seconds: `max(1, floor(d / dt))`
+/// (with a tolerance of 1e-9 so that 0.3 / 0.01 counts as 30).
+pub fn base_steps(d: f64, dt: f64) -> u32 {
+    ((d / dt + 1e-9).floor() as u32).max(1)
+}
+
+/// Executes the policy's normalised action `u` in `env`, under `reward` and `gamma`.
+pub fn execute(
+    env: &mut KinematicsEnv,
+    action: &ActionConfig,
+    u: &[f32],
+    reward: &dyn RewardScheme,
+    gamma: f64,
+) -> Result<Outcome, StepError> {
+    let cfg = env.config();
+    let (range, f_max) = (env.duration_range(), cfg.max_force);
+    let force = |x: f32| x as f64 * f_max;
+    let single = |env: &mut KinematicsEnv, a: Action| -> Result<Outcome, StepError> {
+        let s = env.step(&a)?;
+        Ok(Outcome {
+            reward: reward.reward(&s.parts),
+            task_reward: s.parts.task_reward,
+            elapsed: s.parts.elapsed,
+            duration: s.parts.duration,
+            terminated: s.terminated,
+            truncated: s.truncated,
+            event: s.event,
+            discount: gamma,
+            base_steps: 1,
+            obs: s.obs,
+        })
+    };
+    match *action {
+        ActionConfig::Variable => {
+            single(env, Action::new(range.from_unit(u[0] as f64), vec![force(u[1]), force(u[2])]))
+        }
+        ActionConfig::Fixed { duration } => single(env, Action::new(duration, vec![force(u[0]), force(u[1])])),
+        ActionConfig::Ctco { n_basis, dt } => {
+            let d = range.from_unit(u[0] as f64);
+            let k = base_steps(d, dt);
+            let (wx, wy) = u[1..].split_at(n_basis);
+            let mut out = Outcome {
+                obs: Vec::new(),
+                reward: 0.0,
+                task_reward: 0.0,
+                elapsed: 0.0,
+                duration: d,
+                terminated: false,
+                truncated: false,
+                event: Event::None,
+                discount: 1.0,
+                base_steps: 0,
+            };
+            for i in 0..k {
+                let tau = i as f64 * dt / d;
+                let a = Action::new(dt, vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)]);
+                let s = env.step(&a)?;
+                // The option's reward: sum_i gamma^i r_i over its base steps.
+                out.reward += out.discount * reward.reward(&s.parts);
+                out.discount *= gamma;
+                out.task_reward += s.parts.task_reward;
+                out.elapsed += s.parts.elapsed;
+                out.base_steps += 1;
+                out.terminated = s.terminated;
+                out.truncated = s.truncated;
+                if s.event != Event::None {
+                    out.event = s.event;
+                }
+                out.obs = s.obs;
+                if s.terminated || s.truncated {
+                    break;
+                }
+            }
+            Ok(out)
+        }
+    }
+}

@@ -1,0 +1,161 @@
+use serde::{Deserialize, Serialize};
+
+/// How often the scheduler checks the trend of the episode-average rewards (the paper's
+/// k_update).
+///
+/// In TOML it is a one-key table: `check_every = { env_steps = 50 }` or
+/// `check_every = { episodes = 10 }`.
+///
+/// ```
+/// use moseac_sched::CheckEvery;
+/// assert_eq!(CheckEvery::default(), CheckEvery::EnvSteps(50));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckEvery {
+    /// Check at the first update tick at least this many env steps after the last check, as the
+    /// published code does (every 50 env steps, right after its 50 gradient steps).
+    EnvSteps(u64),
+    /// Check at the first update tick at least this many finished episodes after the last check,
+    /// as Definition 5 words it ("every k_update episodes").
+    Episodes(u64),
+}
+
+impl Default for CheckEvery {
+    fn default() -> Self {
+        CheckEvery::EnvSteps(50)
+    }
+}
+
+/// The settings of MOSEAC's adaptive reward (Definitions 1 to 5 of the paper), with the paper's
+/// defaults (Appendix C).
+///
+/// Every key is optional in TOML and unknown keys are rejected:
+///
+/// ```
+/// use moseac_sched::{CheckEvery, MoseacConfig};
+///
+/// let config: MoseacConfig = toml::from_str(
+///     "psi = 1e-3\nalpha_max = 2.0\ncheck_every = { episodes = 10 }",
+/// ).unwrap();
+/// assert_eq!(config.check_every, CheckEvery::Episodes(10));
+/// assert_eq!(config.t_min, 0.01);
+/// config.validate().unwrap();
+/// assert!(toml::from_str::<MoseacConfig>("gain = 2.0").is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MoseacConfig {
+    /// The increment of alpha_m at each check that finds a falling trend (Definition 5), in
+    /// reward-scale units (alpha_m is dimensionless). The paper's table gives 1e-4; the published
+    /// code used 0.1.
+    pub psi: f64,
+    /// The initial alpha_m (Definition 1), dimensionless; alpha_eps starts at Definition 3 of it
+    /// (0.1 for the default 1.0).
+    pub alpha_m_init: f64,
+    /// An optional ceiling on alpha_m, dimensionless; `None` (the default, as in the paper) lets it
+    /// grow without bound.
+    pub alpha_max: Option<f64>,
+    /// The shortest action duration t_min of Definition 2, in seconds; it should equal the
+    /// environment's minimum duration so that R_tau lies in (0, 1].
+    pub t_min: f64,
+    /// How often the trend is checked, in env steps or in episodes (the paper's k_update).
+    pub check_every: CheckEvery,
+}
+
+impl Default for MoseacConfig {
+    fn default() -> Self {
+        Self {
+            // Appendix C, hyperparameter table.
+            psi: 1e-4,
+            alpha_m_init: 1.0,
+            alpha_max: None,
+            t_min: 0.01,
+            // The published code's `update_every = 50` env steps.
+            check_every: CheckEvery::default(),
+        }
+    }
+}
+
+impl MoseacConfig {
+    /// Checks every value, and names the first bad key with its valid range.
+    ///
+    /// ```
+    /// use moseac_sched::MoseacConfig;
+    /// let bad = MoseacConfig { psi: -1.0, ..MoseacConfig::default() };
+    /// assert_eq!(
+    ///     bad.validate().unwrap_err().to_string(),
+    ///     "psi must be a finite number >= 0, got -1",
+    /// );
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(self.psi.is_finite() && self.psi >= 0.0) {
+            return Err(ConfigError::new("psi", "a finite number >= 0", self.psi));
+        }
+        // Appendix A's convergence argument assumes alpha_m >= 0; a negative gain would reward
+        // moving away from the goal.
+        if !(self.alpha_m_init.is_finite() && self.alpha_m_init >= 0.0) {
+            return Err(ConfigError::new(
+                "alpha_m_init",
+                "a finite number >= 0",
+                self.alpha_m_init,
+            ));
+        }
+        if let Some(max) = self.alpha_max
+            && !(max.is_finite() && max >= self.alpha_m_init)
+        {
+            return Err(ConfigError {
+                key: "alpha_max",
+                expected: format!(
+                    "a finite number >= alpha_m_init ({}) or absent",
+                    self.alpha_m_init
+                ),
+                got: max.to_string(),
+            });
+        }
+        if !(self.t_min.is_finite() && self.t_min > 0.0) {
+            return Err(ConfigError::new(
+                "t_min",
+                "a finite number of seconds > 0",
+                self.t_min,
+            ));
+        }
+        match self.check_every {
+            CheckEvery::EnvSteps(0) => Err(ConfigError::new(
+                "check_every.env_steps",
+                "an integer >= 1",
+                0,
+            )),
+            CheckEvery::Episodes(0) => Err(ConfigError::new(
+                "check_every.episodes",
+                "an integer >= 1",
+                0,
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A [`MoseacConfig`] value (or a restored scheduler's state) outside its valid range. The
+/// message names the key, the valid range and the value found, e.g.
+/// `psi must be a finite number >= 0, got -1`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key} must be {expected}, got {got}")]
+pub struct ConfigError {
+    /// The offending key, as spelt in TOML (`psi`, `check_every.env_steps`, ...).
+    pub key: &'static str,
+    /// The valid range, in words.
+    pub expected: String,
+    /// The value found, as text.
+    pub got: String,
+}
+
+impl ConfigError {
+    pub(crate) fn new(key: &'static str, expected: &str, got: impl ToString) -> Self {
+        Self {
+            key,
+            expected: expected.to_owned(),
+            got: got.to_string(),
+        }
+    }
+}

@@ -1,0 +1,240 @@
+//! Property tests of the schedule's invariants (the list).
+
+use moseac_sched::{CheckEvery, MoseacConfig, MoseacScheduler, alpha_eps_for, slope};
+use proptest::prelude::*;
+use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
+
+/// An episode of one step whose average reward is `average`.
+fn episode(average: f64) -> EpisodeStats {
+    EpisodeStats {
+        shaped_return: average,
+        task_return: 0.0,
+        steps: 1,
+        elapsed: 0.1,
+    }
+}
+
+/// What a training loop does to the scheduler.
+#[derive(Debug, Clone)]
+enum Op {
+    /// An episode ends with this average reward.
+    Episode(f64),
+    /// An update tick this many env steps after the previous one.
+    Tick(u64),
+}
+
+fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        (-600.0..600.0_f64).prop_map(Op::Episode),
+        (0..120_u64).prop_map(Op::Tick),
+    ]
+}
+
+fn config() -> impl Strategy<Value = MoseacConfig> {
+    (
+        0.0..0.5_f64,
+        0.0..5.0_f64,
+        proptest::option::of(0.0..3.0_f64),
+        prop_oneof![
+            (1..100_u64).prop_map(CheckEvery::EnvSteps),
+            (1..5_u64).prop_map(CheckEvery::Episodes)
+        ],
+    )
+        .prop_map(|(psi, alpha_m_init, headroom, check_every)| MoseacConfig {
+            psi,
+            alpha_m_init,
+            alpha_max: headroom.map(|h| alpha_m_init + h),
+            t_min: 0.01,
+            check_every,
+        })
+}
+
+/// Definition 4 exactly as the paper writes it, for comparison.
+fn closed_form(y: &[f64]) -> f64 {
+    let n = y.len() as f64;
+    let sum_i: f64 = (1..=y.len()).map(|i| i as f64).sum();
+    let sum_i2: f64 = (1..=y.len()).map(|i| (i * i) as f64).sum();
+    let sum_y: f64 = y.iter().sum();
+    let sum_iy: f64 = y.iter().enumerate().map(|(k, v)| (k + 1) as f64 * v).sum();
+    (n * sum_iy - sum_i * sum_y) / (n * sum_i2 - sum_i * sum_i)
+}
+
+fn max_abs(y: &[f64]) -> f64 {
+    y.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+proptest! {
+    #[test]
+    fn alpha_m_never_falls_and_alpha_eps_never_rises(config in config(), ops in prop::collection::vec(op(), 0..300)) {
+        let mut s = MoseacScheduler::new(config).unwrap();
+        let mut env_steps = 0;
+        let mut episodes = 0;
+        for op in ops {
+            let (m, eps) = (s.alpha_m(), s.alpha_eps());
+            let changed = match op {
+                Op::Episode(avg) => {
+                    s.on_episode_end(&episode(avg));
+                    episodes += 1;
+                    false
+                }
+                Op::Tick(dt) => {
+                    env_steps += dt;
+                    s.on_update_tick(&UpdateTick { env_steps, episodes, gradient_steps: env_steps })
+                }
+            };
+            prop_assert!(s.alpha_m() >= m, "alpha_m fell from {} to {}", m, s.alpha_m());
+            prop_assert!(s.alpha_eps() <= eps, "alpha_eps rose from {} to {}", eps, s.alpha_eps());
+            prop_assert_eq!(changed, s.alpha_m() != m);
+            if changed {
+                prop_assert!(s.alpha_eps() < eps);
+            }
+            prop_assert!(s.alpha_m() <= config.alpha_max.unwrap_or(f64::INFINITY));
+        }
+    }
+
+    #[test]
+    fn alpha_eps_is_definition_3_of_alpha_m_and_inside_0_02(config in config(), ops in prop::collection::vec(op(), 0..300)) {
+        let mut s = MoseacScheduler::new(config).unwrap();
+        let mut env_steps = 0;
+        for op in ops {
+            match op {
+                Op::Episode(avg) => s.on_episode_end(&episode(avg)),
+                Op::Tick(dt) => {
+                    env_steps += dt;
+                    s.on_update_tick(&UpdateTick { env_steps, episodes: 0, gradient_steps: 0 });
+                }
+            }
+            let literal = 0.2 * (1.0 - 1.0 / (1.0 + (-s.alpha_m() + 1.0).exp()));
+            prop_assert_eq!(s.alpha_eps(), alpha_eps_for(s.alpha_m()));
+            prop_assert!((s.alpha_eps() - literal).abs() <= 1e-15, "{} vs Definition 3's {}", s.alpha_eps(), literal);
+            prop_assert!(s.alpha_eps() > 0.0 && s.alpha_eps() < 0.2, "alpha_eps {}", s.alpha_eps());
+            prop_assert_eq!(s.gauges(), vec![("alpha_m", s.alpha_m()), ("alpha_eps", s.alpha_eps())]);
+        }
+    }
+
+    #[test]
+    fn alpha_eps_for_falls_strictly_and_stays_inside_0_02(a in -35.0..700.0_f64, b in -35.0..700.0_f64) {
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        prop_assert!(alpha_eps_for(hi) <= alpha_eps_for(lo));
+        if hi - lo > 1e-6 {
+            prop_assert!(alpha_eps_for(hi) < alpha_eps_for(lo));
+        }
+        for m in [lo, hi] {
+            prop_assert!(alpha_eps_for(m) > 0.0 && alpha_eps_for(m) < 0.2, "alpha_eps_for({}) = {}", m, alpha_eps_for(m));
+        }
+    }
+
+    #[test]
+    fn slope_is_the_closed_form_of_definition_4(y in prop::collection::vec(-1e3..1e3_f64, 2..200)) {
+        let k = slope(&y).unwrap();
+        let reference = closed_form(&y);
+        prop_assert!((k - reference).abs() <= 1e-9 * (1.0 + max_abs(&y)), "{} vs {}", k, reference);
+    }
+
+    #[test]
+    fn slope_ignores_a_common_offset(y in prop::collection::vec(-1e3..1e3_f64, 2..200), c in -1e3..1e3_f64) {
+        let shifted: Vec<f64> = y.iter().map(|v| v + c).collect();
+        let (k, k_shifted) = (slope(&y).unwrap(), slope(&shifted).unwrap());
+        prop_assert!((k - k_shifted).abs() <= 1e-12 * (1.0 + max_abs(&y) + c.abs()), "{} vs {}", k, k_shifted);
+    }
+
+    #[test]
+    fn slope_flips_sign_on_reversal(y in prop::collection::vec(-1e3..1e3_f64, 2..200)) {
+        let reversed: Vec<f64> = y.iter().rev().copied().collect();
+        prop_assert_eq!(slope(&reversed).unwrap(), -slope(&y).unwrap());
+    }
+
+    #[test]
+    fn slope_needs_two_values(y in prop::collection::vec(-1e3..1e3_f64, 0..2)) {
+        prop_assert_eq!(slope(&y), None);
+    }
+
+    #[test]
+    fn rising_averages_never_raise_alpha_m(
+        config in config(),
+        start in -600.0..600.0_f64,
+        steps in prop::collection::vec(1e-3..50.0_f64, 1..60),
+    ) {
+        let n = steps.len() as u64 + 1;
+        // Make the tick below a due check, in either cadence.
+        let check_every = match config.check_every {
+            CheckEvery::EnvSteps(_) => CheckEvery::EnvSteps(50),
+            CheckEvery::Episodes(_) => CheckEvery::Episodes(n),
+        };
+        let mut s = MoseacScheduler::new(MoseacConfig { check_every, ..config }).unwrap();
+        let mut average = start;
+        s.on_episode_end(&episode(average));
+        for step in &steps {
+            average += step;
+            s.on_episode_end(&episode(average));
+        }
+        let before = s.alpha_m();
+        let changed = s.on_update_tick(&UpdateTick { env_steps: 50, episodes: n, gradient_steps: 0 });
+        prop_assert!(!changed);
+        prop_assert_eq!(s.alpha_m(), before);
+        prop_assert_eq!(s.checks(), 1);
+        prop_assert!(s.pending_averages().is_empty(), "a check over n >= 2 clears the averages");
+    }
+
+    #[test]
+    fn falling_averages_always_raise_alpha_m(
+        psi in 1e-6..0.5_f64,
+        start in -600.0..600.0_f64,
+        steps in prop::collection::vec(1e-3..50.0_f64, 1..60),
+        by_episodes in any::<bool>(),
+    ) {
+        let n = steps.len() as u64 + 1;
+        let check_every = if by_episodes { CheckEvery::Episodes(n) } else { CheckEvery::EnvSteps(50) };
+        let mut s = MoseacScheduler::new(MoseacConfig { psi, check_every, ..MoseacConfig::default() }).unwrap();
+        let mut average = start;
+        s.on_episode_end(&episode(average));
+        for step in &steps {
+            average -= step;
+            s.on_episode_end(&episode(average));
+        }
+        let changed = s.on_update_tick(&UpdateTick { env_steps: 50, episodes: n, gradient_steps: 50 });
+        prop_assert!(changed);
+        prop_assert_eq!(s.alpha_m(), 1.0 + psi);
+        prop_assert_eq!(s.alpha_eps(), alpha_eps_for(1.0 + psi));
+        prop_assert!(s.alpha_eps() < 0.1);
+        prop_assert_eq!(s.raises(), 1);
+        prop_assert!(s.pending_averages().is_empty());
+    }
+
+    #[test]
+    fn shaped_reward_is_monotone_in_the_task_reward(
+        alpha_m_init in 0.0..10.0_f64,
+        t in 0.01..1.0_f64,
+        a in -600.0..600.0_f64,
+        b in -600.0..600.0_f64,
+    ) {
+        let s = MoseacScheduler::new(MoseacConfig { alpha_m_init, ..MoseacConfig::default() }).unwrap();
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let r = |task_reward| s.reward(&RewardParts { task_reward, duration: t, elapsed: t, terminal: false });
+        prop_assert!(r(lo) <= r(hi), "R({}) = {} > R({}) = {}", lo, r(lo), hi, r(hi));
+        if alpha_m_init > 1e-3 && hi - lo > 1e-3 {
+            prop_assert!(r(lo) < r(hi));
+        }
+        // Definition 2: R_tau = t_min / t in (0, 1].
+        let expected = s.alpha_m() * hi * (0.01 / t) - s.alpha_eps();
+        prop_assert!((r(hi) - expected).abs() <= 1e-12 * (1.0 + expected.abs()));
+    }
+
+    #[test]
+    fn shaped_reward_at_t_min_is_alpha_m_r_t_minus_alpha_eps(
+        alpha_m_init in 0.0..10.0_f64,
+        t_min in 1e-3..0.5_f64,
+        below in 0.0..1.0_f64,
+        task_reward in -600.0..600.0_f64,
+    ) {
+        let s = MoseacScheduler::new(MoseacConfig { alpha_m_init, t_min, ..MoseacConfig::default() }).unwrap();
+        let expected = s.alpha_m() * task_reward - s.alpha_eps();
+        let at = |duration| s.reward(&RewardParts { task_reward, duration, elapsed: duration, terminal: false });
+        prop_assert_eq!(at(t_min), expected);
+        // A duration below t_min counts as t_min (R_tau is capped at 1).
+        prop_assert_eq!(at(t_min * below), expected);
+        // Terminal rewards pass through unscaled.
+        let terminal = RewardParts { task_reward, duration: t_min, elapsed: t_min, terminal: true };
+        prop_assert_eq!(s.reward(&terminal), task_reward);
+    }
+}

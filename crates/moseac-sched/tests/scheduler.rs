@@ -1,0 +1,351 @@
+//! The scheduler's behaviour at checks, its tracing events and its checkpoint round trip.
+
+use std::sync::{Arc, Mutex};
+
+use moseac_sched::{CheckEvery, MoseacConfig, MoseacScheduler, alpha_eps_for};
+use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
+
+fn episode(average: f64) -> EpisodeStats {
+    EpisodeStats {
+        shaped_return: 2.0 * average,
+        task_return: 0.0,
+        steps: 2,
+        elapsed: 0.2,
+    }
+}
+
+fn tick(env_steps: u64) -> UpdateTick {
+    UpdateTick {
+        env_steps,
+        episodes: 0,
+        gradient_steps: env_steps,
+    }
+}
+
+fn sched(psi: f64, check_every: CheckEvery) -> MoseacScheduler {
+    MoseacScheduler::new(MoseacConfig {
+        psi,
+        check_every,
+        ..MoseacConfig::default()
+    })
+    .unwrap()
+}
+
+#[test]
+fn starts_at_the_papers_values() {
+    let s = sched(1e-4, CheckEvery::EnvSteps(50));
+    assert_eq!((s.alpha_m(), s.alpha_eps()), (1.0, 0.1));
+    assert_eq!(s.gauges(), vec![("alpha_m", 1.0), ("alpha_eps", 0.1)]);
+    assert!(s.pending_averages().is_empty());
+    assert_eq!((s.checks(), s.raises()), (0, 0));
+}
+
+#[test]
+fn collects_each_episodes_average_reward_per_action() {
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    s.on_episode_end(&EpisodeStats {
+        shaped_return: -3.0,
+        task_return: 1.0,
+        steps: 4,
+        elapsed: 1.0,
+    });
+    s.on_episode_end(&EpisodeStats {
+        shaped_return: 5.0,
+        task_return: 1.0,
+        steps: 0,
+        elapsed: 0.0,
+    });
+    assert_eq!(s.pending_averages(), &[-0.75, 0.0]);
+}
+
+#[test]
+fn env_step_cadence_checks_once_the_interval_has_passed() {
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    for avg in [2.0, 1.0] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(
+        !s.on_update_tick(&tick(49)),
+        "49 env steps is not yet an interval"
+    );
+    assert_eq!((s.checks(), s.pending_averages().len()), (0, 2));
+    assert!(s.on_update_tick(&tick(50)));
+    assert_eq!((s.checks(), s.raises()), (1, 1));
+    for avg in [2.0, 1.0] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(!s.on_update_tick(&tick(99)));
+    assert!(
+        s.on_update_tick(&tick(120)),
+        "the interval counts from the last check's env steps"
+    );
+    assert!(!s.on_update_tick(&tick(169)));
+    assert_eq!(s.checks(), 2);
+}
+
+#[test]
+fn episode_cadence_counts_finished_episodes() {
+    let mut s = sched(0.1, CheckEvery::Episodes(3));
+    s.on_episode_end(&episode(3.0));
+    s.on_episode_end(&episode(2.0));
+    assert!(
+        !s.on_update_tick(&tick(1_000)),
+        "two episodes are fewer than three"
+    );
+    assert_eq!(s.checks(), 0);
+    s.on_episode_end(&episode(1.0));
+    assert!(s.on_update_tick(&tick(1_050)));
+    assert!((s.alpha_m() - 1.1).abs() < 1e-15);
+    assert_eq!(s.checks(), 1);
+}
+
+#[test]
+fn fewer_than_two_averages_change_nothing_and_are_kept() {
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    assert!(!s.on_update_tick(&tick(50)));
+    s.on_episode_end(&episode(5.0));
+    assert!(!s.on_update_tick(&tick(100)));
+    assert_eq!((s.alpha_m(), s.alpha_eps()), (1.0, 0.1));
+    assert_eq!(
+        s.pending_averages(),
+        &[5.0],
+        "a lone average waits for the next check"
+    );
+    assert_eq!(s.checks(), 2);
+    s.on_episode_end(&episode(4.0));
+    assert!(s.on_update_tick(&tick(150)), "5 then 4 is a falling trend");
+    assert!(s.pending_averages().is_empty());
+}
+
+#[test]
+fn averages_are_cleared_after_every_regression() {
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    for avg in [1.0, 2.0, 3.0] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(!s.on_update_tick(&tick(50)));
+    assert!(
+        s.pending_averages().is_empty(),
+        "a rising trend also clears"
+    );
+    // Had the old rising averages been kept, 3 -> 2.5 would read as part of 1, 2, 3, 2.5 (rising).
+    for avg in [3.0, 2.5] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(s.on_update_tick(&tick(100)));
+}
+
+#[test]
+fn a_flat_or_nan_trend_does_not_raise() {
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    for avg in [2.0, 2.0, 2.0] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(!s.on_update_tick(&tick(50)));
+    for avg in [2.0, 1.0, f64::NAN] {
+        s.on_episode_end(&episode(avg));
+    }
+    assert!(!s.on_update_tick(&tick(100)));
+    assert_eq!(s.alpha_m(), 1.0);
+    assert!(s.pending_averages().is_empty());
+}
+
+#[test]
+fn alpha_max_caps_alpha_m() {
+    let config = MoseacConfig {
+        psi: 0.3,
+        alpha_max: Some(1.5),
+        ..MoseacConfig::default()
+    };
+    let mut s = MoseacScheduler::new(config).unwrap();
+    let mut changes = Vec::new();
+    for k in 1..=4 {
+        s.on_episode_end(&episode(1.0));
+        s.on_episode_end(&episode(0.0));
+        changes.push(s.on_update_tick(&tick(50 * k)));
+    }
+    assert_eq!(changes, [true, true, false, false]);
+    assert_eq!(s.alpha_m(), 1.5);
+    assert_eq!(s.alpha_eps(), alpha_eps_for(1.5));
+    assert_eq!((s.checks(), s.raises()), (4, 2));
+}
+
+#[test]
+fn psi_zero_never_changes_anything() {
+    let mut s = sched(0.0, CheckEvery::EnvSteps(50));
+    s.on_episode_end(&episode(1.0));
+    s.on_episode_end(&episode(0.0));
+    assert!(!s.on_update_tick(&tick(50)));
+    assert_eq!((s.alpha_m(), s.raises()), (1.0, 0));
+}
+
+#[test]
+fn shaped_reward_follows_alpha_m() {
+    let mut s = sched(0.5, CheckEvery::EnvSteps(50));
+    let step = RewardParts {
+        task_reward: 0.04,
+        duration: 0.02,
+        elapsed: 0.02,
+        terminal: false,
+    };
+    assert!((s.reward(&step) - (0.04 * 0.5 - 0.1)).abs() < 1e-15);
+    s.on_episode_end(&episode(1.0));
+    s.on_episode_end(&episode(0.0));
+    assert!(s.on_update_tick(&tick(50)));
+    let expected = 1.5 * 0.04 * 0.5 - alpha_eps_for(1.5);
+    assert!((s.reward(&step) - expected).abs() < 1e-15);
+    let crash = RewardParts {
+        task_reward: -500.0,
+        duration: 0.5,
+        elapsed: 0.3,
+        terminal: true,
+    };
+    assert_eq!(s.reward(&crash), -500.0);
+    let nan_duration = RewardParts {
+        duration: f64::NAN,
+        ..step
+    };
+    assert!((s.reward(&nan_duration) - (1.5 * 0.04 - alpha_eps_for(1.5))).abs() < 1e-15);
+}
+
+/// A deterministic stream of training events: (episode average or None, env steps advanced).
+fn drive(s: &mut MoseacScheduler, from: u64, count: u64) -> Vec<(bool, f64, f64, usize)> {
+    let mut out = Vec::new();
+    for k in from..from + count {
+        // A noisy downward drift, so that some checks raise and some do not.
+        let avg = ((k * 7919) % 13) as f64 - 0.05 * k as f64;
+        if k % 3 != 0 {
+            s.on_episode_end(&episode(avg));
+        }
+        let changed = s.on_update_tick(&UpdateTick {
+            env_steps: 25 * k,
+            episodes: k,
+            gradient_steps: 25 * k,
+        });
+        out.push((
+            changed,
+            s.alpha_m(),
+            s.alpha_eps(),
+            s.pending_averages().len(),
+        ));
+    }
+    out
+}
+
+#[test]
+fn a_checkpoint_resumes_the_schedule_exactly() {
+    for check_every in [CheckEvery::EnvSteps(50), CheckEvery::Episodes(4)] {
+        let config = MoseacConfig {
+            psi: 0.037,
+            alpha_max: Some(1.9),
+            check_every,
+            ..MoseacConfig::default()
+        };
+        let mut original = MoseacScheduler::new(config).unwrap();
+        drive(&mut original, 1, 41);
+        original.on_episode_end(&episode(0.3));
+        assert!(
+            original.raises() > 0 && !original.pending_averages().is_empty(),
+            "a mid-run state"
+        );
+        let text = toml::to_string(&original).unwrap();
+        let mut restored: MoseacScheduler = toml::from_str(&text).unwrap();
+        assert_eq!(restored, original);
+        assert_eq!(drive(&mut restored, 42, 200), drive(&mut original, 42, 200));
+        assert_eq!(restored, original);
+    }
+}
+
+#[test]
+fn a_checkpoint_with_a_bad_state_is_refused() {
+    let s = MoseacScheduler::new(MoseacConfig::default()).unwrap();
+    let text = toml::to_string(&s).unwrap();
+    let bad_psi = text.replace("psi = 0.0001", "psi = -1.0");
+    assert_ne!(bad_psi, text);
+    let err = toml::from_str::<MoseacScheduler>(&bad_psi)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("psi must be a finite number >= 0, got -1"),
+        "{err}"
+    );
+    let bad_alpha = text.replace("alpha_m = 1.0", "alpha_m = 0.5");
+    assert_ne!(bad_alpha, text);
+    let err = toml::from_str::<MoseacScheduler>(&bad_alpha)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("alpha_m must be between alpha_m_init (1)"),
+        "{err}"
+    );
+    let unknown = format!("gain = 2.0\n{text}");
+    assert!(toml::from_str::<MoseacScheduler>(&unknown).is_err());
+}
+
+/// The level of a tracing event and the names of its fields.
+type Seen = (tracing::Level, Vec<String>);
+
+/// Collects every tracing event.
+#[derive(Clone, Default)]
+struct Events(Arc<Mutex<Vec<Seen>>>);
+
+struct FieldNames(Vec<String>);
+
+impl tracing::field::Visit for FieldNames {
+    fn record_debug(&mut self, field: &tracing::field::Field, _value: &dyn std::fmt::Debug) {
+        self.0.push(field.name().to_owned());
+    }
+}
+
+impl tracing::Subscriber for Events {
+    fn enabled(&self, _: &tracing::Metadata<'_>) -> bool {
+        true
+    }
+    fn new_span(&self, _: &tracing::span::Attributes<'_>) -> tracing::span::Id {
+        tracing::span::Id::from_u64(1)
+    }
+    fn record(&self, _: &tracing::span::Id, _: &tracing::span::Record<'_>) {}
+    fn record_follows_from(&self, _: &tracing::span::Id, _: &tracing::span::Id) {}
+    fn event(&self, event: &tracing::Event<'_>) {
+        let mut names = FieldNames(Vec::new());
+        event.record(&mut names);
+        self.0
+            .lock()
+            .unwrap()
+            .push((*event.metadata().level(), names.0));
+    }
+    fn enter(&self, _: &tracing::span::Id) {}
+    fn exit(&self, _: &tracing::span::Id) {}
+}
+
+#[test]
+fn every_change_of_alpha_m_is_an_info_event() {
+    let events = Events::default();
+    tracing::subscriber::with_default(events.clone(), || {
+        let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+        for (k, avgs) in [[1.0, 2.0], [2.0, 1.0], [3.0, 0.0]].iter().enumerate() {
+            for &avg in avgs {
+                s.on_episode_end(&episode(avg));
+            }
+            s.on_update_tick(&tick(50 * (k as u64 + 1)));
+        }
+        assert_eq!(s.raises(), 2);
+    });
+    let events = events.0.lock().unwrap();
+    let infos: Vec<_> = events
+        .iter()
+        .filter(|(level, _)| *level == tracing::Level::INFO)
+        .collect();
+    assert_eq!(infos.len(), 2, "{events:?}");
+    for (_, fields) in infos {
+        for name in [
+            "slope",
+            "old_alpha_m",
+            "alpha_m",
+            "old_alpha_eps",
+            "alpha_eps",
+        ] {
+            assert!(fields.iter().any(|f| f == name), "no {name} in {fields:?}");
+        }
+    }
+}

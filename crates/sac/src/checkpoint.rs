@@ -1,0 +1,218 @@
+//! Checkpoints that resume a run exactly, written so that a crash never leaves one unreadable.
+//!
+//! The format is ours, not libtorch's pickle: a magic string, a JSON header (configuration, step
+//! counters, optimiser step counts, generator state, the caller's own state), the flat parameter
+//! tensors and Adam moments and the replay rows as little-endian f32, and a CRC-32 of everything
+//! before it. A file is written to a temporary name, synced, then renamed over the old one, so a
+//! reader sees the old checkpoint or the new one, never half of one.
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use rand_pcg::Pcg64;
+use serde::{Deserialize, Serialize};
+use tch::Tensor;
+
+use crate::adam::ScalarAdam;
+use crate::flat::to_host;
+use crate::{ReplayBuffer, Sac, SacConfig, SacError};
+
+const MAGIC: &[u8; 8] = b"VTSCKPT\0";
+const VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    config: SacConfig,
+    obs_dim: usize,
+    action_dim: usize,
+    updates: u64,
+    log_alpha: f64,
+    alpha_opt: ScalarAdam,
+    actor_opt_step: u64,
+    critic_opt_step: u64,
+    #[serde(with = "crate::pcg_as_string")]
+    rng: Pcg64,
+    buffer_capacity: usize,
+    buffer_next: usize,
+    /// Lengths of the f32 blobs that follow, in order.
+    blobs: Vec<usize>,
+    extra: serde_json::Value,
+}
+
+/// A loaded checkpoint: the learner, its replay buffer, and the caller's own state.
+#[derive(Debug)]
+pub struct Checkpoint {
+    /// The learner, as it was when saved.
+    pub agent: Sac,
+    /// The replay buffer, as it was when saved.
+    pub buffer: ReplayBuffer,
+    /// Whatever the caller passed as `extra` to [`save_checkpoint`].
+    pub extra: serde_json::Value,
+}
+
+struct CrcWriter<W: Write> {
+    inner: W,
+    crc: crc32fast::Hasher,
+}
+
+impl<W: Write> Write for CrcWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.crc.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+fn write_f32s(w: &mut impl Write, values: &[f32]) -> std::io::Result<()> {
+    let mut bytes = Vec::with_capacity(4 * 4096);
+    for chunk in values.chunks(4096) {
+        bytes.clear();
+        for v in chunk {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        w.write_all(&bytes)?;
+    }
+    Ok(())
+}
+
+/// Saves `agent`, `buffer` and the caller's `extra` state to `path`, atomically.
+pub fn save_checkpoint(
+    path: &Path,
+    agent: &Sac,
+    buffer: &ReplayBuffer,
+    extra: &serde_json::Value,
+) -> Result<(), SacError> {
+    let io = |e: std::io::Error| SacError::Checkpoint(format!("writing {}: {e}", path.display()));
+    let tensors = [
+        &agent.actor,
+        &agent.critic,
+        &agent.critic_target,
+        &agent.actor_opt.m,
+        &agent.actor_opt.v,
+        &agent.critic_opt.m,
+        &agent.critic_opt.v,
+    ];
+    let mut blobs: Vec<Vec<f32>> = tensors.iter().map(|t| to_host(t)).collect();
+    let (rows, next) = buffer.raw();
+    let header = Header {
+        config: agent.config.clone(),
+        obs_dim: agent.obs_dim,
+        action_dim: agent.action_dim,
+        updates: agent.updates,
+        log_alpha: agent.log_alpha,
+        alpha_opt: agent.alpha_opt,
+        actor_opt_step: agent.actor_opt.step,
+        critic_opt_step: agent.critic_opt.step,
+        rng: agent.rng.clone(),
+        buffer_capacity: buffer.capacity(),
+        buffer_next: next,
+        blobs: blobs.iter().map(Vec::len).chain([rows.len()]).collect(),
+        extra: extra.clone(),
+    };
+    let header = serde_json::to_vec(&header).map_err(|e| SacError::Checkpoint(e.to_string()))?;
+
+    let tmp = path.with_extension("tmp");
+    let file = File::create(&tmp).map_err(io)?;
+    let mut w = CrcWriter { inner: BufWriter::new(file), crc: crc32fast::Hasher::new() };
+    w.write_all(MAGIC).map_err(io)?;
+    w.write_all(&VERSION.to_le_bytes()).map_err(io)?;
+    w.write_all(&(header.len() as u64).to_le_bytes()).map_err(io)?;
+    w.write_all(&header).map_err(io)?;
+    for blob in blobs.drain(..) {
+        write_f32s(&mut w, &blob).map_err(io)?;
+    }
+    write_f32s(&mut w, rows).map_err(io)?;
+    let crc = w.crc.clone().finalize();
+    let mut inner = w.inner;
+    inner.write_all(&crc.to_le_bytes()).map_err(io)?;
+    let file = inner.into_inner().map_err(|e| io(e.into_error()))?;
+    file.sync_all().map_err(io)?;
+    drop(file);
+    fs::rename(&tmp, path).map_err(io)?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        // Make the rename itself durable.
+        File::open(dir).and_then(|d| d.sync_all()).map_err(io)?;
+    }
+    Ok(())
+}
+
+/// Loads a checkpoint written by [`save_checkpoint`], onto the device its configuration names.
+///
+/// A truncated, corrupted or foreign file is an error saying so, never a panic.
+pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
+    let corrupt = |why: String| {
+        SacError::Checkpoint(format!("{} is not a valid checkpoint: {why}", path.display()))
+    };
+    let bytes = fs::read(path)
+        .map_err(|e| SacError::Checkpoint(format!("reading {}: {e}", path.display())))?;
+    if bytes.len() < 24 || &bytes[..8] != MAGIC {
+        return Err(corrupt("it does not start with the moseac-rs checkpoint header".into()));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 4);
+    let stored = u32::from_le_bytes(tail.try_into().expect("4 bytes"));
+    if crc32fast::hash(body) != stored {
+        return Err(corrupt("its checksum does not match (truncated or damaged)".into()));
+    }
+    let version = u32::from_le_bytes(body[8..12].try_into().expect("4 bytes"));
+    if version != VERSION {
+        return Err(corrupt(format!("format version {version}, this build reads {VERSION}")));
+    }
+    let header_len = u64::from_le_bytes(body[12..20].try_into().expect("8 bytes")) as usize;
+    let header_end = 20usize
+        .checked_add(header_len)
+        .filter(|&e| e <= body.len())
+        .ok_or_else(|| corrupt("header length runs past the end".into()))?;
+    let header: Header = serde_json::from_slice(&body[20..header_end])
+        .map_err(|e| corrupt(format!("header: {e}")))?;
+    let total: usize = header.blobs.iter().sum();
+    if header.blobs.len() != 8 || body.len() - header_end != 4 * total {
+        return Err(corrupt("blob sizes do not match the file".into()));
+    }
+    let mut floats = body[header_end..]
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")));
+    let mut blobs: Vec<Vec<f32>> =
+        header.blobs.iter().map(|&n| floats.by_ref().take(n).collect()).collect();
+
+    let mut agent = Sac::new(header.obs_dim, header.action_dim, &header.config, 0)?;
+    let rows = blobs.pop().expect("8 blobs");
+    let device = agent.device;
+    let targets: [&mut Tensor; 7] = [
+        &mut agent.actor,
+        &mut agent.critic,
+        &mut agent.critic_target,
+        &mut agent.actor_opt.m,
+        &mut agent.actor_opt.v,
+        &mut agent.critic_opt.m,
+        &mut agent.critic_opt.v,
+    ];
+    for (t, values) in targets.into_iter().zip(&blobs) {
+        if t.numel() != values.len() {
+            return Err(corrupt(format!(
+                "a tensor of {} values where the network needs {}",
+                values.len(),
+                t.numel()
+            )));
+        }
+        tch::no_grad(|| t.copy_(&Tensor::from_slice(values).to_device(device)));
+    }
+    agent.updates = header.updates;
+    agent.log_alpha = header.log_alpha;
+    agent.alpha_opt = header.alpha_opt;
+    agent.actor_opt.step = header.actor_opt_step;
+    agent.critic_opt.step = header.critic_opt_step;
+    agent.rng = header.rng;
+    let buffer = ReplayBuffer::from_raw(
+        header.obs_dim,
+        header.action_dim,
+        header.buffer_capacity,
+        &rows,
+        header.buffer_next,
+    )
+    .map_err(corrupt)?;
+    Ok(Checkpoint { agent, buffer, extra: header.extra })
+}

@@ -1,0 +1,129 @@
+//! Networks whose parameters live in one flat tensor each.
+//!
+//! Keeping all of a network's weights in a single contiguous leaf tensor makes the optimiser, the
+//! Polyak update and the checkpoint one operation per network instead of one per layer: Adam is
+//! six tensor ops whatever the depth, and saving is one copy. The layers are views into the flat
+//! tensor, taken afresh at every forward pass so that autograd routes their gradients into it.
+
+use rand::RngExt;
+use rand_pcg::Pcg64;
+use tch::{Kind, Tensor};
+
+/// The shape of one layer's weight and bias inside a flat parameter tensor.
+#[derive(Debug, Clone)]
+struct Layer {
+    weight_offset: i64,
+    weight_shape: Vec<i64>,
+    bias_offset: i64,
+    bias_shape: Vec<i64>,
+}
+
+/// A multilayer perceptron with ReLU between layers, its parameters in one flat tensor.
+///
+/// With `ensemble = Some(k)` it is `k` independent networks evaluated together: weights are stacked
+/// to `[k, in, out]` and every layer is one batched matmul (the twin critics).
+#[derive(Debug)]
+pub(crate) struct FlatMlp {
+    layers: Vec<Layer>,
+    ensemble: Option<i64>,
+    numel: i64,
+}
+
+/// The views of one forward pass.
+pub(crate) struct Views(Vec<(Tensor, Tensor)>);
+
+impl FlatMlp {
+    /// Lays out a network with the given layer widths (`sizes[0]` inputs, `sizes.last()` outputs).
+    pub(crate) fn new(sizes: &[usize], ensemble: Option<i64>) -> Self {
+        let k = ensemble.unwrap_or(1);
+        let mut layers = Vec::with_capacity(sizes.len() - 1);
+        let mut offset = 0;
+        for pair in sizes.windows(2) {
+            let (i, o) = (pair[0] as i64, pair[1] as i64);
+            let (weight_shape, bias_shape) = match ensemble {
+                Some(k) => (vec![k, i, o], vec![k, 1, o]),
+                None => (vec![i, o], vec![o]),
+            };
+            let weight_offset = offset;
+            offset += k * i * o;
+            let bias_offset = offset;
+            offset += k * o;
+            layers.push(Layer { weight_offset, weight_shape, bias_offset, bias_shape });
+        }
+        Self { layers, ensemble, numel: offset }
+    }
+
+    /// The number of parameters.
+    pub(crate) fn numel(&self) -> i64 {
+        self.numel
+    }
+
+    /// Initial parameters as PyTorch's `nn.Linear` draws them, U(-1/sqrt(in), 1/sqrt(in)) for
+    /// weights and biases, but from our own generator so that the seed alone fixes them.
+    pub(crate) fn init(&self, rng: &mut Pcg64) -> Vec<f32> {
+        let mut out = vec![0f32; self.numel as usize];
+        for layer in &self.layers {
+            let fan_in = layer.weight_shape[layer.weight_shape.len() - 2] as f32;
+            let bound = 1.0 / fan_in.sqrt();
+            let w_len: i64 = layer.weight_shape.iter().product();
+            let b_len: i64 = layer.bias_shape.iter().product();
+            for (start, len) in [(layer.weight_offset, w_len), (layer.bias_offset, b_len)] {
+                for x in &mut out[start as usize..(start + len) as usize] {
+                    *x = rng.random_range(-bound..bound);
+                }
+            }
+        }
+        out
+    }
+
+    /// Views of each layer into `flat` (pass `flat.detach()` to stop gradients at the weights).
+    pub(crate) fn views(&self, flat: &Tensor) -> Views {
+        Views(
+            self.layers
+                .iter()
+                .map(|l| {
+                    let w_len: i64 = l.weight_shape.iter().product();
+                    let b_len: i64 = l.bias_shape.iter().product();
+                    (
+                        flat.narrow(0, l.weight_offset, w_len).view(l.weight_shape.as_slice()),
+                        flat.narrow(0, l.bias_offset, b_len).view(l.bias_shape.as_slice()),
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    /// The forward pass. Input `[B, in]`; output `[B, out]`, or `[k, B, out]` for an ensemble
+    /// (the input is shared by its members).
+    pub(crate) fn forward(&self, views: &Views, x: &Tensor) -> Tensor {
+        let last = views.0.len() - 1;
+        let mut h = match self.ensemble {
+            Some(k) => {
+                let s = x.size();
+                x.unsqueeze(0).expand([k, s[0], s[1]], false)
+            }
+            None => x.shallow_clone(),
+        };
+        for (i, (w, b)) in views.0.iter().enumerate() {
+            h = match self.ensemble {
+                Some(_) => b.baddbmm(&h, w, 1.0, 1.0),
+                None => b.addmm(&h, w),
+            };
+            if i < last {
+                h = h.relu();
+            }
+        }
+        h
+    }
+}
+
+/// A flat parameter tensor on `device`, built from host values, requiring gradients.
+pub(crate) fn leaf(values: &[f32], device: tch::Device) -> Tensor {
+    Tensor::from_slice(values).to_device(device).set_requires_grad(true)
+}
+
+/// Copies a tensor of f32 to a host vector.
+pub(crate) fn to_host(t: &Tensor) -> Vec<f32> {
+    let flat = t.detach().to_device(tch::Device::Cpu).to_kind(Kind::Float).contiguous().view(-1);
+    Vec::<f32>::try_from(&flat).expect("an f32 tensor converts to Vec<f32>")
+}

@@ -1,0 +1,94 @@
+//! Checkpoints resume exactly, and a damaged one is refused with a clear error.
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+use sac::{ReplayBuffer, Sac, SacConfig, load_checkpoint, save_checkpoint};
+use vts_core::Transition;
+
+fn fill(buffer: &mut ReplayBuffer, agent: &mut Sac, n: usize) {
+    for i in 0..n {
+        let x = (i as f32 * 0.37).sin();
+        let obs = [x, -x, 0.5];
+        let a = agent.act(&obs, false);
+        buffer.push(&Transition {
+            obs: &obs,
+            action: &a,
+            reward: x,
+            next_obs: &[-x, x, 0.5],
+            terminated: i % 11 == 0,
+            truncated: false,
+            discount: 0.99,
+        });
+    }
+}
+
+fn train(agent: &mut Sac, buffer: &mut ReplayBuffer, rng: &mut Pcg64, steps: usize) -> Vec<f64> {
+    (0..steps)
+        .map(|_| {
+            fill(buffer, agent, 1);
+            let batch = buffer.sample(8, rng, tch::Device::Cpu);
+            agent.update(&batch).unwrap().critic_loss
+        })
+        .collect()
+}
+
+#[test]
+fn a_resumed_run_repeats_an_uninterrupted_one() {
+    sac::set_threads(1);
+    let cfg = SacConfig { hidden: vec![32, 32], batch_size: 8, buffer_capacity: 50, ..SacConfig::default() };
+    let dir = std::env::temp_dir().join(format!("sac-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.ckpt");
+
+    let mut agent = Sac::new(3, 2, &cfg, 42).unwrap();
+    let mut buffer = ReplayBuffer::new(3, 2, cfg.buffer_capacity);
+    let mut rng = Pcg64::seed_from_u64(7);
+    fill(&mut buffer, &mut agent, 60); // wraps the buffer of 50
+    train(&mut agent, &mut buffer, &mut rng, 10);
+    let rng_json = serde_json::to_string(&rng).unwrap();
+    save_checkpoint(&path, &agent, &buffer, &serde_json::json!({ "rng": rng_json })).unwrap();
+    let straight = train(&mut agent, &mut buffer, &mut rng, 10);
+    let straight_act = agent.act(&[0.1, 0.2, 0.3], false);
+
+    let loaded = load_checkpoint(&path).unwrap();
+    let (mut agent2, mut buffer2) = (loaded.agent, loaded.buffer);
+    let mut rng2: Pcg64 = serde_json::from_str(loaded.extra["rng"].as_str().unwrap()).unwrap();
+    assert_eq!(agent2.updates(), 10);
+    assert_eq!(buffer2.len(), 50);
+    let resumed = train(&mut agent2, &mut buffer2, &mut rng2, 10);
+    assert_eq!(straight, resumed, "losses after resume differ");
+    assert_eq!(straight_act, agent2.act(&[0.1, 0.2, 0.3], false));
+    assert_eq!(agent.alpha(), agent2.alpha());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn damaged_or_foreign_files_are_refused() {
+    let cfg = SacConfig { hidden: vec![8], batch_size: 2, buffer_capacity: 10, ..SacConfig::default() };
+    let dir = std::env::temp_dir().join(format!("sac-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("good.ckpt");
+    let agent = Sac::new(2, 1, &cfg, 0).unwrap();
+    save_checkpoint(&path, &agent, &ReplayBuffer::new(2, 1, 10), &serde_json::Value::Null).unwrap();
+    assert!(!dir.join("good.tmp").exists(), "the temporary file is renamed away");
+    let bytes = std::fs::read(&path).unwrap();
+
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    std::fs::write(dir.join("flipped.ckpt"), &flipped).unwrap();
+    let err = load_checkpoint(&dir.join("flipped.ckpt")).unwrap_err().to_string();
+    assert!(err.contains("checksum"), "{err}");
+
+    std::fs::write(dir.join("short.ckpt"), &bytes[..bytes.len() / 3]).unwrap();
+    let err = load_checkpoint(&dir.join("short.ckpt")).unwrap_err().to_string();
+    assert!(err.contains("not a valid checkpoint"), "{err}");
+
+    std::fs::write(dir.join("text.ckpt"), b"hello, this is not a checkpoint at all").unwrap();
+    let err = load_checkpoint(&dir.join("text.ckpt")).unwrap_err().to_string();
+    assert!(err.contains("header"), "{err}");
+
+    let err = load_checkpoint(&dir.join("missing.ckpt")).unwrap_err().to_string();
+    assert!(err.contains("missing.ckpt"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,632 @@
+//! The environment's configuration: physical constants, limits, surface and collision mode.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::de::{self, Visitor};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// The surface the agent drives on, which sets the friction coefficient mu.
+///
+/// In TOML a surface is a name or a bare number: `surface = "ice"` or `surface = 0.3`; on a
+/// command line `--surface ice` or `--surface 0.3` (through [`FromStr`]).
+///
+/// ```
+/// use vts_env::Surface;
+/// assert_eq!("snow".parse::<Surface>().unwrap().mu(), 0.28);
+/// assert_eq!("0.3".parse::<Surface>().unwrap(), Surface::Mu(0.3));
+/// assert!("mud".parse::<Surface>().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Surface {
+    /// Dry tarmac, mu = 0.6 (the paper's Table 4). Static friction (117.7 N for the default mass)
+    /// exceeds the 100 N one axis can push, so the agent moves only when it pushes along both axes.
+    Sunny,
+    /// Wet road, mu = 0.4.
+    Rain,
+    /// Snow, mu = 0.28.
+    Snow,
+    /// Ice, mu = 0.18: the surface the published code ran the paper's experiments on.
+    #[default]
+    Ice,
+    /// Any friction coefficient (dimensionless, finite and >= 0).
+    Mu(f64),
+}
+
+impl Surface {
+    /// The named surfaces, in the order `sunny`, `rain`, `snow`, `ice`.
+    pub const NAMED: [Surface; 4] = [Surface::Sunny, Surface::Rain, Surface::Snow, Surface::Ice];
+
+    /// The friction coefficient mu (dimensionless).
+    pub fn mu(self) -> f64 {
+        match self {
+            Surface::Sunny => 0.6,
+            Surface::Rain => 0.4,
+            Surface::Snow => 0.28,
+            Surface::Ice => 0.18,
+            Surface::Mu(mu) => mu,
+        }
+    }
+
+    /// The surface's name (`sunny`, `rain`, `snow`, `ice`), or `None` for a bare coefficient.
+    pub fn name(self) -> Option<&'static str> {
+        match self {
+            Surface::Sunny => Some("sunny"),
+            Surface::Rain => Some("rain"),
+            Surface::Snow => Some("snow"),
+            Surface::Ice => Some("ice"),
+            Surface::Mu(_) => None,
+        }
+    }
+
+    fn from_mu(mu: f64) -> Result<Self, ParseError> {
+        if mu.is_finite() && mu >= 0.0 {
+            Ok(Surface::Mu(mu))
+        } else {
+            Err(ParseError::new("surface", mu.to_string(), SURFACE_EXPECTED))
+        }
+    }
+}
+
+const SURFACE_EXPECTED: &str =
+    "one of sunny, rain, snow, ice, or a friction coefficient (a finite number >= 0, such as 0.3)";
+
+impl fmt::Display for Surface {
+    /// Writes the name, or the coefficient for [`Surface::Mu`], in the form [`FromStr`] reads.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.name() {
+            Some(name) => f.write_str(name),
+            None => write!(f, "{}", self.mu()),
+        }
+    }
+}
+
+impl FromStr for Surface {
+    type Err = ParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let s = s.trim();
+        if let Some(named) = Surface::NAMED.into_iter().find(|n| n.name() == Some(s)) {
+            return Ok(named);
+        }
+        match s.parse::<f64>() {
+            Ok(mu) => Surface::from_mu(mu),
+            Err(_) => Err(ParseError::new("surface", s, SURFACE_EXPECTED)),
+        }
+    }
+}
+
+impl Serialize for Surface {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self.name() {
+            Some(name) => serializer.serialize_str(name),
+            None => serializer.serialize_f64(self.mu()),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Surface {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct SurfaceVisitor;
+
+        impl Visitor<'_> for SurfaceVisitor {
+            type Value = Surface;
+
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(SURFACE_EXPECTED)
+            }
+
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Surface, E> {
+                v.parse().map_err(E::custom)
+            }
+
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Surface, E> {
+                Surface::from_mu(v).map_err(E::custom)
+            }
+
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Surface, E> {
+                self.visit_f64(v as f64)
+            }
+
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Surface, E> {
+                self.visit_f64(v as f64)
+            }
+        }
+
+        deserializer.deserialize_any(SurfaceVisitor)
+    }
+}
+
+/// How contacts with the goal and the obstacle are detected.
+///
+/// ```
+/// use vts_env::Collision;
+/// assert_eq!("endpoint".parse::<Collision>().unwrap(), Collision::Endpoint);
+/// assert_eq!(Collision::default().to_string(), "swept");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collision {
+    /// Along the whole path of the step: a long step cannot jump over the obstacle or past the
+    /// goal. The contract's default.
+    #[default]
+    Swept,
+    /// At the end point of the step only, as the published Python code does; kept for comparing
+    /// with it. Walls still stop the agent.
+    Endpoint,
+}
+
+impl Collision {
+    /// The lowercase name used in TOML and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Collision::Swept => "swept",
+            Collision::Endpoint => "endpoint",
+        }
+    }
+}
+
+impl fmt::Display for Collision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Collision {
+    type Err = ParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim() {
+            "swept" => Ok(Collision::Swept),
+            "endpoint" => Ok(Collision::Endpoint),
+            other => Err(ParseError::new("collision", other, "swept or endpoint")),
+        }
+    }
+}
+
+/// Why a [`Surface`] or [`Collision`] could not be parsed from text.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} '{got}': expected {expected}")]
+pub struct ParseError {
+    /// What was being parsed (`surface`, `collision`).
+    pub what: &'static str,
+    /// The text given.
+    pub got: String,
+    /// What would have been accepted.
+    pub expected: &'static str,
+}
+
+impl ParseError {
+    fn new(what: &'static str, got: impl Into<String>, expected: &'static str) -> Self {
+        Self {
+            what,
+            got: got.into(),
+            expected,
+        }
+    }
+}
+
+/// Why an [`EnvConfig`] is invalid: the offending key, what would be valid, and the value given.
+///
+/// ```
+/// use vts_env::EnvConfig;
+/// let err = EnvConfig { t_min: 0.0, ..EnvConfig::default() }.validate().unwrap_err();
+/// assert_eq!(err.key, "t_min");
+/// assert_eq!(err.to_string(), "t_min must be > 0 seconds and <= t_max (1), got 0");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key} must be {expected}, got {got}")]
+pub struct ConfigError {
+    /// The configuration key at fault, as spelled in TOML.
+    pub key: &'static str,
+    /// What would be valid, in words.
+    pub expected: String,
+    /// The value given.
+    pub got: String,
+}
+
+/// The environment's configuration; the defaults are the contract's (`shared/spec/env.md`) and
+/// the paper's Appendix B, Table 4, on the `ice` surface the published experiments used.
+///
+/// Every key is optional in TOML, and an unknown key is an error:
+///
+/// ```
+/// use vts_env::{Collision, EnvConfig, Surface};
+/// let cfg: EnvConfig = toml::from_str("surface = 0.3\ncollision = \"endpoint\"").unwrap();
+/// assert_eq!(cfg.surface, Surface::Mu(0.3));
+/// assert_eq!(cfg.collision, Collision::Endpoint);
+/// assert_eq!(cfg.max_steps, 500);
+/// assert!(toml::from_str::<EnvConfig>("mas = 10.0").is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// The surface, which sets the friction coefficient mu (dimensionless): a name (`sunny`,
+    /// `rain`, `snow`, `ice`) or a number.
+    pub surface: Surface,
+    /// The agent's mass, in kilograms.
+    pub mass: f64,
+    /// Gravitational acceleration, in m/s^2.
+    pub gravity: f64,
+    /// The shortest action duration, in seconds; shorter commands are clamped up to it.
+    pub t_min: f64,
+    /// The longest action duration, in seconds; longer commands are clamped down to it.
+    pub t_max: f64,
+    /// The largest force per axis, in newtons; each force component is clamped to
+    /// `[-max_force, max_force]`.
+    pub max_force: f64,
+    /// The largest speed per axis, in m/s; each velocity component is clamped to
+    /// `[-max_speed, max_speed]`.
+    pub max_speed: f64,
+    /// The contact distance for the goal and the obstacle (the obstacle's radius), in metres.
+    pub contact_radius: f64,
+    /// Half the side of the square world, in metres: the world is
+    /// `[-world_half_extent, world_half_extent]^2`.
+    pub world_half_extent: f64,
+    /// The number of actions after which an episode is truncated (`truncated`, not
+    /// `terminated`), in env steps; at least 1.
+    pub max_steps: u32,
+    /// How contacts with the goal and the obstacle are detected.
+    pub collision: Collision,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            surface: Surface::Ice,
+            mass: 20.0,
+            gravity: 9.80665,
+            t_min: 0.01,
+            t_max: 1.0,
+            max_force: 100.0,
+            max_speed: 2.0,
+            contact_radius: 0.05,
+            world_half_extent: 1.0,
+            max_steps: 500,
+            collision: Collision::Swept,
+        }
+    }
+}
+
+impl EnvConfig {
+    /// The friction coefficient mu of the configured surface (dimensionless).
+    pub fn mu(&self) -> f64 {
+        self.surface.mu()
+    }
+
+    /// Checks every key; the error names the first bad key, what would be valid and the value
+    /// given. Values are checked in the order of the fields.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(
+            ok: bool,
+            key: &'static str,
+            expected: String,
+            got: impl ToString,
+        ) -> Result<(), ConfigError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(ConfigError {
+                    key,
+                    expected,
+                    got: got.to_string(),
+                })
+            }
+        }
+        let finite_pos = |v: f64| v.is_finite() && v > 0.0;
+        let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+
+        let mu = self.mu();
+        check(
+            finite_nonneg(mu),
+            "surface",
+            "a friction coefficient >= 0 (finite), or one of sunny, rain, snow, ice".into(),
+            self.surface,
+        )?;
+        check(
+            finite_pos(self.mass),
+            "mass",
+            "> 0 kilograms (finite)".into(),
+            self.mass,
+        )?;
+        check(
+            finite_nonneg(self.gravity),
+            "gravity",
+            ">= 0 m/s^2 (finite)".into(),
+            self.gravity,
+        )?;
+        check(
+            finite_pos(self.t_min) && self.t_min <= self.t_max,
+            "t_min",
+            format!("> 0 seconds and <= t_max ({})", self.t_max),
+            self.t_min,
+        )?;
+        check(
+            self.t_max.is_finite() && self.t_max >= self.t_min,
+            "t_max",
+            format!(">= t_min ({}) seconds (finite)", self.t_min),
+            self.t_max,
+        )?;
+        check(
+            finite_pos(self.max_force),
+            "max_force",
+            "> 0 newtons (finite)".into(),
+            self.max_force,
+        )?;
+        check(
+            finite_pos(self.max_speed),
+            "max_speed",
+            "> 0 m/s (finite)".into(),
+            self.max_speed,
+        )?;
+        check(
+            finite_pos(self.world_half_extent),
+            "world_half_extent",
+            "> 0 metres (finite)".into(),
+            self.world_half_extent,
+        )?;
+        // Resets re-draw the goal and obstacle until they are clear of the agent: with
+        // r <= half the half-extent, two contact discs cover under 40% of the world, so that
+        // terminates quickly.
+        check(
+            finite_pos(self.contact_radius) && self.contact_radius <= 0.5 * self.world_half_extent,
+            "contact_radius",
+            format!(
+                "> 0 metres and <= world_half_extent / 2 ({})",
+                0.5 * self.world_half_extent
+            ),
+            self.contact_radius,
+        )?;
+        check(
+            self.max_steps >= 1,
+            "max_steps",
+            ">= 1 env steps".into(),
+            self.max_steps,
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err_of(cfg: EnvConfig) -> ConfigError {
+        cfg.validate().expect_err("config should be invalid")
+    }
+
+    #[test]
+    fn default_is_valid_and_matches_the_contract() {
+        let cfg = EnvConfig::default();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.mu(), 0.18);
+        assert_eq!((cfg.t_min, cfg.t_max), (0.01, 1.0));
+        assert_eq!(cfg.collision, Collision::Swept);
+    }
+
+    #[test]
+    fn each_error_names_its_key_and_what_is_valid() {
+        let d = EnvConfig::default;
+        let cases: Vec<(EnvConfig, &str, &str)> = vec![
+            (
+                EnvConfig {
+                    surface: Surface::Mu(-0.1),
+                    ..d()
+                },
+                "surface",
+                ">= 0",
+            ),
+            (
+                EnvConfig {
+                    surface: Surface::Mu(f64::NAN),
+                    ..d()
+                },
+                "surface",
+                ">= 0",
+            ),
+            (EnvConfig { mass: 0.0, ..d() }, "mass", "> 0 kilograms"),
+            (EnvConfig { mass: -3.0, ..d() }, "mass", "> 0 kilograms"),
+            (
+                EnvConfig {
+                    mass: f64::INFINITY,
+                    ..d()
+                },
+                "mass",
+                "> 0 kilograms",
+            ),
+            (
+                EnvConfig {
+                    gravity: -9.8,
+                    ..d()
+                },
+                "gravity",
+                ">= 0 m/s^2",
+            ),
+            (
+                EnvConfig {
+                    gravity: f64::NAN,
+                    ..d()
+                },
+                "gravity",
+                ">= 0 m/s^2",
+            ),
+            (
+                EnvConfig { t_min: 0.0, ..d() },
+                "t_min",
+                "> 0 seconds and <= t_max (1)",
+            ),
+            (EnvConfig { t_min: 2.0, ..d() }, "t_min", "<= t_max (1)"),
+            (
+                EnvConfig {
+                    t_min: f64::NAN,
+                    ..d()
+                },
+                "t_min",
+                "> 0 seconds",
+            ),
+            (
+                EnvConfig {
+                    t_max: f64::INFINITY,
+                    ..d()
+                },
+                "t_max",
+                ">= t_min (0.01)",
+            ),
+            (
+                EnvConfig {
+                    max_force: -1.0,
+                    ..d()
+                },
+                "max_force",
+                "> 0 newtons",
+            ),
+            (
+                EnvConfig {
+                    max_speed: f64::NAN,
+                    ..d()
+                },
+                "max_speed",
+                "> 0 m/s",
+            ),
+            (
+                EnvConfig {
+                    world_half_extent: 0.0,
+                    ..d()
+                },
+                "world_half_extent",
+                "> 0 metres",
+            ),
+            (
+                EnvConfig {
+                    contact_radius: 0.0,
+                    ..d()
+                },
+                "contact_radius",
+                "> 0 metres",
+            ),
+            (
+                EnvConfig {
+                    contact_radius: 0.6,
+                    ..d()
+                },
+                "contact_radius",
+                "<= world_half_extent / 2 (0.5)",
+            ),
+            (
+                EnvConfig {
+                    max_steps: 0,
+                    ..d()
+                },
+                "max_steps",
+                ">= 1",
+            ),
+        ];
+        for (cfg, key, expected) in cases {
+            let err = err_of(cfg);
+            let msg = err.to_string();
+            assert_eq!(err.key, key, "{msg}");
+            assert!(msg.starts_with(key), "message should name {key}: {msg}");
+            assert!(
+                msg.contains(expected),
+                "message should say {expected:?}: {msg}"
+            );
+            assert!(
+                msg.contains(", got "),
+                "message should show the value: {msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn t_min_message_is_exact() {
+        let err = err_of(EnvConfig {
+            t_min: 0.0,
+            ..EnvConfig::default()
+        });
+        assert_eq!(
+            err.to_string(),
+            "t_min must be > 0 seconds and <= t_max (1), got 0"
+        );
+    }
+
+    #[test]
+    fn zero_gravity_and_frictionless_surface_are_valid() {
+        EnvConfig {
+            gravity: 0.0,
+            surface: Surface::Mu(0.0),
+            ..EnvConfig::default()
+        }
+        .validate()
+        .unwrap();
+    }
+
+    #[test]
+    fn toml_round_trip_keeps_every_field() {
+        for surface in [
+            Surface::Sunny,
+            Surface::Rain,
+            Surface::Snow,
+            Surface::Ice,
+            Surface::Mu(0.3),
+        ] {
+            let cfg = EnvConfig {
+                surface,
+                mass: 12.5,
+                max_steps: 100_000,
+                collision: Collision::Endpoint,
+                ..EnvConfig::default()
+            };
+            let text = toml::to_string(&cfg).unwrap();
+            let back: EnvConfig = toml::from_str(&text).unwrap();
+            assert_eq!(back, cfg, "{text}");
+        }
+    }
+
+    #[test]
+    fn toml_rejects_unknown_keys_and_fills_defaults() {
+        let err = toml::from_str::<EnvConfig>("max_stpes = 10")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("max_stpes"), "{err}");
+        let cfg: EnvConfig = toml::from_str("").unwrap();
+        assert_eq!(cfg, EnvConfig::default());
+    }
+
+    #[test]
+    fn toml_surfaces_by_name_and_number() {
+        let parse = |s: &str| toml::from_str::<EnvConfig>(s).map(|c| c.surface);
+        assert_eq!(parse("surface = \"ice\"").unwrap(), Surface::Ice);
+        assert_eq!(parse("surface = \"sunny\"").unwrap().mu(), 0.6);
+        assert_eq!(parse("surface = 0.3").unwrap(), Surface::Mu(0.3));
+        assert_eq!(parse("surface = 1").unwrap(), Surface::Mu(1.0));
+        let err = parse("surface = \"mud\"").unwrap_err().to_string();
+        assert!(err.contains("sunny, rain, snow, ice"), "{err}");
+        assert!(parse("surface = -0.5").is_err());
+        assert!(parse("collision = \"sideways\"").is_err());
+    }
+
+    #[test]
+    fn surfaces_parse_from_the_command_line() {
+        let mus: Vec<f64> = ["sunny", "rain", "snow", "ice"]
+            .iter()
+            .map(|s| s.parse::<Surface>().unwrap().mu())
+            .collect();
+        assert_eq!(mus, [0.6, 0.4, 0.28, 0.18]);
+        assert_eq!(" 0.25 ".parse::<Surface>().unwrap(), Surface::Mu(0.25));
+        for bad in ["", "Ice!", "nan", "inf", "-1"] {
+            let err = bad.parse::<Surface>().unwrap_err();
+            assert_eq!(err.what, "surface", "{bad}");
+        }
+        for s in Surface::NAMED.into_iter().chain([Surface::Mu(0.3)]) {
+            assert_eq!(s.to_string().parse::<Surface>().unwrap(), s);
+        }
+        assert_eq!("swept".parse::<Collision>().unwrap(), Collision::Swept);
+        assert!(
+            "sweep"
+                .parse::<Collision>()
+                .unwrap_err()
+                .to_string()
+                .contains("swept or endpoint")
+        );
+    }
+}
