@@ -3,6 +3,9 @@
 //! xtask links no libtorch: it provisions libtorch on a bare machine (`setup`) and drives the
 //! `vts` binary as processes (`experiments`), so it builds before libtorch exists.
 
+mod experiments;
+mod figures;
+mod report;
 mod setup;
 mod stats;
 
@@ -40,6 +43,10 @@ enum Task {
         #[arg(long)]
         json: bool,
     },
+    /// Train the paper's Section 5 matrix, evaluate it on the same tasks and write the report.
+    Experiments(experiments::Args),
+    /// Rebuild a results folder's report (figures, statistics, report.md) from its finished runs.
+    Report(report::Args),
 }
 
 fn main() {
@@ -64,6 +71,8 @@ fn run(task: Task) -> Result<()> {
             print!("{}", stats::run(&file, &a, &b, json)?);
             Ok(())
         }
+        Task::Experiments(args) => experiments::run(&root, args),
+        Task::Report(args) => report::run(&root, args),
     }
 }
 

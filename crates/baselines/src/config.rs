@@ -89,7 +89,7 @@ impl FromStr for Algo {
 pub enum ActionConfig {
     /// Duration and force: the policy outputs `[duration, fx, fy]`, each in `[-1, 1]`, mapped to
     /// `[t_min, t_max]` seconds and `[-max_force, max_force]` newtons (MOSEAC, SEAC).
-    Variable,
+    Variable {},
     /// Force only, held for a fixed duration (fixed-rate SAC).
     Fixed {
         /// The duration of every action, in seconds (1/20 or 1/60).
@@ -107,14 +107,14 @@ pub enum ActionConfig {
 
 /// The reward the learner trains on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum RewardConfig {
     /// MOSEAC's adaptive reward (Definitions 1-5).
     Moseac(MoseacConfig),
     /// SEAC's linear reward.
     Seac(SeacConfig),
     /// The environment's task reward alone.
-    Task,
+    Task {},
 }
 
 /// The training loop's schedule (Algorithm 1 of the paper).
@@ -225,10 +225,10 @@ impl RunConfig {
                 }
             }
             RewardConfig::Seac(s) => s.validate().map_err(|e| ConfigError(format!("reward.{e}")))?,
-            RewardConfig::Task => {}
+            RewardConfig::Task {} => {}
         }
         match self.action {
-            ActionConfig::Variable => {}
+            ActionConfig::Variable {} => {}
             ActionConfig::Fixed { duration } => {
                 if !(duration.is_finite() && duration >= self.env.t_min && duration <= self.env.t_max) {
                     return err(format!(
@@ -255,7 +255,7 @@ impl RunConfig {
     /// The number of policy outputs for this action parameterisation.
     pub fn action_dim(&self) -> usize {
         match self.action {
-            ActionConfig::Variable => 3,
+            ActionConfig::Variable {} => 3,
             ActionConfig::Fixed { .. } => 2,
             ActionConfig::Ctco { n_basis, .. } => 1 + 2 * n_basis,
         }

@@ -89,7 +89,7 @@ pub fn execute(
         })
     };
     match *action {
-        ActionConfig::Variable => {
+        ActionConfig::Variable {} => {
             single(env, Action::new(range.from_unit(u[0] as f64), vec![force(u[1]), force(u[2])]))
         }
         ActionConfig::Fixed { duration } => single(env, Action::new(duration, vec![force(u[0]), force(u[1])])),

@@ -90,6 +90,7 @@ impl EvalSummary {
 struct LoopState {
     env: KinematicsEnv,
     obs: Vec<f64>,
+    #[serde(with = "sac::pcg_as_string")]
     rng: Pcg64,
     env_steps: u64,
     episodes: u64,
@@ -146,7 +147,7 @@ impl Trainer {
                 MoseacScheduler::new(m).map_err(|e| crate::ConfigError(format!("reward.{e}")))?,
             ),
             RewardConfig::Seac(s) => Reward::Seac(s),
-            RewardConfig::Task => Reward::Task,
+            RewardConfig::Task {} => Reward::Task,
         };
         let mut env = env_for(&config)?;
         // The loop's generator is seeded apart from the learner's (which uses `seed` itself).
@@ -179,10 +180,11 @@ impl Trainer {
 
     /// Writes everything needed to resume bit for bit, atomically.
     pub fn save(&self, path: &Path) -> Result<(), TrainError> {
+        let json = |v: serde_json::Result<serde_json::Value>| v.map_err(|e| TrainError::State(e.to_string()));
         let extra = serde_json::json!({
-            "config": self.config,
-            "state": self.state,
-            "reward": self.reward,
+            "config": json(serde_json::to_value(&self.config))?,
+            "state": json(serde_json::to_value(&self.state))?,
+            "reward": json(serde_json::to_value(&self.reward))?,
         });
         sac::save_checkpoint(path, &self.agent, &self.buffer, &extra)?;
         Ok(())
@@ -216,6 +218,14 @@ impl Trainer {
     /// The losses of the last gradient step, if any ran.
     pub fn last_update(&self) -> Option<UpdateStats> {
         self.state.last_update
+    }
+
+    /// Changes how long the run goes and how often it evaluates and checkpoints (for a resumed
+    /// run given new budgets); everything that shapes learning stays as it was.
+    pub fn set_schedule(&mut self, total_steps: u64, eval_every: u64, checkpoint_every: u64) {
+        self.config.total_steps = total_steps;
+        self.config.train.eval_every = eval_every;
+        self.config.train.checkpoint_every = checkpoint_every;
     }
 
     /// Whether the configured number of steps has been reached.
@@ -300,39 +310,45 @@ impl Trainer {
 
     /// Runs the deterministic policy (`tanh(mean)`) once on each task, leaving training untouched.
     pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
-        let mut results = Vec::with_capacity(tasks.len());
+        tasks.iter().map(|task| self.rollout(*task, &mut |_, _| {})).collect()
+    }
+
+    /// Runs the deterministic policy on one task, calling `on_decision` with the environment and
+    /// the outcome after every decision.
+    pub fn rollout(
+        &mut self,
+        task: Task,
+        on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
+    ) -> Result<EpisodeResult, TrainError> {
         let max_steps = u64::from(self.config.env.max_steps);
-        for task in tasks {
-            let mut obs = self.eval_env.reset_to(*task);
-            let mut r = EpisodeResult {
-                success: false,
-                crash: false,
-                energy: 0,
-                time_s: 0.0,
-                episode_return: 0.0,
-                task_return: 0.0,
-                path: Vec::new(),
-            };
-            loop {
-                let u = self.agent.act(&self.policy_input(&obs), true);
-                let out = execute(&mut self.eval_env, &self.config.action, &u, &self.reward, self.config.sac.gamma)
-                    .map_err(|source| TrainError::Env { step: self.state.env_steps, source })?;
-                r.energy += 1;
-                r.time_s += out.elapsed;
-                r.episode_return += out.reward;
-                r.task_return += out.task_reward;
-                let [x, y] = self.eval_env.position();
-                r.path.push((x, y, out.duration));
-                r.success = out.event == Event::Goal;
-                r.crash = out.event == Event::Obstacle;
-                if out.terminated || out.truncated || r.energy >= max_steps {
-                    break;
-                }
-                obs = out.obs;
+        let mut obs = self.eval_env.reset_to(task);
+        let mut r = EpisodeResult {
+            success: false,
+            crash: false,
+            energy: 0,
+            time_s: 0.0,
+            episode_return: 0.0,
+            task_return: 0.0,
+            path: Vec::new(),
+        };
+        loop {
+            let u = self.agent.act(&self.policy_input(&obs), true);
+            let out = execute(&mut self.eval_env, &self.config.action, &u, &self.reward, self.config.sac.gamma)
+                .map_err(|source| TrainError::Env { step: self.state.env_steps, source })?;
+            on_decision(&self.eval_env, &out);
+            r.energy += 1;
+            r.time_s += out.elapsed;
+            r.episode_return += out.reward;
+            r.task_return += out.task_reward;
+            let [x, y] = self.eval_env.position();
+            r.path.push((x, y, out.duration));
+            r.success = out.event == Event::Goal;
+            r.crash = out.event == Event::Obstacle;
+            if out.terminated || out.truncated || r.energy >= max_steps {
+                return Ok(r);
             }
-            results.push(r);
+            obs = out.obs;
         }
-        Ok(results)
     }
 
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set

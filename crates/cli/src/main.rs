@@ -1,1 +1,98 @@
-fn main() {}
+//! `vts`: train, evaluate and roll out variable time step agents.
+//!
+//! One run is one directory (`runs/<env>__<algo>__<seed>__<timestamp>` unless `--run-dir`
+//! names it) holding the resolved `config.toml`, `metrics.csv`, `train.log`, `checkpoint.ckpt`
+//! and a `status` file. Exit codes: 0 success, 2 bad input, 1 failure during the run.
+
+mod overrides;
+mod rollout;
+mod svg;
+mod train;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use baselines::Algo;
+use clap::{Parser, Subcommand};
+
+/// Train, evaluate and roll out variable time step agents (MOSEAC, SEAC, CTCO, fixed-rate SAC).
+#[derive(Parser)]
+#[command(name = "vts", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train an agent: configs/<algo>.toml, then --config, then --set; or --resume a run.
+    Train(train::TrainArgs),
+    /// Evaluate a trained policy deterministically on the seeded evaluation set, one CSV row per task.
+    Eval(train::EvalArgs),
+    /// Roll out actions from a CSV file (or a trained policy) on one task, one JSON line per step.
+    Rollout(rollout::RolloutArgs),
+}
+
+/// An error and the exit code it maps to.
+pub struct Failure {
+    code: u8,
+    error: anyhow::Error,
+}
+
+impl Failure {
+    /// Bad input: a flag, a key, a value, a file. Exit code 2.
+    pub fn input(error: impl Into<anyhow::Error>) -> Self {
+        Self { code: 2, error: error.into() }
+    }
+
+    /// A failure during the run. Exit code 1.
+    pub fn run(error: impl Into<anyhow::Error>) -> Self {
+        Self { code: 1, error: error.into() }
+    }
+}
+
+/// `?` on an anyhow error in the middle of a run.
+impl From<anyhow::Error> for Failure {
+    fn from(error: anyhow::Error) -> Self {
+        Self::run(error)
+    }
+}
+
+/// `?` on a training error in the middle of a run.
+impl From<baselines::TrainError> for Failure {
+    fn from(error: baselines::TrainError) -> Self {
+        Self::run(error)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::Train(args) => train::train(args),
+        Command::Eval(args) => train::eval(args),
+        Command::Rollout(args) => rollout::rollout(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+/// Parses an algorithm name for clap.
+fn parse_algo(s: &str) -> Result<Algo, String> {
+    s.parse()
+}
+
+/// The default directory for runs.
+fn runs_dir() -> PathBuf {
+    PathBuf::from("runs")
+}

@@ -55,17 +55,15 @@ fn bench_step(c: &mut Criterion) {
             })
         });
     }
-    group.bench_function("alloc_only", |b| {
-        let mut x = 0.0f64;
-        b.iter(|| {
-            x += 1.0;
-            let v = vec![x; 11];
-            black_box(v)
-        })
-    });
+    // A reset (draw a task from a seed), for scale: one happens per episode.
     let mut env = KinematicsEnv::new(EnvConfig::default()).unwrap();
     let mut k = 0u64;
-    group.bench_function("reset", |b| b.iter(|| { k += 1; black_box(env.reset(k)) }));
+    group.bench_function("reset", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(env.reset(k))
+        })
+    });
     group.finish();
 }
 

@@ -19,8 +19,9 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum Surface {
-    /// Dry tarmac, mu = 0.6 (the paper's Table 4). Static friction (117.7 N for the default mass)
-    /// exceeds the 100 N one axis can push, so the agent moves only when it pushes along both axes.
+    /// Dry tarmac, mu = 0.6 (the paper's Appendix B environment table). Static friction (117.7 N
+    /// for the default mass) exceeds the 100 N one axis can push, so the agent moves only when it
+    /// pushes along both axes.
     Sunny,
     /// Wet road, mu = 0.4.
     Rain,
@@ -226,7 +227,7 @@ pub struct ConfigError {
 }
 
 /// The environment's configuration; the defaults are the contract's (`shared/spec/env.md`) and
-/// the paper's Appendix B, Table 4, on the `ice` surface the published experiments used.
+/// the paper's Appendix B environment table, on the `ice` surface the published experiments used.
 ///
 /// Every key is optional in TOML, and an unknown key is an error:
 ///

@@ -14,9 +14,9 @@ const OBS_DIM: usize = 11;
 const CONTROL_DIM: usize = 2;
 /// Events closer in time than this, in seconds, count as simultaneous (spec, step 6).
 const SAME_TIME: f64 = 1e-9;
-/// The task reward for reaching the goal (paper, Table 3).
+/// The task reward for reaching the goal (paper, Appendix B, reward settings table).
 const GOAL_REWARD: f64 = 500.0;
-/// The task reward for hitting the obstacle (paper, Table 3).
+/// The task reward for hitting the obstacle (paper, Appendix B, reward settings table).
 const CRASH_REWARD: f64 = -500.0;
 
 /// A point mass on a friction surface, driven by a force held for a chosen duration.
@@ -36,7 +36,8 @@ const CRASH_REWARD: f64 = -500.0;
 /// assert!(step.parts.task_reward > 0.0, "the agent got closer to the goal");
 /// assert_eq!(env.steps(), 1);
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+/// It serialises (with serde) so that a training checkpoint can resume mid-episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct KinematicsEnv {
     config: EnvConfig,
     range: DurationRange,
@@ -49,6 +50,8 @@ pub struct KinematicsEnv {
     vel: V2,
     last_duration: f64,
     last_force: V2,
+    /// The distance from the agent to the goal, in metres: the next step's D_origin.
+    goal_distance: f64,
     steps: u32,
     elapsed: f64,
     done: bool,
@@ -77,6 +80,7 @@ impl KinematicsEnv {
             vel: V2::ZERO,
             last_duration: 0.0,
             last_force: V2::ZERO,
+            goal_distance: 0.0,
             steps: 0,
             elapsed: 0.0,
             done: false,
@@ -103,6 +107,7 @@ impl KinematicsEnv {
         self.vel = V2::ZERO;
         self.last_duration = 0.0;
         self.last_force = V2::ZERO;
+        self.goal_distance = (self.pos - self.goal).length();
         self.steps = 0;
         self.elapsed = 0.0;
         self.done = false;
@@ -219,7 +224,7 @@ impl KinematicsEnv {
 }
 
 /// The end of a step without events, `x(T) = x0 + (v0 + v1) T / 2` (spec, step 5; the paper's
-/// D_aim, Definition 6).
+/// D_aim, Appendix B, Newton kinematics formulas).
 fn end_point(path: &Path, v1: V2, t: f64) -> V2 {
     path.x0 + (path.v0 + v1) * (0.5 * t)
 }
@@ -246,16 +251,17 @@ impl VtsEnv for KinematicsEnv {
             });
         }
         // Step 1: non-finite values are refused, finite ones clamped.
-        if !action.is_finite() {
+        // (Checked here rather than by `Action::is_finite`, which would not inline across crates.)
+        let (duration, fx, fy) = (action.duration, action.control[0], action.control[1]);
+        if !(duration.is_finite() && fx.is_finite() && fy.is_finite()) {
             return Err(StepError::NonFinite {
                 duration: action.duration,
                 control: action.control.clone(),
             });
         }
         let cfg = &self.config;
-        let t = self.range.clamp(action.duration);
-        let force =
-            V2::new(action.control[0], action.control[1]).clamp(-cfg.max_force, cfg.max_force);
+        let t = duration.clamp(cfg.t_min, cfg.t_max);
+        let force = V2::new(fx, fy).clamp(-cfg.max_force, cfg.max_force);
 
         // Step 2: free velocity.
         let v0 = self.vel;
@@ -281,16 +287,17 @@ impl VtsEnv for KinematicsEnv {
         let (event, pos, vel, elapsed) = self.resolve(&path, v1, t);
         debug_assert!(pos.is_finite() && vel.is_finite());
 
-        // Step 7: task reward (paper, Table 3).
+        // Step 7: task reward (paper, Appendix B, reward settings table).
         let terminated = matches!(event, Event::Goal | Event::Obstacle);
+        // R_t = D_origin - D_goal; D_origin is the distance kept from the previous step.
+        let goal_distance = (pos - self.goal).length();
         let task_reward = match event {
             Event::Goal => GOAL_REWARD,
             Event::Obstacle => CRASH_REWARD,
-            Event::None | Event::Wall => {
-                (self.pos - self.goal).length() - (pos - self.goal).length()
-            }
+            Event::None | Event::Wall => self.goal_distance - goal_distance,
         };
 
+        self.goal_distance = goal_distance;
         self.pos = pos;
         self.vel = vel;
         self.last_duration = t;
@@ -539,5 +546,19 @@ mod tests {
             "endpoint events happen at the end of the step"
         );
         assert!(env.position()[0].abs() < 0.05);
+    }
+
+    #[test]
+    fn serde_round_trip_resumes_mid_episode() {
+        let mut env = KinematicsEnv::new(EnvConfig::default()).unwrap();
+        env.reset(3);
+        env.step(&act(0.3, 60.0, -40.0)).unwrap();
+        let text = toml::to_string(&env).unwrap();
+        let mut back: KinematicsEnv = toml::from_str(&text).unwrap();
+        assert_eq!(back, env);
+        assert_eq!(
+            back.step(&act(0.2, 10.0, 90.0)),
+            env.step(&act(0.2, 10.0, 90.0))
+        );
     }
 }

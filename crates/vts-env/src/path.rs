@@ -4,7 +4,7 @@
 use std::ops::{Add, Mul, Sub};
 
 /// A 2-vector, private to the crate; the public API speaks `[f64; 2]`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub(crate) struct V2 {
     pub(crate) x: f64,
     pub(crate) y: f64,
@@ -98,8 +98,8 @@ impl Path {
     /// The squared distance `g(t) = |x(t) - p|^2 - r^2` is a quartic. Its derivative is a cubic,
     /// whose roots split `[0, t_end]` into pieces on which `g` is monotone; the first piece whose
     /// end has `g <= 0` holds the crossing, found there by safeguarded Newton. Two cheap bounds
-    /// reject most steps before that: the path's bounding box, and the distance to its chord
-    /// minus the path's largest deviation from the chord.
+    /// reject most steps before that: the bounding box of the path's control points, and the
+    /// distance to its chord minus the path's largest deviation from the chord.
     pub(crate) fn first_contact(&self, p: V2, r: f64, t_end: f64) -> Option<f64> {
         let d0 = self.x0 - p;
         let r2 = r * r;
@@ -108,11 +108,12 @@ impl Path {
         if g(0.0) <= 0.0 {
             return Some(0.0);
         }
+        // The path lies in the hull of its Bezier control points d0, d0 + v T / 2 and d1; if
+        // even their bounding box is farther than r, so is the path.
+        let dm = d0 + v * (0.5 * t_end);
         let d1 = d0 + (v + h * t_end) * t_end;
-        let (bx, by) = (
-            axis_gap(d0.x, v.x, h.x, d1.x, t_end),
-            axis_gap(d0.y, v.y, h.y, d1.y, t_end),
-        );
+        let gap = |a: f64, b: f64, c: f64| a.min(b).min(c).max(-a.max(b).max(c)).max(0.0);
+        let (bx, by) = (gap(d0.x, dm.x, d1.x), gap(d0.y, dm.y, d1.y));
         if bx * bx + by * by > r2 {
             return None;
         }
@@ -145,13 +146,20 @@ impl Path {
     /// The first time in `[0, t_end]` at which the path leaves the square `[-e, e]^2`, or `None`.
     /// A path that starts on the boundary and moves inwards does not leave.
     pub(crate) fn first_exit(&self, e: f64, t_end: f64) -> Option<Exit> {
+        // The path lies in the hull of its Bezier control points x0, x0 + v0 T / 2 and x(T): a
+        // side that all three are inside of cannot be crossed, and needs no root.
+        let mid = self.x0 + self.v0 * (0.5 * t_end);
+        let end = self.at(t_end);
         let mut best: Option<Exit> = None;
-        for (x_axis, x0, v0, h) in [
-            (true, self.x0.x, self.v0.x, self.h.x),
-            (false, self.x0.y, self.v0.y, self.h.y),
+        for (x_axis, x0, m, x1, v0, h) in [
+            (true, self.x0.x, mid.x, end.x, self.v0.x, self.h.x),
+            (false, self.x0.y, mid.y, end.y, self.v0.y, self.h.y),
         ] {
             // Both x(t) - e and -e - x(t) must stay <= 0.
             for sign in [1.0, -1.0] {
+                if (sign * x0).max(sign * m).max(sign * x1) <= e {
+                    continue;
+                }
                 if let Some(t) = upward_crossing(sign * x0 - e, sign * v0, 2.0 * sign * h)
                     && t <= t_end
                     && best.is_none_or(|b| t < b.t)
@@ -224,21 +232,6 @@ fn distance_to_segment(a: V2, b: V2) -> f64 {
         0.0
     };
     (a + ab * s).length()
-}
-
-/// How far the origin is outside the range of `d(t) = d0 + v t + h t^2` over `[0, t_end]`, on one
-/// axis (0 when inside); `d1 = d(t_end)`.
-fn axis_gap(d0: f64, v: f64, h: f64, d1: f64, t_end: f64) -> f64 {
-    let (mut lo, mut hi) = (d0.min(d1), d0.max(d1));
-    if h != 0.0 {
-        let tv = -v / (2.0 * h);
-        if tv > 0.0 && tv < t_end {
-            let dv = d0 + (v + h * tv) * tv;
-            lo = lo.min(dv);
-            hi = hi.max(dv);
-        }
-    }
-    lo.max(-hi).max(0.0)
 }
 
 /// The root of `f` in `[lo, hi]`, given `f(lo) > 0 >= f(hi)` and `f` monotone there, to within

@@ -1,0 +1,72 @@
+//! Every algorithm trains and evaluates end to end through the one loop, and each keeps its
+//! defining property (fixed durations, SEAC's reward, CTCO's options).
+
+use baselines::{ActionConfig, Algo, EvalSummary, RunConfig, Trainer};
+
+/// The preset, shrunk to a test's budget: small networks, a few thousand steps.
+fn tiny(algo: Algo, steps: u64) -> RunConfig {
+    let mut cfg = algo.preset();
+    cfg.total_steps = steps;
+    cfg.sac.hidden = vec![32, 32];
+    cfg.sac.batch_size = 32;
+    cfg.sac.buffer_capacity = 10_000;
+    cfg.train.random_steps = 500;
+    cfg.train.learning_starts = 500;
+    cfg
+}
+
+#[test]
+fn every_algorithm_trains_and_evaluates() {
+    sac::set_threads(1);
+    for algo in Algo::ALL {
+        let mut trainer = Trainer::new(tiny(algo, 2000)).unwrap();
+        let mut updates = 0;
+        while !trainer.finished() {
+            updates += u64::from(trainer.step().unwrap().updated);
+        }
+        assert_eq!(updates, (2000 - 500) / 50 + 1, "{algo}: one update block per 50 steps");
+        assert!(trainer.agent().updates() > 0);
+        let tasks = trainer.eval_tasks();
+        let results = trainer.evaluate(&tasks).unwrap();
+        assert_eq!(results.len(), tasks.len());
+        let s = EvalSummary::of(&results);
+        assert!(s.avg_energy >= 1.0 && s.avg_energy <= 500.0, "{algo}: {s:?}");
+        assert!(s.avg_time_s > 0.0 && s.avg_return.is_finite(), "{algo}: {s:?}");
+        if let Some((m, e)) = trainer.reward().alphas() {
+            assert!(m >= 1.0 && e <= 0.1, "{algo}: alpha_m {m}, alpha_eps {e}");
+        }
+    }
+}
+
+#[test]
+fn fixed_rate_agents_hold_every_action_for_exactly_their_period() {
+    for (algo, period) in [(Algo::Sac20Hz, 1.0 / 20.0), (Algo::Sac60Hz, 1.0 / 60.0)] {
+        let cfg = tiny(algo, 300);
+        assert_eq!(cfg.action, ActionConfig::Fixed { duration: period });
+        let mut trainer = Trainer::new(cfg).unwrap();
+        for r in trainer.evaluate(&trainer.eval_tasks()).unwrap() {
+            assert!(r.path.iter().all(|&(_, _, d)| d == period), "{algo}");
+        }
+    }
+}
+
+#[test]
+fn presets_parse_and_reject_unknown_keys() {
+    for algo in Algo::ALL {
+        let cfg = algo.preset();
+        assert_eq!(cfg.algo, algo);
+        assert_eq!(RunConfig::from_toml(&cfg.to_toml()).unwrap(), cfg, "{algo}: TOML round trip");
+    }
+    let bad = format!("{}\nlearning_rate = 3.0\n", Algo::Seac.preset_toml());
+    let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
+    assert!(err.contains("learning_rate"), "{err}");
+    let bad = Algo::Moseac.preset_toml().replace("psi = 1e-4", "psi = -1.0");
+    let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
+    assert!(err.contains("psi"), "{err}");
+    // Unknown keys inside the tagged sections are refused too.
+    for (algo, section) in [(Algo::Moseac, "[reward]"), (Algo::Ctco, "[reward]"), (Algo::Seac, "[action]")] {
+        let bad = algo.preset_toml().replace(section, &format!("{section}\nbogus = 1"));
+        let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(err.contains("bogus"), "{algo} {section}: {err}");
+    }
+}

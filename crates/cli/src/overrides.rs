@@ -1,0 +1,119 @@
+//! Building a run's configuration: the algorithm's preset, then a file, then `--set key=value`.
+//!
+//! Everything is checked before any work starts or any directory is made: an unknown key, a
+//! value of the wrong type or out of range is an error naming the key.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use baselines::{Algo, RunConfig};
+use toml::{Table, Value};
+
+/// Merges `over` into `base`. A section whose `kind` changes (switching `[reward]` from `moseac`
+/// to `task`, say) is replaced whole, since the old kind's keys would not belong to the new one.
+fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
+    for (key, value) in over {
+        let full = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+        match (base.get_mut(&key), value) {
+            (Some(Value::Table(b)), Value::Table(o)) => {
+                if o.get("kind").is_some_and(|k| Some(k) != b.get("kind")) {
+                    *b = o;
+                } else {
+                    merge(b, o, &full)?;
+                }
+            }
+            (Some(slot), value) => *slot = value,
+            (None, _) => {
+                let known: Vec<&str> = base.keys().map(String::as_str).collect();
+                let section = if path.is_empty() { "the top level".to_owned() } else { format!("[{path}]") };
+                bail!("unknown key `{full}` (valid keys in {section}: {})", known.join(", "));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parses the value of `--set key=value` as TOML, or as a bare string (`surface=ice`).
+fn parse_value(text: &str) -> Value {
+    toml::from_str::<Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| Value::String(text.to_owned()))
+}
+
+/// Sets a dotted key, which must exist (or sit in an existing table that allows it).
+pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
+    let mut over = Table::new();
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        bail!("--set {key}: a key is a dotted path such as sac.actor_lr");
+    }
+    let mut cursor = &mut over;
+    for part in &parts[..parts.len() - 1] {
+        cursor = cursor
+            .entry(part.to_string())
+            .or_insert_with(|| Value::Table(Table::new()))
+            .as_table_mut()
+            .expect("just inserted a table");
+    }
+    cursor.insert(parts[parts.len() - 1].to_owned(), value);
+    merge(table, over, "")
+}
+
+/// The resolved configuration of a new run.
+pub fn resolve(algo: Algo, file: Option<&Path>, sets: &[String], extra: &[(&str, Value)]) -> Result<RunConfig> {
+    let mut table: Table = toml::from_str(algo.preset_toml()).expect("the presets are valid TOML");
+    if let Some(file) = file {
+        let text = std::fs::read_to_string(file).with_context(|| format!("reading --config {}", file.display()))?;
+        let over: Table = toml::from_str(&text).with_context(|| format!("parsing --config {}", file.display()))?;
+        merge(&mut table, over, "").with_context(|| format!("in --config {}", file.display()))?;
+    }
+    for s in sets {
+        let Some((key, value)) = s.split_once('=') else {
+            bail!("--set {s}: expected key=value, e.g. --set sac.actor_lr=2e-4");
+        };
+        set(&mut table, key.trim(), parse_value(value.trim())).with_context(|| format!("--set {s}"))?;
+    }
+    for (key, value) in extra {
+        set(&mut table, key, value.clone())?;
+    }
+    let text = toml::to_string(&table).expect("a TOML table serialises");
+    let cfg = RunConfig::from_toml(&text).map_err(anyhow::Error::msg)?;
+    if cfg.algo != algo {
+        bail!("algo = {:?} in the configuration, but --algo {algo}", cfg.algo.name());
+    }
+    Ok(cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sets(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn overrides_apply_in_order_and_name_bad_keys() {
+        let cfg = resolve(Algo::Moseac, None, &sets(&["sac.hidden=[64, 64]", "env.surface=sunny", "reward.psi=0.1"]), &[])
+            .unwrap();
+        assert_eq!(cfg.sac.hidden, vec![64, 64]);
+        assert_eq!(cfg.env.surface, vts_env::Surface::Sunny);
+
+        let err = resolve(Algo::Moseac, None, &sets(&["sac.learning_rate=1"]), &[]).unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(msg.contains("sac.learning_rate") && msg.contains("actor_lr"), "{msg}");
+
+        let err = resolve(Algo::Seac, None, &sets(&["sac.batch_size=\"big\""]), &[]).unwrap_err();
+        assert!(format!("{err:#}").contains("batch_size"), "{err:#}");
+
+        let err = resolve(Algo::Seac, None, &sets(&["env.t_min=0"]), &[]).unwrap_err();
+        assert!(format!("{err:#}").contains("t_min"), "{err:#}");
+    }
+
+    #[test]
+    fn a_changed_kind_replaces_the_section() {
+        let cfg = resolve(Algo::Moseac, None, &sets(&["reward={kind=\"task\"}"]), &[]).unwrap();
+        assert_eq!(cfg.reward, baselines::RewardConfig::Task {});
+    }
+}

@@ -1,0 +1,157 @@
+//! `vts rollout`: a scenario, step by step, as JSON lines; the tool for debugging a task.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, anyhow, bail};
+use clap::Args;
+use serde::Serialize;
+use vts_core::{Action, Event, VtsEnv};
+use vts_env::{Collision, EnvConfig, KinematicsEnv, Surface, Task};
+
+use crate::Failure;
+use crate::svg::{TrajectoryPoint, TrajectoryTask};
+
+/// Arguments of `vts rollout`.
+#[derive(Args)]
+pub struct RolloutArgs {
+    /// The task: agent, goal and obstacle positions in metres, AX,AY,GX,GY,OX,OY.
+    #[arg(long, allow_hyphen_values = true)]
+    task: String,
+    /// A CSV file of actions, one `duration,fx,fy` per line (seconds, newtons).
+    #[arg(long, required_unless_present = "run", conflicts_with = "run")]
+    actions: Option<PathBuf>,
+    /// A run directory: roll out its trained policy (deterministic) instead of a file.
+    #[arg(long)]
+    run: Option<PathBuf>,
+    /// The surface (ice, snow, rain, sunny, or a friction coefficient); actions mode only.
+    #[arg(long, conflicts_with = "run")]
+    surface: Option<Surface>,
+    /// swept or endpoint contact detection; actions mode only.
+    #[arg(long, conflicts_with = "run")]
+    collision: Option<Collision>,
+    /// Truncate after this many actions; actions mode only.
+    #[arg(long, conflicts_with = "run")]
+    max_steps: Option<u32>,
+    /// Draw the trajectory to this SVG (or .png) file.
+    #[arg(long)]
+    svg: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Line {
+    step: u64,
+    x: f64,
+    y: f64,
+    vx: f64,
+    vy: f64,
+    task_reward: f64,
+    elapsed: f64,
+    event: Event,
+    terminated: bool,
+    truncated: bool,
+}
+
+fn parse_task(text: &str) -> anyhow::Result<Task> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|e| anyhow!("--task {text:?}: {s:?} is not a number ({e})")))
+        .collect::<anyhow::Result<_>>()?;
+    if v.len() != 6 {
+        bail!("--task takes six numbers AX,AY,GX,GY,OX,OY (metres), got {}", v.len());
+    }
+    Ok(Task { agent: [v[0], v[1]], goal: [v[2], v[3]], obstacle: [v[4], v[5]] })
+}
+
+fn read_actions(path: &PathBuf) -> anyhow::Result<Vec<Action>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("--actions {}", path.display()))?;
+    let mut actions = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') || (i == 0 && line.starts_with("duration")) {
+            continue;
+        }
+        let at = || format!("{} line {}: {raw:?}", path.display(), i + 1);
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| anyhow!("{}: not a number ({e}); expected duration,fx,fy", at()))?;
+        if v.len() != 3 {
+            bail!("{}: {} values; expected duration,fx,fy", at(), v.len());
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            bail!("{}: NaN or infinite value; actions must be finite", at());
+        }
+        actions.push(Action::new(v[0], vec![v[1], v[2]]));
+    }
+    Ok(actions)
+}
+
+fn print_line(env: &KinematicsEnv, step: u64, task_reward: f64, elapsed: f64, event: Event, terminated: bool, truncated: bool) {
+    let [x, y] = env.position();
+    let [vx, vy] = env.velocity();
+    let line = Line { step, x, y, vx, vy, task_reward, elapsed, event, terminated, truncated };
+    println!("{}", serde_json::to_string(&line).expect("a rollout line serialises"));
+}
+
+/// `vts rollout`.
+pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
+    let task = parse_task(&args.task).map_err(Failure::input)?;
+    let mut points = Vec::new();
+    let env_cfg;
+    if let Some(run) = &args.run {
+        let ckpt = run.join("checkpoint.ckpt");
+        let mut trainer = baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
+        env_cfg = trainer.config().env.clone();
+        task.validate(&env_cfg).map_err(Failure::input)?;
+        let mut step = 0;
+        trainer.rollout(task, &mut |env, out| {
+            step += 1;
+            print_line(env, step, out.task_reward, out.elapsed, out.event, out.terminated, out.truncated);
+            let [x, y] = env.position();
+            points.push(TrajectoryPoint { x, y, duration: out.duration });
+        })?;
+    } else {
+        let mut cfg = EnvConfig::default();
+        if let Some(s) = args.surface {
+            cfg.surface = s;
+        }
+        if let Some(c) = args.collision {
+            cfg.collision = c;
+        }
+        if let Some(n) = args.max_steps {
+            cfg.max_steps = n;
+        }
+        cfg.validate().map_err(|e| Failure::input(anyhow!("{e}")))?;
+        task.validate(&cfg).map_err(Failure::input)?;
+        let actions = read_actions(args.actions.as_ref().expect("clap requires --actions or --run"))
+            .map_err(Failure::input)?;
+        let mut env = KinematicsEnv::new(cfg.clone()).map_err(Failure::input)?;
+        env.reset_to(task);
+        for (i, a) in actions.iter().enumerate() {
+            let s = env.step(a).map_err(|e| Failure::input(anyhow!("action {}: {e}", i + 1)))?;
+            print_line(&env, i as u64 + 1, s.parts.task_reward, s.parts.elapsed, s.event, s.terminated, s.truncated);
+            let [x, y] = env.position();
+            points.push(TrajectoryPoint { x, y, duration: s.parts.duration });
+            if s.done() {
+                break;
+            }
+        }
+        env_cfg = cfg;
+    }
+    if let Some(path) = &args.svg {
+        let t = TrajectoryTask {
+            world_half: env_cfg.world_half_extent,
+            agent: task.agent,
+            goal: task.goal,
+            obstacle: task.obstacle,
+            contact_radius: env_cfg.contact_radius,
+        };
+        let title = match &args.run {
+            Some(run) => format!("policy of {}", run.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())),
+            None => "actions from file".to_owned(),
+        };
+        crate::svg::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,401 @@
+//! `vts train` and `vts eval`.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow};
+use baselines::{Algo, EvalSummary, Trainer};
+use clap::Args;
+use toml::Value;
+use tracing::{info, info_span, warn};
+use tracing_indicatif::span_ext::IndicatifSpanExt;
+use tracing_subscriber::layer::SubscriberExt;
+use tracing_subscriber::util::SubscriberInitExt;
+
+use crate::{Failure, overrides};
+
+/// Arguments of `vts train`.
+#[derive(Args)]
+pub struct TrainArgs {
+    /// The algorithm: moseac, seac, ctco, sac-20hz or sac-60hz.
+    #[arg(long, value_parser = crate::parse_algo, required_unless_present = "resume")]
+    algo: Option<Algo>,
+    /// A TOML file overriding the algorithm's configs/<algo>.toml.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one key, as a dotted path: --set sac.actor_lr=2e-4 (repeatable, applied last).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Seed of the run.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Environment steps to train for.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// The run directory (default runs/<env>__<algo>__<seed>__<timestamp>).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// libtorch threads (1 gives bit-identical runs).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// cpu or cuda.
+    #[arg(long)]
+    device: Option<String>,
+    /// Environment steps between evaluations.
+    #[arg(long)]
+    eval_every: Option<u64>,
+    /// Environment steps between checkpoints.
+    #[arg(long)]
+    checkpoint_every: Option<u64>,
+    /// Continue the run in this directory from its last checkpoint.
+    #[arg(long, conflicts_with_all = ["algo", "config", "sets", "seed", "run_dir", "device"])]
+    resume: Option<PathBuf>,
+}
+
+/// Arguments of `vts eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The run directory.
+    #[arg(long)]
+    run: PathBuf,
+    /// A checkpoint file instead of the run's checkpoint.ckpt.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// The number of tasks.
+    #[arg(long, default_value_t = 300)]
+    tasks: usize,
+    /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
+    #[arg(long, default_value_t = 2024)]
+    seed: u64,
+    /// Output CSV (default <run>/eval.csv).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// libtorch threads.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+}
+
+const CHECKPOINT: &str = "checkpoint.ckpt";
+const METRICS_HEADER: &str = "step,wall_time_s,avg_return,avg_task_return,avg_energy,avg_time_s,success_rate,crash_rate,alpha_m,alpha_eps,temperature,critic_loss,actor_loss";
+
+/// The file a run's state is written to: `running`, `finished`, `stopped` or `failed` and why.
+fn write_status(dir: &Path, status: &str) {
+    let _ = fs::write(dir.join("status"), format!("{status}\n"));
+}
+
+/// Days since 1970-01-01 to a civil date (Howard Hinnant's algorithm).
+fn civil(days: i64) -> (i64, u32, u32) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+fn timestamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs() as i64);
+    let (y, m, d) = civil(secs.div_euclid(86_400));
+    let s = secs.rem_euclid(86_400);
+    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+/// Logs to `<dir>/train.log` and to stderr; with a terminal, above a progress bar.
+fn init_logging(dir: &Path, bar: bool) -> Result<()> {
+    let file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("train.log"))
+        .with_context(|| format!("opening {}", dir.join("train.log").display()))?;
+    let filter = tracing_subscriber::EnvFilter::try_from_env("VTS_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let file_layer = tracing_subscriber::fmt::layer().with_ansi(false).with_writer(Arc::new(file));
+    let registry = tracing_subscriber::registry().with(filter).with(file_layer);
+    if bar {
+        let indicatif = tracing_indicatif::IndicatifLayer::new();
+        let stderr = tracing_subscriber::fmt::layer().with_writer(indicatif.get_stderr_writer());
+        registry.with(stderr).with(indicatif).try_init()?;
+    } else {
+        registry.with(tracing_subscriber::fmt::layer().with_ansi(false).with_writer(std::io::stderr)).try_init()?;
+    }
+    Ok(())
+}
+
+/// Keeps the metrics rows up to `step` (those a resumed run will not write again).
+fn truncate_metrics(path: &Path, step: u64) -> Result<f64> {
+    let text = fs::read_to_string(path).unwrap_or_default();
+    let mut kept = String::from(METRICS_HEADER);
+    kept.push('\n');
+    let mut wall = 0.0;
+    for line in text.lines().skip(1) {
+        let mut cells = line.split(',');
+        let row_step: u64 = cells.next().and_then(|c| c.parse().ok()).unwrap_or(u64::MAX);
+        if row_step <= step {
+            wall = cells.next().and_then(|c| c.parse().ok()).unwrap_or(wall);
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    fs::write(path, kept).with_context(|| format!("rewriting {}", path.display()))?;
+    Ok(wall)
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |x| x.to_string())
+}
+
+/// `vts train`.
+pub fn train(args: TrainArgs) -> Result<(), Failure> {
+    sac::set_threads(args.threads);
+    let (mut trainer, dir, wall_offset) = if let Some(dir) = &args.resume {
+        let ckpt = dir.join(CHECKPOINT);
+        if !ckpt.exists() {
+            return Err(Failure::input(anyhow!(
+                "--resume {}: no {CHECKPOINT} there (a run writes one every checkpoint_every steps)",
+                dir.display()
+            )));
+        }
+        let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
+        let mut cfg = trainer.config().clone();
+        if let Some(steps) = args.steps {
+            cfg.total_steps = steps;
+        }
+        if let Some(n) = args.eval_every {
+            cfg.train.eval_every = n;
+        }
+        if let Some(n) = args.checkpoint_every {
+            cfg.train.checkpoint_every = n;
+        }
+        cfg.validate().map_err(Failure::input)?;
+        trainer.set_schedule(cfg.total_steps, cfg.train.eval_every, cfg.train.checkpoint_every);
+        let wall = truncate_metrics(&dir.join("metrics.csv"), trainer.env_steps())?;
+        (trainer, dir.clone(), wall)
+    } else {
+        let algo = args.algo.expect("clap requires --algo without --resume");
+        let mut extra: Vec<(&str, Value)> = Vec::new();
+        let int = |v: u64| Value::Integer(v as i64);
+        if let Some(seed) = args.seed {
+            extra.push(("seed", int(seed)));
+        }
+        if let Some(steps) = args.steps {
+            extra.push(("total_steps", int(steps)));
+        }
+        if let Some(n) = args.eval_every {
+            extra.push(("train.eval_every", int(n)));
+        }
+        if let Some(n) = args.checkpoint_every {
+            extra.push(("train.checkpoint_every", int(n)));
+        }
+        if let Some(d) = &args.device {
+            d.parse::<sac::Device>().map_err(|e| Failure::input(anyhow!("--device: {e}")))?;
+            extra.push(("sac.device", Value::String(d.clone())));
+        }
+        let cfg = overrides::resolve(algo, args.config.as_deref(), &args.sets, &extra).map_err(Failure::input)?;
+        let trainer = Trainer::new(cfg).map_err(Failure::input)?;
+        let dir = args.run_dir.clone().unwrap_or_else(|| {
+            crate::runs_dir().join(format!("kinematics__{algo}__{}__{}", trainer.config().seed, timestamp()))
+        });
+        if dir.join(CHECKPOINT).exists() {
+            return Err(Failure::input(anyhow!(
+                "{} already holds a run; continue it with `vts train --resume {}` or choose another --run-dir",
+                dir.display(),
+                dir.display()
+            )));
+        }
+        fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        fs::write(dir.join("config.toml"), trainer.config().to_toml())
+            .with_context(|| format!("writing {}", dir.join("config.toml").display()))?;
+        fs::write(dir.join("metrics.csv"), format!("{METRICS_HEADER}\n"))
+            .with_context(|| format!("writing {}", dir.join("metrics.csv").display()))?;
+        (trainer, dir, 0.0)
+    };
+
+    let bar = std::io::stderr().is_terminal();
+    init_logging(&dir, bar).map_err(Failure::run)?;
+    write_status(&dir, "running");
+    match run(&mut trainer, &dir, wall_offset, bar) {
+        Ok(Finish::Done) => {
+            write_status(&dir, "finished");
+            info!(dir = %dir.display(), "finished");
+            Ok(())
+        }
+        Ok(Finish::Interrupted) => {
+            write_status(&dir, &format!("stopped\ncontinue with: vts train --resume {}", dir.display()));
+            warn!("stopped at step {} after writing a checkpoint", trainer.env_steps());
+            Ok(())
+        }
+        Err(e) => {
+            write_status(&dir, &format!("failed\n{e:#}"));
+            Err(Failure::run(e))
+        }
+    }
+}
+
+enum Finish {
+    Done,
+    Interrupted,
+}
+
+fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result<Finish> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second Ctrl-C while the checkpoint is written is ignored: the first one is honoured.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let cfg = trainer.config().clone();
+    let start = Instant::now();
+    let mut metrics = OpenOptions::new()
+        .append(true)
+        .open(dir.join("metrics.csv"))
+        .with_context(|| format!("opening {}", dir.join("metrics.csv").display()))?;
+    let span = info_span!("train", algo = %cfg.algo);
+    if bar {
+        span.pb_set_style(
+            &indicatif::ProgressStyle::with_template(
+                "{span_name} [{bar:30}] {pos}/{len} steps {per_sec} eta {eta} {msg}",
+            )
+            .expect("a valid template")
+            .progress_chars("=> "),
+        );
+        span.pb_set_length(cfg.total_steps);
+        span.pb_set_position(trainer.env_steps());
+    }
+    let _guard = span.enter();
+    info!(algo = %cfg.algo, seed = cfg.seed, steps = cfg.total_steps, from = trainer.env_steps(), dir = %dir.display(), "training");
+    let tasks = trainer.eval_tasks();
+    let mut last_eval = None;
+    while !trainer.finished() {
+        if stop.load(Ordering::SeqCst) {
+            trainer.save(&dir.join(CHECKPOINT))?;
+            return Ok(Finish::Interrupted);
+        }
+        let report = trainer.step()?;
+        let step = report.env_steps;
+        if report.reward_changed {
+            if let Some((m, e)) = trainer.reward().alphas() {
+                tracing::debug!(step, alpha_m = m, alpha_eps = e, "reward scheme changed");
+            }
+        }
+        let eval_due = step % cfg.train.eval_every == 0 || trainer.finished();
+        if eval_due {
+            let s = EvalSummary::of(&trainer.evaluate(&tasks)?);
+            let (m, e) = trainer.reward().alphas().map_or((None, None), |(m, e)| (Some(m), Some(e)));
+            let u = trainer.last_update();
+            writeln!(
+                metrics,
+                "{step},{:.3},{},{},{},{},{},{},{},{},{},{},{}",
+                wall_offset + start.elapsed().as_secs_f64(),
+                s.avg_return,
+                s.avg_task_return,
+                s.avg_energy,
+                s.avg_time_s,
+                s.success_rate,
+                s.crash_rate,
+                opt(m),
+                opt(e),
+                trainer.agent().alpha(),
+                opt(u.map(|u| u.critic_loss)),
+                opt(u.map(|u| u.actor_loss)),
+            )
+            .and_then(|()| metrics.flush())
+            .context("writing metrics.csv")?;
+            last_eval = Some(s);
+            let alpha = m.map_or_else(String::new, |m| format!(" alpha_m {m:.4}"));
+            let msg = format!(
+                "return {:.1} energy {:.1} time {:.2}s success {:.0}%{alpha}",
+                s.avg_return,
+                s.avg_energy,
+                s.avg_time_s,
+                100.0 * s.success_rate
+            );
+            if bar {
+                span.pb_set_message(&msg);
+            } else {
+                info!(step, "{msg}");
+            }
+        }
+        if step % cfg.train.checkpoint_every == 0 || trainer.finished() {
+            trainer.save(&dir.join(CHECKPOINT))?;
+        }
+        if bar {
+            span.pb_set_position(step);
+        }
+    }
+    if let Some(s) = last_eval {
+        info!(?s, "final evaluation");
+    }
+    Ok(Finish::Done)
+}
+
+/// `vts eval`.
+pub fn eval(args: EvalArgs) -> Result<(), Failure> {
+    sac::set_threads(args.threads);
+    let ckpt = args.checkpoint.clone().unwrap_or_else(|| args.run.join(CHECKPOINT));
+    if !ckpt.exists() {
+        return Err(Failure::input(anyhow!("no checkpoint at {} (is --run a run directory?)", ckpt.display())));
+    }
+    if args.tasks == 0 {
+        return Err(Failure::input(anyhow!("--tasks must be >= 1")));
+    }
+    let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
+    let results = trainer.evaluate(&tasks)?;
+    let out = args.out.clone().unwrap_or_else(|| args.run.join("eval.csv"));
+    write_eval(&out, &results).with_context(|| format!("writing {}", out.display()))?;
+    let s = EvalSummary::of(&results);
+    eprintln!(
+        "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
+        results.len(),
+        args.seed,
+        100.0 * s.success_rate,
+        100.0 * s.crash_rate,
+        s.avg_energy,
+        s.avg_time_s,
+        s.avg_return,
+        out.display()
+    );
+    Ok(())
+}
+
+fn write_eval(out: &Path, results: &[baselines::EpisodeResult]) -> Result<()> {
+    let tmp = out.with_extension("csv.tmp");
+    let mut w = csv::Writer::from_writer(File::create(&tmp)?);
+    w.write_record(["task_id", "success", "crash", "energy", "time_s", "return", "task_return"])?;
+    for (i, r) in results.iter().enumerate() {
+        w.write_record([
+            i.to_string(),
+            u8::from(r.success).to_string(),
+            u8::from(r.crash).to_string(),
+            r.energy.to_string(),
+            r.time_s.to_string(),
+            r.episode_return.to_string(),
+            r.task_return.to_string(),
+        ])?;
+    }
+    w.flush()?;
+    drop(w);
+    fs::rename(&tmp, out)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_dates() {
+        assert_eq!(civil(0), (1970, 1, 1));
+        assert_eq!(civil(20_801), (2026, 12, 14));
+        assert_eq!(civil(11_016), (2000, 2, 29));
+    }
+}

@@ -1,0 +1,753 @@
+//! `cargo xtask experiments`: the paper's Section 5 as one command.
+//!
+//! Five training runs (MOSEAC, SEAC, CTCO, SAC at 20 Hz and SAC at 60 Hz, times `--seeds`), each a
+//! `vts train` process in `<out>/runs/<algo>__seed<k>/`, then `vts eval` of every trained policy
+//! on the same seeded evaluation tasks, then the report of [`crate::report`]. A [`Profile`] sets
+//! the budget; every value it sets is printed at the start and saved in `<out>/experiments.json`
+//! (a [`Manifest`]) so that the report can name it.
+//!
+//! Rerunning is idempotent: a finished run is skipped (only its evaluation is run if
+//! `eval.csv` is missing), an interrupted run with a checkpoint is resumed with
+//! `vts train --resume`, and the rest start afresh. One failed run is reported and the others go
+//! on. `--emit slurm` writes a job-array script instead of running anything.
+
+mod pool;
+mod slurm;
+
+use std::fmt;
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+
+/// Environment steps per run in the `quick` profile: with five runs on two cores at roughly
+/// 150-200 environment steps per second each, the matrix, evaluation and report take about ten
+/// minutes. Change this one number to resize the smoke run.
+pub const QUICK_STEPS: u64 = 12_000;
+
+/// Environment steps per run in the `quick` profile before the first gradient step (and of
+/// uniform random actions): 5 episodes of `env.max_steps`, as in the configs.
+const QUICK_LEARNING_STARTS: u64 = 2_500;
+
+/// Environment steps between the training evaluations of the `quick` profile (one row of
+/// `metrics.csv` each).
+const QUICK_EVAL_EVERY: u64 = 1_000;
+
+/// Environment steps between checkpoints in the `quick` profile, so that an interrupted run
+/// loses at most this much.
+const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
+
+/// Environment steps per run in the `short` profile: a tenth of the paper's budget.
+const SHORT_STEPS: u64 = 300_000;
+
+/// Environment steps per run in the `paper` profile: the paper's Section 5 trains 3e6.
+pub const PAPER_STEPS: u64 = 3_000_000;
+
+/// The number of evaluation tasks every trained policy is evaluated on (the paper's 300).
+pub const EVAL_TASKS: u32 = 300;
+
+/// The seed of the evaluation tasks; the same seed gives every algorithm the same tasks.
+pub const EVAL_SEED: u64 = 2024;
+
+/// The one task every algorithm's example trajectory is drawn on: agent at (-0.6, -0.6), goal at
+/// (0.6, 0.5), obstacle at the origin, so the straight line to the goal grazes the obstacle.
+pub const ROLLOUT_TASK: &str = "-0.6,-0.6,0.6,0.5,0.0,0.0";
+
+/// The name of the file, in the output folder, that records what `experiments` ran.
+pub const MANIFEST: &str = "experiments.json";
+
+/// The budget of a matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    /// A smoke-scale run: the whole matrix, evaluation and report in about ten minutes on two
+    /// cores; it cannot reproduce the paper's numbers.
+    Quick,
+    /// A tenth of the paper's budget (3e5 environment steps per run).
+    Short,
+    /// The paper's budget (3e6 environment steps per run) with the configs as they are.
+    Paper,
+}
+
+impl fmt::Display for Profile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Profile::Quick => "quick",
+            Profile::Short => "short",
+            Profile::Paper => "paper",
+        })
+    }
+}
+
+/// One value a profile sets, as printed at the start and written into the report.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Setting {
+    /// The name: a `vts train` flag such as `--steps`, a dotted config key passed with `--set`,
+    /// or an evaluation parameter.
+    pub key: String,
+    /// The value, as passed on the command line.
+    pub value: String,
+    /// Why the profile sets it, in a few words.
+    pub note: String,
+}
+
+/// Everything a profile fixes about each run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Budget {
+    /// Environment steps per run (`vts train --steps`).
+    pub steps: u64,
+    /// Config overrides, each passed as `vts train --set key=value`.
+    pub overrides: Vec<(String, String)>,
+    /// The number of evaluation tasks (`vts eval --tasks`).
+    pub eval_tasks: u32,
+    /// The seed of the evaluation tasks (`vts eval --seed`).
+    pub eval_seed: u64,
+}
+
+impl Profile {
+    /// The budget of this profile.
+    pub fn budget(self) -> Budget {
+        let steps = match self {
+            Profile::Quick => QUICK_STEPS,
+            Profile::Short => SHORT_STEPS,
+            Profile::Paper => PAPER_STEPS,
+        };
+        let overrides = match self {
+            Profile::Quick => vec![
+                ("train.random_steps", QUICK_LEARNING_STARTS),
+                ("train.learning_starts", QUICK_LEARNING_STARTS),
+                ("train.eval_every", QUICK_EVAL_EVERY),
+                ("train.checkpoint_every", QUICK_CHECKPOINT_EVERY),
+            ],
+            Profile::Short | Profile::Paper => Vec::new(),
+        };
+        Budget {
+            steps,
+            overrides: overrides
+                .into_iter()
+                .map(|(k, v)| (k.to_owned(), v.to_string()))
+                .collect(),
+            eval_tasks: EVAL_TASKS,
+            eval_seed: EVAL_SEED,
+        }
+    }
+
+    /// Every value this profile sets, with the reason, for the printout and the report.
+    pub fn settings(self) -> Vec<Setting> {
+        let b = self.budget();
+        let mut out = vec![Setting {
+            key: "--steps".into(),
+            value: b.steps.to_string(),
+            note: match self {
+                Profile::Quick => format!(
+                    "environment steps per run, {:.1}% of the paper's {PAPER_STEPS}: smoke scale",
+                    100.0 * b.steps as f64 / PAPER_STEPS as f64
+                ),
+                Profile::Short => "environment steps per run, a tenth of the paper's".into(),
+                Profile::Paper => "environment steps per run, the paper's budget".into(),
+            },
+        }];
+        for (k, v) in &b.overrides {
+            let note = match k.as_str() {
+                "train.random_steps" => "uniform random actions first (environment steps)",
+                "train.learning_starts" => "environment steps before the first update",
+                "train.eval_every" => "environment steps between training evaluations",
+                "train.checkpoint_every" => "environment steps between checkpoints",
+                _ => "",
+            };
+            out.push(Setting {
+                key: format!("--set {k}"),
+                value: v.clone(),
+                note: note.into(),
+            });
+        }
+        if b.overrides.is_empty() {
+            out.push(Setting {
+                key: "--set".into(),
+                value: "(none)".into(),
+                note: "every other value as in configs/<algo>.toml".into(),
+            });
+        } else {
+            out.push(Setting {
+                key: "other values".into(),
+                value: "configs/<algo>.toml".into(),
+                note: "the paper's networks, learning rates and rewards".into(),
+            });
+        }
+        out.push(Setting {
+            key: "eval --tasks".into(),
+            value: b.eval_tasks.to_string(),
+            note: "evaluation tasks per trained policy, as in the paper".into(),
+        });
+        out.push(Setting {
+            key: "eval --seed".into(),
+            value: b.eval_seed.to_string(),
+            note: "the same tasks for every algorithm".into(),
+        });
+        out.push(Setting {
+            key: "train --threads".into(),
+            value: "1".into(),
+            note: "one libtorch thread per run".into(),
+        });
+        out
+    }
+}
+
+/// The algorithms of the paper's Section 5, as `vts train --algo` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, clap::ValueEnum)]
+pub enum Algo {
+    /// MOSEAC: the duration is an action, the reward coefficients adapt.
+    #[value(name = "moseac")]
+    Moseac,
+    /// SEAC: the duration is an action, a fixed linear reward.
+    #[value(name = "seac")]
+    Seac,
+    /// CTCO: options of a duration and radial-basis force profiles.
+    #[value(name = "ctco")]
+    Ctco,
+    /// SAC at a fixed 20 Hz.
+    #[value(name = "sac-20hz")]
+    Sac20hz,
+    /// SAC at a fixed 60 Hz.
+    #[value(name = "sac-60hz")]
+    Sac60hz,
+}
+
+impl Algo {
+    /// Every algorithm, in the paper's order.
+    pub const ALL: [Algo; 5] = [
+        Algo::Moseac,
+        Algo::Seac,
+        Algo::Ctco,
+        Algo::Sac20hz,
+        Algo::Sac60hz,
+    ];
+
+    /// The name `vts train --algo` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Moseac => "moseac",
+            Algo::Seac => "seac",
+            Algo::Ctco => "ctco",
+            Algo::Sac20hz => "sac-20hz",
+            Algo::Sac60hz => "sac-60hz",
+        }
+    }
+
+    /// The algorithm of a `vts` name, if it is one of the paper's.
+    pub fn from_name(name: &str) -> Option<Algo> {
+        Algo::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+impl fmt::Display for Algo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What `--emit` writes instead of running the matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// A Slurm job-array script, one array task per run.
+    Slurm,
+}
+
+/// The arguments of `cargo xtask experiments`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The budget: quick (smoke scale, about ten minutes on two cores), short (3e5 steps per
+    /// run) or paper (3e6 steps per run, the paper's).
+    #[arg(long, value_enum, default_value_t = Profile::Quick)]
+    pub profile: Profile,
+    /// The algorithms to train, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = Algo::ALL)]
+    pub algos: Vec<Algo>,
+    /// Seeds per algorithm (0..K); with K > 1 the curves show the mean and a 95% band and the
+    /// statistics use per-task means over seeds.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub seeds: u32,
+    /// Runs at a time, each on one libtorch thread [default: the number of cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub jobs: Option<u64>,
+    /// The output folder [default: results/<profile>/ in the workspace].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write a job script for a cluster's scheduler instead of running anything.
+    #[arg(long, value_enum)]
+    pub emit: Option<Emit>,
+    /// Use this vts binary instead of building `cargo build --release -p cli`.
+    #[arg(long)]
+    pub vts: Option<PathBuf>,
+}
+
+/// What `experiments` ran, saved as `<out>/experiments.json` for the report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The profile's name.
+    pub profile: Profile,
+    /// Every value the profile sets.
+    pub settings: Vec<Setting>,
+    /// The algorithms, as `vts` names them.
+    pub algos: Vec<String>,
+    /// Seeds per algorithm.
+    pub seeds: u32,
+    /// Runs at a time.
+    pub jobs: u64,
+    /// The commit of the workspace when the matrix started.
+    pub commit: String,
+    /// The machine the matrix ran on.
+    pub machine: String,
+    /// When the matrix started, in seconds since the Unix epoch.
+    pub started_unix_s: u64,
+    /// The wall-clock time of the whole matrix in seconds, once it has ended.
+    pub wall_time_s: Option<f64>,
+    /// Whether this folder was prepared for a scheduler (`--emit slurm`) rather than run here.
+    pub emitted: bool,
+}
+
+impl Manifest {
+    /// Reads `<dir>/experiments.json`, if there is one.
+    pub fn load(dir: &Path) -> Result<Option<Manifest>> {
+        let path = dir.join(MANIFEST);
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let m = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a manifest", path.display()))?;
+        Ok(Some(m))
+    }
+
+    /// Writes `<dir>/experiments.json`.
+    fn save(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(MANIFEST);
+        std::fs::write(&path, serde_json::to_string_pretty(self)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+/// The state a run's `status` file records.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunStatus {
+    /// There is no `status` file.
+    Missing,
+    /// `running`: training is under way, or was interrupted.
+    Running,
+    /// `finished`: training completed.
+    Finished,
+    /// `failed`, with the error that follows it.
+    Failed(String),
+    /// Any other first line.
+    Unknown(String),
+}
+
+impl RunStatus {
+    /// Reads `<run>/status`.
+    pub fn read(run: &Path) -> RunStatus {
+        let Ok(text) = std::fs::read_to_string(run.join("status")) else {
+            return RunStatus::Missing;
+        };
+        let mut lines = text.lines();
+        match lines.next().map(str::trim) {
+            Some("running") => RunStatus::Running,
+            Some("finished") => RunStatus::Finished,
+            Some("failed") => {
+                let rest: Vec<&str> = lines.map(str::trim).filter(|l| !l.is_empty()).collect();
+                RunStatus::Failed(rest.join(" "))
+            }
+            Some(other) => RunStatus::Unknown(other.to_owned()),
+            None => RunStatus::Unknown(String::new()),
+        }
+    }
+
+    /// The word the report shows.
+    pub fn label(&self) -> String {
+        match self {
+            RunStatus::Missing => "not started".into(),
+            RunStatus::Running => "running or interrupted".into(),
+            RunStatus::Finished => "finished".into(),
+            RunStatus::Failed(e) if e.is_empty() => "failed".into(),
+            RunStatus::Failed(e) => format!("failed: {e}"),
+            RunStatus::Unknown(s) => format!("unknown status {s:?}"),
+        }
+    }
+}
+
+/// The run folder name of one algorithm and seed.
+pub fn run_name(algo: Algo, seed: u32) -> String {
+    format!("{}__seed{seed}", algo.name())
+}
+
+/// How a planned run begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// Training and evaluation are both done.
+    Done,
+    /// Training finished; only the evaluation is missing.
+    EvalOnly,
+    /// An interrupted run with a checkpoint: `vts train --resume`.
+    Resume,
+    /// Nothing usable: a fresh `vts train`.
+    Fresh,
+}
+
+/// One run of the matrix.
+#[derive(Debug, Clone)]
+struct PlannedRun {
+    algo: Algo,
+    seed: u32,
+    dir: PathBuf,
+    start: Start,
+}
+
+impl PlannedRun {
+    fn name(&self) -> String {
+        run_name(self.algo, self.seed)
+    }
+}
+
+/// The `vts train` arguments of a fresh run.
+fn train_args(algo: Algo, seed: u32, dir: &Path, budget: &Budget) -> Vec<String> {
+    let mut args = vec![
+        "train".to_owned(),
+        "--algo".into(),
+        algo.name().into(),
+        "--seed".into(),
+        seed.to_string(),
+        "--steps".into(),
+        budget.steps.to_string(),
+        "--run-dir".into(),
+        dir.display().to_string(),
+        "--threads".into(),
+        "1".into(),
+    ];
+    for (k, v) in &budget.overrides {
+        args.push("--set".into());
+        args.push(format!("{k}={v}"));
+    }
+    args
+}
+
+/// The `vts train` arguments that resume an interrupted run.
+fn resume_args(dir: &Path) -> Vec<String> {
+    vec![
+        "train".into(),
+        "--resume".into(),
+        dir.display().to_string(),
+        "--threads".into(),
+        "1".into(),
+    ]
+}
+
+/// The file `vts eval` writes to first; it is renamed to `eval.csv` once complete, so that an
+/// interrupted evaluation is never taken for a finished one.
+const EVAL_PARTIAL: &str = "eval.partial.csv";
+
+/// The `vts eval` arguments of a trained run.
+fn eval_args(dir: &Path, budget: &Budget) -> Vec<String> {
+    vec![
+        "eval".into(),
+        "--run".into(),
+        dir.display().to_string(),
+        "--tasks".into(),
+        budget.eval_tasks.to_string(),
+        "--seed".into(),
+        budget.eval_seed.to_string(),
+        "--out".into(),
+        dir.join(EVAL_PARTIAL).display().to_string(),
+    ]
+}
+
+/// Decides how each run begins from what its folder holds.
+fn plan(runs_dir: &Path, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
+    let mut out = Vec::new();
+    for &algo in algos {
+        for seed in 0..seeds {
+            let dir = runs_dir.join(run_name(algo, seed));
+            let start = match RunStatus::read(&dir) {
+                RunStatus::Finished if dir.join("eval.csv").exists() => Start::Done,
+                RunStatus::Finished => Start::EvalOnly,
+                _ if dir.join("checkpoint.ckpt").exists() => Start::Resume,
+                _ => Start::Fresh,
+            };
+            out.push(PlannedRun {
+                algo,
+                seed,
+                dir,
+                start,
+            });
+        }
+    }
+    out
+}
+
+/// Warns about finished runs whose configured budget is not this profile's (an `--out` folder
+/// reused across profiles): they are kept, and the report shows their own budget.
+fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
+    for r in runs
+        .iter()
+        .filter(|r| matches!(r.start, Start::Done | Start::EvalOnly))
+    {
+        let steps = std::fs::read_to_string(r.dir.join("config.toml"))
+            .ok()
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .and_then(|t| t.get("total_steps").and_then(toml::Value::as_integer));
+        if let Some(steps) = steps
+            && steps != budget.steps as i64
+        {
+            eprintln!(
+                "warning: {} finished with total_steps = {steps}, not this profile's {}; it is \
+                 kept (delete {} to retrain it)",
+                r.name(),
+                budget.steps,
+                r.dir.display()
+            );
+        }
+    }
+}
+
+/// Runs `cargo xtask experiments`.
+pub fn run(root: &Path, args: Args) -> Result<()> {
+    let started = Instant::now();
+    let profile = args.profile;
+    let budget = profile.budget();
+    let mut algos = args.algos.clone();
+    algos.sort();
+    algos.dedup();
+    let jobs = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get() as u64));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| root.join("results").join(profile.to_string()));
+    std::fs::create_dir_all(out.join("runs"))
+        .with_context(|| format!("cannot create {}", out.display()))?;
+    let out = std::fs::canonicalize(&out)?;
+
+    let settings = profile.settings();
+    eprintln!(
+        "experiments: profile {profile}, {} algorithm(s) x {} seed(s) = {} run(s), {jobs} at a \
+         time, into {}",
+        algos.len(),
+        args.seeds,
+        algos.len() * args.seeds as usize,
+        out.display()
+    );
+    eprintln!(
+        "  algorithms: {}",
+        algos
+            .iter()
+            .map(|a| a.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for s in &settings {
+        eprintln!("  {:<28} {:<20} {}", s.key, s.value, s.note);
+    }
+
+    let mut manifest = Manifest {
+        profile,
+        settings,
+        algos: algos.iter().map(|a| a.name().to_owned()).collect(),
+        seeds: args.seeds,
+        jobs,
+        commit: commit(root),
+        machine: machine(),
+        started_unix_s: SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        wall_time_s: None,
+        emitted: args.emit.is_some(),
+    };
+    let runs = plan(&out.join("runs"), &algos, args.seeds);
+
+    if let Some(Emit::Slurm) = args.emit {
+        let vts = args.vts.clone().unwrap_or_else(|| default_vts(root));
+        manifest.save(&out)?;
+        return slurm::emit(&out, &vts, &runs, &budget, profile);
+    }
+
+    warn_on_budget_mismatch(&runs, &budget);
+    let vts = match &args.vts {
+        Some(v) => v.clone(),
+        None => build_vts(root)?,
+    };
+    manifest.save(&out)?;
+
+    let outcomes = pool::run_all(&vts, &runs, &budget, jobs as usize);
+    manifest.wall_time_s = Some(started.elapsed().as_secs_f64());
+    manifest.save(&out)?;
+
+    eprintln!("writing the report");
+    let report = crate::report::build(root, &out, Some(&vts));
+    let failed: Vec<String> = runs
+        .iter()
+        .zip(&outcomes)
+        .filter_map(|(r, o)| o.as_ref().err().map(|e| format!("{}: {e:#}", r.name())))
+        .collect();
+    match &report {
+        Ok(path) => eprintln!("report: {}", path.display()),
+        Err(e) => eprintln!("error: the report could not be written: {e:#}"),
+    }
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} run(s) failed (the report shows what finished):\n  {}",
+            failed.len(),
+            runs.len(),
+            failed.join("\n  ")
+        );
+    }
+    report.map(|_| ())
+}
+
+/// Where `cargo build --release -p cli` puts the `vts` binary.
+pub fn default_vts(root: &Path) -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(
+        || root.join("target"),
+        |t| {
+            let t = PathBuf::from(t);
+            if t.is_absolute() { t } else { root.join(t) }
+        },
+    );
+    target
+        .join("release")
+        .join(format!("vts{}", std::env::consts::EXE_SUFFIX))
+}
+
+/// Provisions libtorch and builds the release `vts`, returning its path.
+fn build_vts(root: &Path) -> Result<PathBuf> {
+    crate::setup::run(root)?;
+    crate::cargo(root, &["build", "--release", "-p", "cli"])?;
+    let vts = default_vts(root);
+    if !vts.exists() {
+        bail!(
+            "cargo build --release -p cli succeeded but {} does not exist",
+            vts.display()
+        );
+    }
+    Ok(vts)
+}
+
+/// The workspace's commit, marked when the working tree has uncommitted changes.
+pub fn commit(root: &Path) -> String {
+    let git = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .current_dir(root)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+    };
+    match git(&["rev-parse", "HEAD"]) {
+        Some(head) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{head} (with uncommitted changes)")
+            } else {
+                head
+            }
+        }
+        None => "unknown (not a git checkout, or no commit yet)".into(),
+    }
+}
+
+/// The machine in a few words: CPU model, logical cores and memory.
+pub fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_owned())
+        })
+        .unwrap_or_else(|| format!("unknown CPU ({})", std::env::consts::ARCH));
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let mem = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemTotal:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+    });
+    match mem {
+        Some(kib) => format!(
+            "{cpu}, {cores} cores, {:.0} GiB memory",
+            kib / 1024.0 / 1024.0
+        ),
+        None => format!("{cpu}, {cores} cores"),
+    }
+}
+
+/// The `step` of the last row of a `metrics.csv`, reading only the end of the file.
+fn last_step(metrics: &Path) -> Option<u64> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(metrics).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = String::new();
+    f.read_to_string(&mut tail).ok()?;
+    tail.lines()
+        .rev()
+        .filter(|l| !l.trim().is_empty())
+        .find_map(|l| l.split(',').next()?.trim().parse().ok())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quick_budget_is_smoke_scale_and_paper_is_the_papers() {
+        let q = Profile::Quick.budget();
+        assert_eq!(q.steps, QUICK_STEPS);
+        assert!(
+            q.overrides
+                .iter()
+                .any(|(k, _)| k == "train.learning_starts")
+        );
+        let p = Profile::Paper.budget();
+        assert_eq!(p.steps, 3_000_000);
+        assert!(p.overrides.is_empty());
+        assert_eq!(Profile::Short.budget().steps, 300_000);
+        // Every override is printed.
+        let s = Profile::Quick.settings();
+        for (k, v) in &q.overrides {
+            assert!(
+                s.iter()
+                    .any(|x| x.key.ends_with(k.as_str()) && &x.value == v)
+            );
+        }
+    }
+
+    #[test]
+    fn algo_names_round_trip() {
+        for a in Algo::ALL {
+            assert_eq!(Algo::from_name(a.name()), Some(a));
+        }
+        assert_eq!(Algo::from_name("sac"), None);
+    }
+
+    #[test]
+    fn last_step_reads_the_last_row() {
+        let dir = std::env::temp_dir().join(format!("xtask-last-step-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("metrics.csv");
+        assert_eq!(last_step(&f), None);
+        std::fs::write(&f, "step,wall_time_s\n").unwrap();
+        assert_eq!(last_step(&f), None);
+        let mut text = "step,wall_time_s\n".to_owned();
+        for i in 1..=500 {
+            text.push_str(&format!("{},{}.5\n", i * 1000, i));
+        }
+        std::fs::write(&f, text).unwrap();
+        assert_eq!(last_step(&f), Some(500_000));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

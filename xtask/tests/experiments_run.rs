@@ -1,0 +1,202 @@
+//! `cargo xtask experiments` end to end against a fake `vts` (a bash script that writes the
+//! files the real one writes, instantly): the arguments it passes, the report it writes, and
+//! that a rerun skips finished runs, resumes interrupted ones, and survives a failed one.
+#![cfg(unix)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The fake `vts`: `train` writes config.toml, metrics.csv (a row per 1000 steps), a checkpoint
+/// and the status; `train --resume` continues from the last row; `eval` writes one row per task,
+/// MOSEAC lower in energy and time; `rollout` writes an empty SVG. `FAKE_VTS_FAIL=<algo>` makes
+/// training of that algorithm fail.
+const FAKE_VTS: &str = r#"#!/usr/bin/env bash
+set -eu
+cmd="$1"; shift
+echo "fake-vts $cmd $*"
+get() { sed -n "s/^$1 = \"\{0,1\}\([^\"]*\)\"\{0,1\}$/\1/p" "$2/config.toml"; }
+case "$cmd" in
+train)
+  algo=""; seed=0; steps=0; dir=""; resume=""
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --algo) algo="$2"; shift 2;;
+      --seed) seed="$2"; shift 2;;
+      --steps) steps="$2"; shift 2;;
+      --run-dir) dir="$2"; shift 2;;
+      --resume) resume=1; dir="$2"; shift 2;;
+      *) shift;;
+    esac
+  done
+  if [ -n "$resume" ]; then
+    algo=$(get algo "$dir"); seed=$(get seed "$dir"); steps=$(get total_steps "$dir")
+  else
+    mkdir -p "$dir"
+    printf 'algo = "%s"\nseed = %s\ntotal_steps = %s\n\n[sac]\nhidden = [256, 256]\n' "$algo" "$seed" "$steps" > "$dir/config.toml"
+    echo "step,wall_time_s,avg_return,avg_task_return,avg_energy,avg_time_s,success_rate,crash_rate,alpha_m,alpha_eps,temperature,critic_loss,actor_loss" > "$dir/metrics.csv"
+  fi
+  echo running > "$dir/status"
+  if [ "${FAKE_VTS_FAIL:-}" = "$algo" ]; then
+    printf 'failed\nfake failure of %s\n' "$algo" > "$dir/status"
+    echo "error: fake failure" >&2
+    exit 1
+  fi
+  last=$(tail -n 1 "$dir/metrics.csv" | cut -d, -f1)
+  case "$last" in step) last=-1000;; esac
+  s=$((last + 1000))
+  while [ "$s" -le "$steps" ]; do
+    if [ "$algo" = moseac ]; then alpha="1.0,0.0$((s % 7 + 1))"; else alpha=","; fi
+    echo "$s,$((s / 1000)).5,$((s / 100 - 50)),$((s / 100 - 40)),$((20 - s / 1000)),1.5,0.5,0.1,$alpha,0.2,0.5,-1.0" >> "$dir/metrics.csv"
+    s=$((s + 1000))
+  done
+  touch "$dir/checkpoint.ckpt"
+  echo finished > "$dir/status"
+  ;;
+eval)
+  dir=""; tasks=300; seed=0; out=""
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --run) dir="$2"; shift 2;;
+      --tasks) tasks="$2"; shift 2;;
+      --seed) seed="$2"; shift 2;;
+      --out) out="$2"; shift 2;;
+      *) shift;;
+    esac
+  done
+  algo=$(get algo "$dir")
+  off=0; [ "$algo" = moseac ] || off=1
+  awk -v n="$tasks" -v seed="$seed" -v off="$off" -v salt="${#algo}" 'BEGIN {
+    print "task_id,success,crash,energy,time_s,return,task_return"
+    for (i = 0; i < n; i++) {
+      u = ((i * 7919 + seed) % 1000) / 1000; v = ((i * 104729 + salt * 31337) % 997) / 997
+      e = int(2 + 3 * u + off * 0.6 + 0.5 * v); t = 0.8 + 0.3 * u + off * 0.05 + 0.02 * v
+      printf "%d,1,0,%d,%.4f,%.3f,45\n", i, e, t, 45 - e
+    }
+  }' > "$out"
+  ;;
+rollout)
+  svg=""
+  while [ $# -gt 0 ]; do
+    case "$1" in --svg) svg="$2"; shift 2;; *) shift;; esac
+  done
+  echo '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"></svg>' > "$svg"
+  echo '{"step":0}'
+  ;;
+*) echo "unknown command $cmd" >&2; exit 2;;
+esac
+"#;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("xtask-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+/// Writes the fake `vts` into `dir` and returns its path.
+fn fake_vts(dir: &Path) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt as _;
+    let path = dir.join("vts");
+    std::fs::write(&path, FAKE_VTS).unwrap();
+    std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    path
+}
+
+fn experiments(out: &Path, vts: &Path, algos: &str, fail: Option<&str>) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    cmd.args(["experiments", "--algos", algos, "--jobs", "2", "--out"])
+        .arg(out)
+        .arg("--vts")
+        .arg(vts)
+        .env_remove("FAKE_VTS_FAIL");
+    if let Some(a) = fail {
+        cmd.env("FAKE_VTS_FAIL", a);
+    }
+    cmd.output().expect("the xtask binary runs")
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn quick_matrix_trains_evaluates_reports_and_reruns_idempotently() {
+    let root = temp_dir("experiments-run");
+    let vts = fake_vts(&root);
+    let out = root.join("results");
+
+    let o = experiments(&out, &vts, "moseac,seac", None);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "stderr: {stderr}");
+    // Every value the profile sets is printed.
+    for needle in ["profile quick", "12000", "train.learning_starts", "2500", "2024"] {
+        assert!(stderr.contains(needle), "{needle:?} not printed:\n{stderr}");
+    }
+    let log = read(&out.join("runs/moseac__seed0/stdout.log"));
+    for needle in [
+        "fake-vts train --algo moseac --seed 0 --steps 12000 --run-dir",
+        "--threads 1",
+        "--set train.learning_starts=2500",
+        "--set train.eval_every=1000",
+        "fake-vts eval --run",
+        "--tasks 300 --seed 2024",
+    ] {
+        assert!(log.contains(needle), "{needle:?} not in stdout.log:\n{log}");
+    }
+    for run in ["moseac__seed0", "seac__seed0"] {
+        assert!(out.join("runs").join(run).join("eval.csv").exists());
+        assert!(!out.join("runs").join(run).join("eval.partial.csv").exists());
+    }
+    let report = read(&out.join("report.md"));
+    assert!(report.contains("| profile | `quick` |"), "{report}");
+    assert!(report.contains("`--set train.learning_starts`"), "{report}");
+    assert!(report.contains("This run supports both"), "{report}");
+    assert!(out.join("figures/trajectory_moseac.svg").exists());
+    assert!(out.join("figures/trajectory_seac.svg").exists());
+    assert!(!report.contains("trajectory not drawn"), "{report}");
+    let manifest = read(&out.join("experiments.json"));
+    assert!(manifest.contains("\"wall_time_s\""), "{manifest}");
+
+    // A rerun skips both runs: no new train or eval.
+    let o = experiments(&out, &vts, "moseac,seac", None);
+    assert!(
+        o.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(read(&out.join("runs/moseac__seed0/stdout.log")), log);
+
+    // An interrupted run is resumed; a finished run without eval.csv is only evaluated.
+    let seac = out.join("runs/seac__seed0");
+    std::fs::write(seac.join("status"), "running\n").unwrap();
+    let metrics = read(&seac.join("metrics.csv"));
+    let cut: Vec<&str> = metrics.lines().take(6).collect();
+    std::fs::write(seac.join("metrics.csv"), cut.join("\n") + "\n").unwrap();
+    std::fs::remove_file(seac.join("eval.csv")).unwrap();
+    std::fs::remove_file(out.join("runs/moseac__seed0/eval.csv")).unwrap();
+    let o = experiments(&out, &vts, "moseac,seac", None);
+    assert!(
+        o.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let seac_log = read(&seac.join("stdout.log"));
+    assert!(seac_log.contains("fake-vts train --resume"), "{seac_log}");
+    assert_eq!(read(&seac.join("metrics.csv")).lines().count(), 14);
+    let moseac_log = read(&out.join("runs/moseac__seed0/stdout.log"));
+    assert_eq!(moseac_log.matches("fake-vts train").count(), 1, "{moseac_log}");
+    assert_eq!(moseac_log.matches("fake-vts eval").count(), 2, "{moseac_log}");
+
+    // A failed run is reported, the others finish, the report is written, the exit is non-zero.
+    let o = experiments(&out, &vts, "moseac,seac,ctco", Some("ctco"));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a failed run must fail the matrix");
+    assert!(
+        stderr.contains("1 of 3 run(s) failed") && stderr.contains("ctco__seed0"),
+        "{stderr}"
+    );
+    let report = read(&out.join("report.md"));
+    assert!(report.contains("failed: fake failure of ctco"), "{report}");
+    assert!(report.contains("This run supports both"), "{report}");
+    std::fs::remove_dir_all(&root).ok();
+}
