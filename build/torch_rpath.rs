@@ -23,8 +23,12 @@ fn main() {
 fn fail(what: &str) -> ! {
     eprintln!();
     eprintln!("error: {what}.");
-    eprintln!("  moseac-rs needs libtorch 2.15. Run `cargo xtask setup` once: it uses $LIBTORCH if you");
-    eprintln!("  set it, else a Python that has torch 2.15, else installs torch==2.15.0 from PyPI into");
+    eprintln!(
+        "  moseac-rs needs libtorch 2.15. Run `cargo xtask setup` once: it uses $LIBTORCH if you"
+    );
+    eprintln!(
+        "  set it, else a Python that has torch 2.15, else installs torch==2.15.0 from PyPI into"
+    );
     eprintln!("  .venv, and links it at .libtorch. Then build again.");
     std::process::exit(1);
 }

@@ -340,6 +340,8 @@ pub enum RunStatus {
     Running,
     /// `finished`: training completed.
     Finished,
+    /// `stopped`: training was interrupted and can be resumed from its checkpoint.
+    Stopped,
     /// `failed`, with the error that follows it.
     Failed(String),
     /// Any other first line.
@@ -356,6 +358,7 @@ impl RunStatus {
         match lines.next().map(str::trim) {
             Some("running") => RunStatus::Running,
             Some("finished") => RunStatus::Finished,
+            Some("stopped") => RunStatus::Stopped,
             Some("failed") => {
                 let rest: Vec<&str> = lines.map(str::trim).filter(|l| !l.is_empty()).collect();
                 RunStatus::Failed(rest.join(" "))
@@ -371,6 +374,7 @@ impl RunStatus {
             RunStatus::Missing => "not started".into(),
             RunStatus::Running => "running or interrupted".into(),
             RunStatus::Finished => "finished".into(),
+            RunStatus::Stopped => "stopped".into(),
             RunStatus::Failed(e) if e.is_empty() => "failed".into(),
             RunStatus::Failed(e) => format!("failed: {e}"),
             RunStatus::Unknown(s) => format!("unknown status {s:?}"),

@@ -632,6 +632,19 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         ),
     };
 
+    let ve = energy.verdict();
+    let vt = time.verdict();
+    let overall = match (ve, vt) {
+        (Some((true, true)), Some((true, true))) => {
+            "This run supports both of the paper's claims: MOSEAC uses significantly less energy and time than SEAC."
+        }
+        (Some((true, true)), _) => "This run supports the paper's claim on energy but not on time.",
+        (_, Some((true, true))) => "This run supports the paper's claim on time but not on energy.",
+        (None, None) => {
+            "This run cannot test the paper's claims: MOSEAC and SEAC were not both trained and evaluated."
+        }
+        _ => "This run does not support the paper's claims on energy or time.",
+    };
     let mut md = String::new();
     let w = &mut md;
     let _ = writeln!(w, "# MOSEAC reproduction report\n");
@@ -654,6 +667,11 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
             100.0 * b as f64 / PAPER_STEPS as f64
         );
     }
+
+    let _ = writeln!(
+        w,
+        "**Result:** {overall} See [the paper beside this run](#the-paper-beside-this-run).\n"
+    );
 
     // What ran.
     let _ = writeln!(w, "## What ran\n");
@@ -789,6 +807,28 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         let _ = writeln!(w);
     }
 
+    // Figures.
+    let _ = writeln!(w, "## Figures\n");
+    let _ = writeln!(
+        w,
+        "Each figure is in `figures/` as SVG and PNG (trajectories SVG only).\n"
+    );
+    for f in &figs {
+        match &f.missing {
+            None => {
+                let _ = writeln!(w, "### {}\n\n![{}]({})\n", f.title, cell(&f.title), f.file);
+            }
+            Some(why) => {
+                let kind = if f.file.contains("trajectory_") {
+                    "trajectory"
+                } else {
+                    "figure"
+                };
+                let _ = writeln!(w, "### {}\n\n{kind} not drawn: {}\n", f.title, cell(why));
+            }
+        }
+    }
+
     // Evaluation.
     let _ = writeln!(w, "## Evaluation on the {EVAL_TASKS} tasks\n");
     let mut evaluation = BTreeMap::new();
@@ -897,20 +937,12 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
             }
         }
     }
-    let _ = writeln!(w);
-    let ve = energy.verdict();
-    let vt = time.verdict();
-    let overall = match (ve, vt) {
-        (Some((true, true)), Some((true, true))) => {
-            "This run supports both of the paper's claims: MOSEAC uses significantly less energy and time than SEAC."
-        }
-        (Some((true, true)), _) => "This run supports the paper's claim on energy but not on time.",
-        (_, Some((true, true))) => "This run supports the paper's claim on time but not on energy.",
-        (None, None) => {
-            "This run cannot test the paper's claims: MOSEAC and SEAC were not both trained and evaluated."
-        }
-        _ => "This run does not support the paper's claims on energy or time.",
-    };
+    let _ = writeln!(
+        w,
+        "\nThe paper's p-values are one-sided, quoted as published (for energy, the normal \
+         approximation of its z = -1.823 would give 0.034); ours are the one-sided p of the \
+         Wilcoxon test above, SciPy's method.\n"
+    );
     let _ = writeln!(w, "**{overall}**\n");
     let _ = writeln!(w, "- {}", claim_sentence("energy", &energy));
     let _ = writeln!(w, "- {}", claim_sentence("time", &time));
@@ -921,28 +953,6 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         );
     }
     let _ = writeln!(w);
-
-    // Figures.
-    let _ = writeln!(w, "## Figures\n");
-    let _ = writeln!(
-        w,
-        "Each figure is in `figures/` as SVG and PNG (trajectories SVG only).\n"
-    );
-    for f in &figs {
-        match &f.missing {
-            None => {
-                let _ = writeln!(w, "### {}\n\n![{}]({})\n", f.title, cell(&f.title), f.file);
-            }
-            Some(why) => {
-                let kind = if f.file.contains("trajectory_") {
-                    "trajectory"
-                } else {
-                    "figure"
-                };
-                let _ = writeln!(w, "### {}\n\n{kind} not drawn: {}\n", f.title, cell(why));
-            }
-        }
-    }
 
     if !notes.is_empty() {
         let _ = writeln!(w, "## Notes\n");

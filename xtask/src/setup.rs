@@ -20,11 +20,15 @@ pub const LINK: &str = ".libtorch";
 pub fn run(root: &Path) -> Result<PathBuf> {
     let link = root.join(LINK);
     let torch = if let Some(user) = user_libtorch(root) {
-        check(&user).with_context(|| format!("LIBTORCH={} is not a usable libtorch", user.display()))?;
+        check(&user)
+            .with_context(|| format!("LIBTORCH={} is not a usable libtorch", user.display()))?;
         user
     } else if check(&link).is_ok() {
         let target = std::fs::canonicalize(&link)?;
-        eprintln!("libtorch {TORCH_VERSION}: already set up at {}", target.display());
+        eprintln!(
+            "libtorch {TORCH_VERSION}: already set up at {}",
+            target.display()
+        );
         return Ok(target);
     } else if let Some(found) = python_torch("python3") {
         found
@@ -32,7 +36,10 @@ pub fn run(root: &Path) -> Result<PathBuf> {
         install_venv(root)?
     };
     relink(&link, &torch)?;
-    eprintln!("libtorch {TORCH_VERSION}: {} (linked at {LINK})", torch.display());
+    eprintln!(
+        "libtorch {TORCH_VERSION}: {} (linked at {LINK})",
+        torch.display()
+    );
     Ok(torch)
 }
 
@@ -53,10 +60,13 @@ fn check(dir: &Path) -> Result<()> {
     if !dir.join("include").join("torch").exists() {
         bail!("{} has no include/torch headers", dir.display());
     }
-    if let Some(version) = version_of(dir) {
-        if !version.starts_with(&format!("{TORCH_VERSION}.")) {
-            bail!("{} is libtorch {version}; moseac-rs needs {TORCH_VERSION}.x", dir.display());
-        }
+    if let Some(version) = version_of(dir)
+        && !version.starts_with(&format!("{TORCH_VERSION}."))
+    {
+        bail!(
+            "{} is libtorch {version}; moseac-rs needs {TORCH_VERSION}.x",
+            dir.display()
+        );
     }
     Ok(())
 }
@@ -70,13 +80,21 @@ fn version_of(dir: &Path) -> Option<String> {
     let py = std::fs::read_to_string(dir.join("version.py")).ok()?;
     py.lines()
         .find_map(|l| l.strip_prefix("__version__"))
-        .map(|rest| rest.trim_start_matches([' ', '=', ':']).trim().trim_matches(['\'', '"']).to_owned())
+        .map(|rest| {
+            rest.trim_start_matches([' ', '=', ':'])
+                .trim()
+                .trim_matches(['\'', '"'])
+                .to_owned()
+        })
 }
 
 /// The `torch` directory of `python` when it has torch 2.15.
 fn python_torch(python: &str) -> Option<PathBuf> {
     let out = Command::new(python)
-        .args(["-c", "import os, torch; print(torch.__version__); print(os.path.dirname(torch.__file__))"])
+        .args([
+            "-c",
+            "import os, torch; print(torch.__version__); print(os.path.dirname(torch.__file__))",
+        ])
         .output()
         .ok()?;
     if !out.status.success() {
@@ -92,11 +110,18 @@ fn python_torch(python: &str) -> Option<PathBuf> {
 fn install_venv(root: &Path) -> Result<PathBuf> {
     let venv = root.join(".venv");
     let python = venv.join("bin").join("python");
-    if let Some(found) = python.exists().then(|| python_torch(python.to_str()?)).flatten() {
+    if let Some(found) = python
+        .exists()
+        .then(|| python_torch(python.to_str()?))
+        .flatten()
+    {
         return Ok(found);
     }
     if !python.exists() {
-        eprintln!("libtorch: creating a virtual environment at {}", venv.display());
+        eprintln!(
+            "libtorch: creating a virtual environment at {}",
+            venv.display()
+        );
         let ok = Command::new("python3")
             .args(["-m", "venv"])
             .arg(&venv)
@@ -104,7 +129,10 @@ fn install_venv(root: &Path) -> Result<PathBuf> {
             .context("running python3 -m venv: moseac-rs needs Python 3.10+ to fetch libtorch (or set LIBTORCH to a libtorch 2.15 directory)")?
             .success();
         if !ok {
-            bail!("python3 -m venv {} failed (on Debian: apt-get install python3-venv), or set LIBTORCH to a libtorch 2.15 directory", venv.display());
+            bail!(
+                "python3 -m venv {} failed (on Debian: apt-get install python3-venv), or set LIBTORCH to a libtorch 2.15 directory",
+                venv.display()
+            );
         }
     }
     eprintln!(
@@ -112,12 +140,21 @@ fn install_venv(root: &Path) -> Result<PathBuf> {
         venv.display()
     );
     let ok = Command::new(&python)
-        .args(["-m", "pip", "install", "--progress-bar", "on", "torch==2.15.0"])
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--progress-bar",
+            "on",
+            "torch==2.15.0",
+        ])
         .status()
         .context("running pip")?
         .success();
     if !ok {
-        bail!("pip install torch==2.15.0 failed; see pip's output above (or set LIBTORCH to a libtorch 2.15 directory)");
+        bail!(
+            "pip install torch==2.15.0 failed; see pip's output above (or set LIBTORCH to a libtorch 2.15 directory)"
+        );
     }
     python_torch(python.to_str().context("venv path is not UTF-8")?)
         .context("torch was installed but its directory does not hold a usable libtorch 2.15")
@@ -131,6 +168,9 @@ fn relink(link: &Path, target: &Path) -> Result<()> {
     std::os::unix::fs::symlink(target, link)
         .with_context(|| format!("linking {} -> {}", link.display(), target.display()))?;
     #[cfg(not(unix))]
-    bail!("only Unix-like systems are supported; set LIBTORCH and link {} by hand", link.display());
+    bail!(
+        "only Unix-like systems are supported; set LIBTORCH and link {} by hand",
+        link.display()
+    );
     Ok(())
 }

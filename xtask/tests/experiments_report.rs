@@ -101,7 +101,11 @@ fn report_of_synthetic_runs_has_the_statistics_and_figures() {
     write_run(&runs, "ctco", 0, 300);
     // An unfinished run is listed but left out of the figures and statistics.
     std::fs::create_dir_all(runs.join("sac-20hz__seed0")).unwrap();
-    std::fs::write(runs.join("sac-20hz__seed0/status"), "failed\nout of memory\n").unwrap();
+    std::fs::write(
+        runs.join("sac-20hz__seed0/status"),
+        "failed\nout of memory\n",
+    )
+    .unwrap();
 
     let missing_vts = dir.join("no-such-vts");
     let out = xtask(&[
@@ -130,7 +134,10 @@ fn report_of_synthetic_runs_has_the_statistics_and_figures() {
         "trajectory not drawn",
         "![",
     ] {
-        assert!(report.contains(needle), "report.md lacks {needle:?}:\n{report}");
+        assert!(
+            report.contains(needle),
+            "report.md lacks {needle:?}:\n{report}"
+        );
     }
     for stem in [
         "training_return",
@@ -169,7 +176,10 @@ fn report_without_seac_says_why_there_are_no_statistics() {
         report.contains("No statistics: no finished and evaluated run of SEAC"),
         "{report}"
     );
-    assert!(report.contains("cannot test the paper's claims"), "{report}");
+    assert!(
+        report.contains("cannot test the paper's claims"),
+        "{report}"
+    );
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["supports_paper_energy"], Value::Null);

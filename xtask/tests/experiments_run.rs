@@ -129,7 +129,13 @@ fn quick_matrix_trains_evaluates_reports_and_reruns_idempotently() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "stderr: {stderr}");
     // Every value the profile sets is printed.
-    for needle in ["profile quick", "12000", "train.learning_starts", "2500", "2024"] {
+    for needle in [
+        "profile quick",
+        "12000",
+        "train.learning_starts",
+        "2500",
+        "2024",
+    ] {
         assert!(stderr.contains(needle), "{needle:?} not printed:\n{stderr}");
     }
     let log = read(&out.join("runs/moseac__seed0/stdout.log"));
@@ -184,8 +190,16 @@ fn quick_matrix_trains_evaluates_reports_and_reruns_idempotently() {
     assert!(seac_log.contains("fake-vts train --resume"), "{seac_log}");
     assert_eq!(read(&seac.join("metrics.csv")).lines().count(), 14);
     let moseac_log = read(&out.join("runs/moseac__seed0/stdout.log"));
-    assert_eq!(moseac_log.matches("fake-vts train").count(), 1, "{moseac_log}");
-    assert_eq!(moseac_log.matches("fake-vts eval").count(), 2, "{moseac_log}");
+    assert_eq!(
+        moseac_log.matches("fake-vts train").count(),
+        1,
+        "{moseac_log}"
+    );
+    assert_eq!(
+        moseac_log.matches("fake-vts eval").count(),
+        2,
+        "{moseac_log}"
+    );
 
     // A failed run is reported, the others finish, the report is written, the exit is non-zero.
     let o = experiments(&out, &vts, "moseac,seac,ctco", Some("ctco"));

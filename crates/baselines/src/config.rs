@@ -37,7 +37,13 @@ pub enum Algo {
 
 impl Algo {
     /// Every algorithm, in the paper's order.
-    pub const ALL: [Algo; 5] = [Algo::Moseac, Algo::Seac, Algo::Ctco, Algo::Sac20Hz, Algo::Sac60Hz];
+    pub const ALL: [Algo; 5] = [
+        Algo::Moseac,
+        Algo::Seac,
+        Algo::Ctco,
+        Algo::Sac20Hz,
+        Algo::Sac60Hz,
+    ];
 
     /// The command-line name.
     pub fn name(self) -> &'static str {
@@ -76,10 +82,13 @@ impl fmt::Display for Algo {
 impl FromStr for Algo {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Algo::ALL.into_iter().find(|a| a.name() == s).ok_or_else(|| {
-            let names: Vec<_> = Algo::ALL.iter().map(|a| a.name()).collect();
-            format!("unknown algorithm {s:?}; valid: {}", names.join(", "))
-        })
+        Algo::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Algo::ALL.iter().map(|a| a.name()).collect();
+                format!("unknown algorithm {s:?}; valid: {}", names.join(", "))
+            })
     }
 }
 
@@ -196,8 +205,12 @@ impl RunConfig {
     /// Checks every section and how they fit together.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let err = |s: String| Err(ConfigError(s));
-        self.env.validate().map_err(|e| ConfigError(format!("env.{e}")))?;
-        self.sac.validate().map_err(|e| ConfigError(format!("sac: {e}")))?;
+        self.env
+            .validate()
+            .map_err(|e| ConfigError(format!("env.{e}")))?;
+        self.sac
+            .validate()
+            .map_err(|e| ConfigError(format!("sac: {e}")))?;
         let t = &self.train;
         for (key, v) in [
             ("train.update_every", t.update_every),
@@ -216,7 +229,8 @@ impl RunConfig {
         }
         match self.reward {
             RewardConfig::Moseac(m) => {
-                m.validate().map_err(|e| ConfigError(format!("reward.{e}")))?;
+                m.validate()
+                    .map_err(|e| ConfigError(format!("reward.{e}")))?;
                 if m.t_min != self.env.t_min {
                     return err(format!(
                         "reward.t_min must equal env.t_min ({}), got {}",
@@ -224,13 +238,18 @@ impl RunConfig {
                     ));
                 }
             }
-            RewardConfig::Seac(s) => s.validate().map_err(|e| ConfigError(format!("reward.{e}")))?,
+            RewardConfig::Seac(s) => s
+                .validate()
+                .map_err(|e| ConfigError(format!("reward.{e}")))?,
             RewardConfig::Task {} => {}
         }
         match self.action {
             ActionConfig::Variable {} => {}
             ActionConfig::Fixed { duration } => {
-                if !(duration.is_finite() && duration >= self.env.t_min && duration <= self.env.t_max) {
+                if !(duration.is_finite()
+                    && duration >= self.env.t_min
+                    && duration <= self.env.t_max)
+                {
                     return err(format!(
                         "action.duration must be in [env.t_min, env.t_max] = [{}, {}] seconds, got {duration}",
                         self.env.t_min, self.env.t_max

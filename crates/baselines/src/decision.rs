@@ -48,7 +48,11 @@ pub fn rbf_profile(w: &[f32], tau: f64) -> f64 {
     let mut num = 0.0;
     let mut den = 0.0;
     for (j, &wj) in w.iter().enumerate() {
-        let c = if n == 1 { lo } else { lo + (hi - lo) * j as f64 / (nf - 1.0) };
+        let c = if n == 1 {
+            lo
+        } else {
+            lo + (hi - lo) * j as f64 / (nf - 1.0)
+        };
         let phi = (-(tau - c).powi(2) / (2.0 * variance)).exp();
         num += wj as f64 * phi;
         den += phi;
@@ -89,10 +93,13 @@ pub fn execute(
         })
     };
     match *action {
-        ActionConfig::Variable {} => {
-            single(env, Action::new(range.from_unit(u[0] as f64), vec![force(u[1]), force(u[2])]))
+        ActionConfig::Variable {} => single(
+            env,
+            Action::new(range.from_unit(u[0] as f64), vec![force(u[1]), force(u[2])]),
+        ),
+        ActionConfig::Fixed { duration } => {
+            single(env, Action::new(duration, vec![force(u[0]), force(u[1])]))
         }
-        ActionConfig::Fixed { duration } => single(env, Action::new(duration, vec![force(u[0]), force(u[1])])),
         ActionConfig::Ctco { n_basis, dt } => {
             let d = range.from_unit(u[0] as f64);
             let k = base_steps(d, dt);
@@ -111,7 +118,10 @@ pub fn execute(
             };
             for i in 0..k {
                 let tau = i as f64 * dt / d;
-                let a = Action::new(dt, vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)]);
+                let a = Action::new(
+                    dt,
+                    vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)],
+                );
                 let s = env.step(&a)?;
                 // The option's reward: sum_i gamma^i r_i over its base steps.
                 out.reward += out.discount * reward.reward(&s.parts);

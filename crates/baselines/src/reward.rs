@@ -30,16 +30,26 @@ pub struct SeacConfig {
 
 impl Default for SeacConfig {
     fn default() -> Self {
-        Self { w_task: 1.0, w_energy: 0.1, w_time: 1.0 }
+        Self {
+            w_task: 1.0,
+            w_energy: 0.1,
+            w_time: 1.0,
+        }
     }
 }
 
 impl SeacConfig {
     /// Checks that every weight is finite.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for (key, v) in [("w_task", self.w_task), ("w_energy", self.w_energy), ("w_time", self.w_time)] {
+        for (key, v) in [
+            ("w_task", self.w_task),
+            ("w_energy", self.w_energy),
+            ("w_time", self.w_time),
+        ] {
             if !v.is_finite() {
-                return Err(ConfigError(format!("{key} must be a finite number, got {v}")));
+                return Err(ConfigError(format!(
+                    "{key} must be a finite number, got {v}"
+                )));
             }
         }
         Ok(())

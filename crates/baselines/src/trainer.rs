@@ -160,27 +160,49 @@ impl Trainer {
             rng,
             env_steps: 0,
             episodes: 0,
-            episode: EpisodeStats { shaped_return: 0.0, task_return: 0.0, steps: 0, elapsed: 0.0 },
+            episode: EpisodeStats {
+                shaped_return: 0.0,
+                task_return: 0.0,
+                steps: 0,
+                elapsed: 0.0,
+            },
             last_update: None,
         };
-        Ok(Self { config, agent, buffer, reward, state, eval_env })
+        Ok(Self {
+            config,
+            agent,
+            buffer,
+            reward,
+            state,
+            eval_env,
+        })
     }
 
     /// Resumes a run from a checkpoint written by [`Trainer::save`].
     pub fn load(path: &Path) -> Result<Self, TrainError> {
         let ckpt = sac::load_checkpoint(path)?;
         let bad = |e: serde_json::Error| TrainError::State(format!("{}: {e}", path.display()));
-        let config: RunConfig = serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
+        let config: RunConfig =
+            serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
         config.validate()?;
         let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval_env = env_for(&config)?;
-        Ok(Self { config, agent: ckpt.agent, buffer: ckpt.buffer, reward, state, eval_env })
+        Ok(Self {
+            config,
+            agent: ckpt.agent,
+            buffer: ckpt.buffer,
+            reward,
+            state,
+            eval_env,
+        })
     }
 
     /// Writes everything needed to resume bit for bit, atomically.
     pub fn save(&self, path: &Path) -> Result<(), TrainError> {
-        let json = |v: serde_json::Result<serde_json::Value>| v.map_err(|e| TrainError::State(e.to_string()));
+        let json = |v: serde_json::Result<serde_json::Value>| {
+            v.map_err(|e| TrainError::State(e.to_string()))
+        };
         let extra = serde_json::json!({
             "config": json(serde_json::to_value(&self.config))?,
             "state": json(serde_json::to_value(&self.state))?,
@@ -239,7 +261,11 @@ impl Trainer {
             .enumerate()
             .map(|(i, &x)| {
                 // Observation entries 9 and 10 are the last force, in newtons.
-                if self.config.train.normalize_obs && i >= 9 { (x / f_max) as f32 } else { x as f32 }
+                if self.config.train.normalize_obs && i >= 9 {
+                    (x / f_max) as f32
+                } else {
+                    x as f32
+                }
             })
             .collect()
     }
@@ -250,13 +276,24 @@ impl Trainer {
         let train = &cfg.train;
         let obs = self.policy_input(&self.state.obs);
         let u: Vec<f32> = if self.state.env_steps < train.random_steps {
-            (0..cfg.action_dim()).map(|_| self.state.rng.random_range(-1.0f32..=1.0)).collect()
+            (0..cfg.action_dim())
+                .map(|_| self.state.rng.random_range(-1.0f32..=1.0))
+                .collect()
         } else {
             self.agent.act(&obs, false)
         };
         let step_no = self.state.env_steps + 1;
-        let out: Outcome = execute(&mut self.state.env, &cfg.action, &u, &self.reward, cfg.sac.gamma)
-            .map_err(|source| TrainError::Env { step: step_no, source })?;
+        let out: Outcome = execute(
+            &mut self.state.env,
+            &cfg.action,
+            &u,
+            &self.reward,
+            cfg.sac.gamma,
+        )
+        .map_err(|source| TrainError::Env {
+            step: step_no,
+            source,
+        })?;
         let ep = &mut self.state.episode;
         ep.steps += 1;
         ep.shaped_return += out.reward;
@@ -280,7 +317,12 @@ impl Trainer {
         if episode_done {
             let finished = std::mem::replace(
                 &mut self.state.episode,
-                EpisodeStats { shaped_return: 0.0, task_return: 0.0, steps: 0, elapsed: 0.0 },
+                EpisodeStats {
+                    shaped_return: 0.0,
+                    task_return: 0.0,
+                    steps: 0,
+                    elapsed: 0.0,
+                },
             );
             self.reward.on_episode_end(&finished);
             self.state.episodes += 1;
@@ -292,10 +334,13 @@ impl Trainer {
 
         let mut updated = false;
         let mut reward_changed = false;
-        if step_no >= train.learning_starts && step_no % train.update_every == 0 {
+        if step_no >= train.learning_starts && step_no.is_multiple_of(train.update_every) {
             for _ in 0..train.gradient_steps {
-                let batch =
-                    self.buffer.sample(cfg.sac.batch_size, &mut self.state.rng, tch_device(&self.agent));
+                let batch = self.buffer.sample(
+                    cfg.sac.batch_size,
+                    &mut self.state.rng,
+                    tch_device(&self.agent),
+                );
                 self.state.last_update = Some(self.agent.update(&batch)?);
             }
             updated = train.gradient_steps > 0;
@@ -305,12 +350,20 @@ impl Trainer {
                 gradient_steps: self.agent.updates(),
             });
         }
-        Ok(StepReport { env_steps: step_no, episode_done, updated, reward_changed })
+        Ok(StepReport {
+            env_steps: step_no,
+            episode_done,
+            updated,
+            reward_changed,
+        })
     }
 
     /// Runs the deterministic policy (`tanh(mean)`) once on each task, leaving training untouched.
     pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
-        tasks.iter().map(|task| self.rollout(*task, &mut |_, _| {})).collect()
+        tasks
+            .iter()
+            .map(|task| self.rollout(*task, &mut |_, _| {}))
+            .collect()
     }
 
     /// Runs the deterministic policy on one task, calling `on_decision` with the environment and
@@ -333,8 +386,17 @@ impl Trainer {
         };
         loop {
             let u = self.agent.act(&self.policy_input(&obs), true);
-            let out = execute(&mut self.eval_env, &self.config.action, &u, &self.reward, self.config.sac.gamma)
-                .map_err(|source| TrainError::Env { step: self.state.env_steps, source })?;
+            let out = execute(
+                &mut self.eval_env,
+                &self.config.action,
+                &u,
+                &self.reward,
+                self.config.sac.gamma,
+            )
+            .map_err(|source| TrainError::Env {
+                step: self.state.env_steps,
+                source,
+            })?;
             on_decision(&self.eval_env, &out);
             r.energy += 1;
             r.time_s += out.elapsed;
@@ -354,7 +416,11 @@ impl Trainer {
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set
     /// drawn from `train.eval_seed`.
     pub fn eval_tasks(&self) -> Vec<Task> {
-        vts_env::evaluation_tasks(self.config.train.eval_seed, self.config.train.eval_episodes, &self.config.env)
+        vts_env::evaluation_tasks(
+            self.config.train.eval_seed,
+            self.config.train.eval_episodes,
+            &self.config.env,
+        )
     }
 }
 

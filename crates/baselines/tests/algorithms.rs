@@ -24,14 +24,24 @@ fn every_algorithm_trains_and_evaluates() {
         while !trainer.finished() {
             updates += u64::from(trainer.step().unwrap().updated);
         }
-        assert_eq!(updates, (2000 - 500) / 50 + 1, "{algo}: one update block per 50 steps");
+        assert_eq!(
+            updates,
+            (2000 - 500) / 50 + 1,
+            "{algo}: one update block per 50 steps"
+        );
         assert!(trainer.agent().updates() > 0);
         let tasks = trainer.eval_tasks();
         let results = trainer.evaluate(&tasks).unwrap();
         assert_eq!(results.len(), tasks.len());
         let s = EvalSummary::of(&results);
-        assert!(s.avg_energy >= 1.0 && s.avg_energy <= 500.0, "{algo}: {s:?}");
-        assert!(s.avg_time_s > 0.0 && s.avg_return.is_finite(), "{algo}: {s:?}");
+        assert!(
+            s.avg_energy >= 1.0 && s.avg_energy <= 500.0,
+            "{algo}: {s:?}"
+        );
+        assert!(
+            s.avg_time_s > 0.0 && s.avg_return.is_finite(),
+            "{algo}: {s:?}"
+        );
         if let Some((m, e)) = trainer.reward().alphas() {
             assert!(m >= 1.0 && e <= 0.1, "{algo}: alpha_m {m}, alpha_eps {e}");
         }
@@ -55,17 +65,29 @@ fn presets_parse_and_reject_unknown_keys() {
     for algo in Algo::ALL {
         let cfg = algo.preset();
         assert_eq!(cfg.algo, algo);
-        assert_eq!(RunConfig::from_toml(&cfg.to_toml()).unwrap(), cfg, "{algo}: TOML round trip");
+        assert_eq!(
+            RunConfig::from_toml(&cfg.to_toml()).unwrap(),
+            cfg,
+            "{algo}: TOML round trip"
+        );
     }
     let bad = format!("{}\nlearning_rate = 3.0\n", Algo::Seac.preset_toml());
     let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
     assert!(err.contains("learning_rate"), "{err}");
-    let bad = Algo::Moseac.preset_toml().replace("psi = 1e-4", "psi = -1.0");
+    let bad = Algo::Moseac
+        .preset_toml()
+        .replace("psi = 1e-4", "psi = -1.0");
     let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
     assert!(err.contains("psi"), "{err}");
     // Unknown keys inside the tagged sections are refused too.
-    for (algo, section) in [(Algo::Moseac, "[reward]"), (Algo::Ctco, "[reward]"), (Algo::Seac, "[action]")] {
-        let bad = algo.preset_toml().replace(section, &format!("{section}\nbogus = 1"));
+    for (algo, section) in [
+        (Algo::Moseac, "[reward]"),
+        (Algo::Ctco, "[reward]"),
+        (Algo::Seac, "[action]"),
+    ] {
+        let bad = algo
+            .preset_toml()
+            .replace(section, &format!("{section}\nbogus = 1"));
         let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
         assert!(err.contains("bogus"), "{algo} {section}: {err}");
     }

@@ -4,6 +4,7 @@
 //! names it) holding the resolved `config.toml`, `metrics.csv`, `train.log`, `checkpoint.ckpt`
 //! and a `status` file. Exit codes: 0 success, 2 bad input, 1 failure during the run.
 
+mod bench;
 mod overrides;
 mod rollout;
 mod svg;
@@ -31,6 +32,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// Roll out actions from a CSV file (or a trained policy) on one task, one JSON line per step.
     Rollout(rollout::RolloutArgs),
+    /// Measure the SAC update, action selection, the env step and training throughput.
+    Bench(bench::BenchArgs),
 }
 
 /// An error and the exit code it maps to.
@@ -42,12 +45,18 @@ pub struct Failure {
 impl Failure {
     /// Bad input: a flag, a key, a value, a file. Exit code 2.
     pub fn input(error: impl Into<anyhow::Error>) -> Self {
-        Self { code: 2, error: error.into() }
+        Self {
+            code: 2,
+            error: error.into(),
+        }
     }
 
     /// A failure during the run. Exit code 1.
     pub fn run(error: impl Into<anyhow::Error>) -> Self {
-        Self { code: 1, error: error.into() }
+        Self {
+            code: 1,
+            error: error.into(),
+        }
     }
 }
 
@@ -77,6 +86,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train::train(args),
         Command::Eval(args) => train::eval(args),
         Command::Rollout(args) => rollout::rollout(args),
+        Command::Bench(args) => bench::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

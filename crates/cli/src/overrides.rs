@@ -13,7 +13,11 @@ use toml::{Table, Value};
 /// to `task`, say) is replaced whole, since the old kind's keys would not belong to the new one.
 fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
     for (key, value) in over {
-        let full = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+        let full = if path.is_empty() {
+            key.clone()
+        } else {
+            format!("{path}.{key}")
+        };
         match (base.get_mut(&key), value) {
             (Some(Value::Table(b)), Value::Table(o)) => {
                 if o.get("kind").is_some_and(|k| Some(k) != b.get("kind")) {
@@ -25,8 +29,15 @@ fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
             (Some(slot), value) => *slot = value,
             (None, _) => {
                 let known: Vec<&str> = base.keys().map(String::as_str).collect();
-                let section = if path.is_empty() { "the top level".to_owned() } else { format!("[{path}]") };
-                bail!("unknown key `{full}` (valid keys in {section}: {})", known.join(", "));
+                let section = if path.is_empty() {
+                    "the top level".to_owned()
+                } else {
+                    format!("[{path}]")
+                };
+                bail!(
+                    "unknown key `{full}` (valid keys in {section}: {})",
+                    known.join(", ")
+                );
             }
         }
     }
@@ -61,18 +72,26 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
 }
 
 /// The resolved configuration of a new run.
-pub fn resolve(algo: Algo, file: Option<&Path>, sets: &[String], extra: &[(&str, Value)]) -> Result<RunConfig> {
+pub fn resolve(
+    algo: Algo,
+    file: Option<&Path>,
+    sets: &[String],
+    extra: &[(&str, Value)],
+) -> Result<RunConfig> {
     let mut table: Table = toml::from_str(algo.preset_toml()).expect("the presets are valid TOML");
     if let Some(file) = file {
-        let text = std::fs::read_to_string(file).with_context(|| format!("reading --config {}", file.display()))?;
-        let over: Table = toml::from_str(&text).with_context(|| format!("parsing --config {}", file.display()))?;
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("reading --config {}", file.display()))?;
+        let over: Table = toml::from_str(&text)
+            .with_context(|| format!("parsing --config {}", file.display()))?;
         merge(&mut table, over, "").with_context(|| format!("in --config {}", file.display()))?;
     }
     for s in sets {
         let Some((key, value)) = s.split_once('=') else {
             bail!("--set {s}: expected key=value, e.g. --set sac.actor_lr=2e-4");
         };
-        set(&mut table, key.trim(), parse_value(value.trim())).with_context(|| format!("--set {s}"))?;
+        set(&mut table, key.trim(), parse_value(value.trim()))
+            .with_context(|| format!("--set {s}"))?;
     }
     for (key, value) in extra {
         set(&mut table, key, value.clone())?;
@@ -80,7 +99,10 @@ pub fn resolve(algo: Algo, file: Option<&Path>, sets: &[String], extra: &[(&str,
     let text = toml::to_string(&table).expect("a TOML table serialises");
     let cfg = RunConfig::from_toml(&text).map_err(anyhow::Error::msg)?;
     if cfg.algo != algo {
-        bail!("algo = {:?} in the configuration, but --algo {algo}", cfg.algo.name());
+        bail!(
+            "algo = {:?} in the configuration, but --algo {algo}",
+            cfg.algo.name()
+        );
     }
     Ok(cfg)
 }
@@ -95,14 +117,22 @@ mod tests {
 
     #[test]
     fn overrides_apply_in_order_and_name_bad_keys() {
-        let cfg = resolve(Algo::Moseac, None, &sets(&["sac.hidden=[64, 64]", "env.surface=sunny", "reward.psi=0.1"]), &[])
-            .unwrap();
+        let cfg = resolve(
+            Algo::Moseac,
+            None,
+            &sets(&["sac.hidden=[64, 64]", "env.surface=sunny", "reward.psi=0.1"]),
+            &[],
+        )
+        .unwrap();
         assert_eq!(cfg.sac.hidden, vec![64, 64]);
         assert_eq!(cfg.env.surface, vts_env::Surface::Sunny);
 
         let err = resolve(Algo::Moseac, None, &sets(&["sac.learning_rate=1"]), &[]).unwrap_err();
         let msg = format!("{err:#}");
-        assert!(msg.contains("sac.learning_rate") && msg.contains("actor_lr"), "{msg}");
+        assert!(
+            msg.contains("sac.learning_rate") && msg.contains("actor_lr"),
+            "{msg}"
+        );
 
         let err = resolve(Algo::Seac, None, &sets(&["sac.batch_size=\"big\""]), &[]).unwrap_err();
         assert!(format!("{err:#}").contains("batch_size"), "{err:#}");

@@ -54,16 +54,28 @@ struct Line {
 fn parse_task(text: &str) -> anyhow::Result<Task> {
     let v: Vec<f64> = text
         .split(',')
-        .map(|s| s.trim().parse::<f64>().map_err(|e| anyhow!("--task {text:?}: {s:?} is not a number ({e})")))
+        .map(|s| {
+            s.trim()
+                .parse::<f64>()
+                .map_err(|e| anyhow!("--task {text:?}: {s:?} is not a number ({e})"))
+        })
         .collect::<anyhow::Result<_>>()?;
     if v.len() != 6 {
-        bail!("--task takes six numbers AX,AY,GX,GY,OX,OY (metres), got {}", v.len());
+        bail!(
+            "--task takes six numbers AX,AY,GX,GY,OX,OY (metres), got {}",
+            v.len()
+        );
     }
-    Ok(Task { agent: [v[0], v[1]], goal: [v[2], v[3]], obstacle: [v[4], v[5]] })
+    Ok(Task {
+        agent: [v[0], v[1]],
+        goal: [v[2], v[3]],
+        obstacle: [v[4], v[5]],
+    })
 }
 
 fn read_actions(path: &PathBuf) -> anyhow::Result<Vec<Action>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--actions {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("--actions {}", path.display()))?;
     let mut actions = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
@@ -87,11 +99,33 @@ fn read_actions(path: &PathBuf) -> anyhow::Result<Vec<Action>> {
     Ok(actions)
 }
 
-fn print_line(env: &KinematicsEnv, step: u64, task_reward: f64, elapsed: f64, event: Event, terminated: bool, truncated: bool) {
+fn print_line(
+    env: &KinematicsEnv,
+    step: u64,
+    task_reward: f64,
+    elapsed: f64,
+    event: Event,
+    terminated: bool,
+    truncated: bool,
+) {
     let [x, y] = env.position();
     let [vx, vy] = env.velocity();
-    let line = Line { step, x, y, vx, vy, task_reward, elapsed, event, terminated, truncated };
-    println!("{}", serde_json::to_string(&line).expect("a rollout line serialises"));
+    let line = Line {
+        step,
+        x,
+        y,
+        vx,
+        vy,
+        task_reward,
+        elapsed,
+        event,
+        terminated,
+        truncated,
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&line).expect("a rollout line serialises")
+    );
 }
 
 /// `vts rollout`.
@@ -107,9 +141,21 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         let mut step = 0;
         trainer.rollout(task, &mut |env, out| {
             step += 1;
-            print_line(env, step, out.task_reward, out.elapsed, out.event, out.terminated, out.truncated);
+            print_line(
+                env,
+                step,
+                out.task_reward,
+                out.elapsed,
+                out.event,
+                out.terminated,
+                out.truncated,
+            );
             let [x, y] = env.position();
-            points.push(TrajectoryPoint { x, y, duration: out.duration });
+            points.push(TrajectoryPoint {
+                x,
+                y,
+                duration: out.duration,
+            });
         })?;
     } else {
         let mut cfg = EnvConfig::default();
@@ -124,15 +170,33 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         }
         cfg.validate().map_err(|e| Failure::input(anyhow!("{e}")))?;
         task.validate(&cfg).map_err(Failure::input)?;
-        let actions = read_actions(args.actions.as_ref().expect("clap requires --actions or --run"))
-            .map_err(Failure::input)?;
+        let actions = read_actions(
+            args.actions
+                .as_ref()
+                .expect("clap requires --actions or --run"),
+        )
+        .map_err(Failure::input)?;
         let mut env = KinematicsEnv::new(cfg.clone()).map_err(Failure::input)?;
         env.reset_to(task);
         for (i, a) in actions.iter().enumerate() {
-            let s = env.step(a).map_err(|e| Failure::input(anyhow!("action {}: {e}", i + 1)))?;
-            print_line(&env, i as u64 + 1, s.parts.task_reward, s.parts.elapsed, s.event, s.terminated, s.truncated);
+            let s = env
+                .step(a)
+                .map_err(|e| Failure::input(anyhow!("action {}: {e}", i + 1)))?;
+            print_line(
+                &env,
+                i as u64 + 1,
+                s.parts.task_reward,
+                s.parts.elapsed,
+                s.event,
+                s.terminated,
+                s.truncated,
+            );
             let [x, y] = env.position();
-            points.push(TrajectoryPoint { x, y, duration: s.parts.duration });
+            points.push(TrajectoryPoint {
+                x,
+                y,
+                duration: s.parts.duration,
+            });
             if s.done() {
                 break;
             }
@@ -148,7 +212,11 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             contact_radius: env_cfg.contact_radius,
         };
         let title = match &args.run {
-            Some(run) => format!("policy of {}", run.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())),
+            Some(run) => format!(
+                "policy of {}",
+                run.file_name()
+                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+            ),
             None => "actions from file".to_owned(),
         };
         crate::svg::trajectory(path, &t, &points, &title).map_err(Failure::run)?;

@@ -106,7 +106,12 @@ fn timestamp() -> String {
         .map_or(0, |d| d.as_secs() as i64);
     let (y, m, d) = civil(secs.div_euclid(86_400));
     let s = secs.rem_euclid(86_400);
-    format!("{y:04}{m:02}{d:02}-{:02}{:02}{:02}", s / 3600, s / 60 % 60, s % 60)
+    format!(
+        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
+        s / 3600,
+        s / 60 % 60,
+        s % 60
+    )
 }
 
 /// Logs to `<dir>/train.log` and to stderr; with a terminal, above a progress bar.
@@ -118,14 +123,22 @@ fn init_logging(dir: &Path, bar: bool) -> Result<()> {
         .with_context(|| format!("opening {}", dir.join("train.log").display()))?;
     let filter = tracing_subscriber::EnvFilter::try_from_env("VTS_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let file_layer = tracing_subscriber::fmt::layer().with_ansi(false).with_writer(Arc::new(file));
+    let file_layer = tracing_subscriber::fmt::layer()
+        .with_ansi(false)
+        .with_writer(Arc::new(file));
     let registry = tracing_subscriber::registry().with(filter).with(file_layer);
     if bar {
         let indicatif = tracing_indicatif::IndicatifLayer::new();
         let stderr = tracing_subscriber::fmt::layer().with_writer(indicatif.get_stderr_writer());
         registry.with(stderr).with(indicatif).try_init()?;
     } else {
-        registry.with(tracing_subscriber::fmt::layer().with_ansi(false).with_writer(std::io::stderr)).try_init()?;
+        registry
+            .with(
+                tracing_subscriber::fmt::layer()
+                    .with_ansi(false)
+                    .with_writer(std::io::stderr),
+            )
+            .try_init()?;
     }
     Ok(())
 }
@@ -138,7 +151,10 @@ fn truncate_metrics(path: &Path, step: u64) -> Result<f64> {
     let mut wall = 0.0;
     for line in text.lines().skip(1) {
         let mut cells = line.split(',');
-        let row_step: u64 = cells.next().and_then(|c| c.parse().ok()).unwrap_or(u64::MAX);
+        let row_step: u64 = cells
+            .next()
+            .and_then(|c| c.parse().ok())
+            .unwrap_or(u64::MAX);
         if row_step <= step {
             wall = cells.next().and_then(|c| c.parse().ok()).unwrap_or(wall);
             kept.push_str(line);
@@ -176,7 +192,11 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             cfg.train.checkpoint_every = n;
         }
         cfg.validate().map_err(Failure::input)?;
-        trainer.set_schedule(cfg.total_steps, cfg.train.eval_every, cfg.train.checkpoint_every);
+        trainer.set_schedule(
+            cfg.total_steps,
+            cfg.train.eval_every,
+            cfg.train.checkpoint_every,
+        );
         let wall = truncate_metrics(&dir.join("metrics.csv"), trainer.env_steps())?;
         (trainer, dir.clone(), wall)
     } else {
@@ -196,13 +216,19 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             extra.push(("train.checkpoint_every", int(n)));
         }
         if let Some(d) = &args.device {
-            d.parse::<sac::Device>().map_err(|e| Failure::input(anyhow!("--device: {e}")))?;
+            d.parse::<sac::Device>()
+                .map_err(|e| Failure::input(anyhow!("--device: {e}")))?;
             extra.push(("sac.device", Value::String(d.clone())));
         }
-        let cfg = overrides::resolve(algo, args.config.as_deref(), &args.sets, &extra).map_err(Failure::input)?;
+        let cfg = overrides::resolve(algo, args.config.as_deref(), &args.sets, &extra)
+            .map_err(Failure::input)?;
         let trainer = Trainer::new(cfg).map_err(Failure::input)?;
         let dir = args.run_dir.clone().unwrap_or_else(|| {
-            crate::runs_dir().join(format!("kinematics__{algo}__{}__{}", trainer.config().seed, timestamp()))
+            crate::runs_dir().join(format!(
+                "kinematics__{algo}__{}__{}",
+                trainer.config().seed,
+                timestamp()
+            ))
         });
         if dir.join(CHECKPOINT).exists() {
             return Err(Failure::input(anyhow!(
@@ -229,8 +255,17 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             Ok(())
         }
         Ok(Finish::Interrupted) => {
-            write_status(&dir, &format!("stopped\ncontinue with: vts train --resume {}", dir.display()));
-            warn!("stopped at step {} after writing a checkpoint", trainer.env_steps());
+            write_status(
+                &dir,
+                &format!(
+                    "stopped\ncontinue with: vts train --resume {}",
+                    dir.display()
+                ),
+            );
+            warn!(
+                "stopped at step {} after writing a checkpoint",
+                trainer.env_steps()
+            );
             Ok(())
         }
         Err(e) => {
@@ -281,15 +316,18 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
         }
         let report = trainer.step()?;
         let step = report.env_steps;
-        if report.reward_changed {
-            if let Some((m, e)) = trainer.reward().alphas() {
-                tracing::debug!(step, alpha_m = m, alpha_eps = e, "reward scheme changed");
-            }
+        if report.reward_changed
+            && let Some((m, e)) = trainer.reward().alphas()
+        {
+            tracing::debug!(step, alpha_m = m, alpha_eps = e, "reward scheme changed");
         }
         let eval_due = step % cfg.train.eval_every == 0 || trainer.finished();
         if eval_due {
             let s = EvalSummary::of(&trainer.evaluate(&tasks)?);
-            let (m, e) = trainer.reward().alphas().map_or((None, None), |(m, e)| (Some(m), Some(e)));
+            let (m, e) = trainer
+                .reward()
+                .alphas()
+                .map_or((None, None), |(m, e)| (Some(m), Some(e)));
             let u = trainer.last_update();
             writeln!(
                 metrics,
@@ -340,9 +378,15 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
 /// `vts eval`.
 pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     sac::set_threads(args.threads);
-    let ckpt = args.checkpoint.clone().unwrap_or_else(|| args.run.join(CHECKPOINT));
+    let ckpt = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| args.run.join(CHECKPOINT));
     if !ckpt.exists() {
-        return Err(Failure::input(anyhow!("no checkpoint at {} (is --run a run directory?)", ckpt.display())));
+        return Err(Failure::input(anyhow!(
+            "no checkpoint at {} (is --run a run directory?)",
+            ckpt.display()
+        )));
     }
     if args.tasks == 0 {
         return Err(Failure::input(anyhow!("--tasks must be >= 1")));
@@ -350,7 +394,10 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
-    let out = args.out.clone().unwrap_or_else(|| args.run.join("eval.csv"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run.join("eval.csv"));
     write_eval(&out, &results).with_context(|| format!("writing {}", out.display()))?;
     let s = EvalSummary::of(&results);
     eprintln!(
@@ -370,7 +417,15 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
 fn write_eval(out: &Path, results: &[baselines::EpisodeResult]) -> Result<()> {
     let tmp = out.with_extension("csv.tmp");
     let mut w = csv::Writer::from_writer(File::create(&tmp)?);
-    w.write_record(["task_id", "success", "crash", "energy", "time_s", "return", "task_return"])?;
+    w.write_record([
+        "task_id",
+        "success",
+        "crash",
+        "energy",
+        "time_s",
+        "return",
+        "task_return",
+    ])?;
     for (i, r) in results.iter().enumerate() {
         w.write_record([
             i.to_string(),

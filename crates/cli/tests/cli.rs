@@ -18,18 +18,30 @@ fn scratch(name: &str) -> PathBuf {
 
 /// A run small enough for a test: tiny networks, updates from step 300.
 const TINY: &[&str] = &[
-    "--set", "sac.hidden=[32, 32]",
-    "--set", "sac.batch_size=32",
-    "--set", "sac.buffer_capacity=5000",
-    "--set", "train.random_steps=300",
-    "--set", "train.learning_starts=300",
-    "--eval-every", "200",
-    "--checkpoint-every", "400",
+    "--set",
+    "sac.hidden=[32, 32]",
+    "--set",
+    "sac.batch_size=32",
+    "--set",
+    "sac.buffer_capacity=5000",
+    "--set",
+    "train.random_steps=300",
+    "--set",
+    "train.learning_starts=300",
+    "--eval-every",
+    "200",
+    "--checkpoint-every",
+    "400",
 ];
 
 fn run_ok(cmd: &mut Command) -> Output {
     let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{:?}\nstderr: {}", cmd, String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{:?}\nstderr: {}",
+        cmd,
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
@@ -52,17 +64,38 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
     let (straight, killed) = (base.join("straight"), base.join("killed"));
     let train = |dir: &Path| {
         let mut c = vts();
-        c.args(["train", "--algo", "moseac", "--steps", "2000", "--seed", "3", "--run-dir"]).arg(dir).args(TINY);
+        c.args([
+            "train",
+            "--algo",
+            "moseac",
+            "--steps",
+            "2000",
+            "--seed",
+            "3",
+            "--run-dir",
+        ])
+        .arg(dir)
+        .args(TINY);
         c
     };
     run_ok(&mut train(&straight));
-    assert_eq!(std::fs::read_to_string(straight.join("status")).unwrap().trim(), "finished");
+    assert_eq!(
+        std::fs::read_to_string(straight.join("status"))
+            .unwrap()
+            .trim(),
+        "finished"
+    );
 
-    let mut child = train(&killed).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let mut child = train(&killed)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     let start = Instant::now();
     // Kill it once it has checkpointed at least once and is still short of the end.
     loop {
-        let rows = std::fs::read_to_string(killed.join("metrics.csv")).map_or(0, |t| t.lines().count());
+        let rows =
+            std::fs::read_to_string(killed.join("metrics.csv")).map_or(0, |t| t.lines().count());
         if rows >= 5 || start.elapsed() > Duration::from_secs(120) {
             break;
         }
@@ -72,25 +105,54 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
     child.wait().unwrap();
     let status = std::fs::read_to_string(killed.join("status")).unwrap();
     assert!(killed.join("checkpoint.ckpt").exists());
-    assert_eq!(status.trim(), "running", "the kill must land mid-run for this test to mean anything");
+    assert_eq!(
+        status.trim(),
+        "running",
+        "the kill must land mid-run for this test to mean anything"
+    );
 
     run_ok(vts().args(["train", "--resume"]).arg(&killed));
-    assert_eq!(std::fs::read_to_string(killed.join("status")).unwrap().trim(), "finished");
-    assert_eq!(metrics_without_wall_time(&straight), metrics_without_wall_time(&killed));
-    assert_eq!(metrics_without_wall_time(&straight).len(), 11, "header and 10 evaluations");
+    assert_eq!(
+        std::fs::read_to_string(killed.join("status"))
+            .unwrap()
+            .trim(),
+        "finished"
+    );
+    assert_eq!(
+        metrics_without_wall_time(&straight),
+        metrics_without_wall_time(&killed)
+    );
+    assert_eq!(
+        metrics_without_wall_time(&straight).len(),
+        11,
+        "header and 10 evaluations"
+    );
 
     // Evaluate both on the same seeded tasks: the same policy gives the same rows.
     for dir in [&straight, &killed] {
-        run_ok(vts().args(["eval", "--tasks", "20", "--seed", "9", "--run"]).arg(dir));
+        run_ok(
+            vts()
+                .args(["eval", "--tasks", "20", "--seed", "9", "--run"])
+                .arg(dir),
+        );
     }
     let a = std::fs::read_to_string(straight.join("eval.csv")).unwrap();
     assert_eq!(a, std::fs::read_to_string(killed.join("eval.csv")).unwrap());
-    assert_eq!(a.lines().next().unwrap(), "task_id,success,crash,energy,time_s,return,task_return");
+    assert_eq!(
+        a.lines().next().unwrap(),
+        "task_id,success,crash,energy,time_s,return,task_return"
+    );
     assert_eq!(a.lines().count(), 21);
 
     // A rollout of the trained policy draws its trajectory.
     let svg = base.join("traj.svg");
-    let out = run_ok(vts().args(["rollout", "--task", "-0.5,-0.5,0.5,0.5,0,0.4", "--svg"]).arg(&svg).arg("--run").arg(&straight));
+    let out = run_ok(
+        vts()
+            .args(["rollout", "--task", "-0.5,-0.5,0.5,0.5,0,0.4", "--svg"])
+            .arg(&svg)
+            .arg("--run")
+            .arg(&straight),
+    );
     assert!(String::from_utf8(out.stdout).unwrap().lines().count() >= 1);
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     let _ = std::fs::remove_dir_all(&base);
@@ -106,11 +168,19 @@ fn bad_configuration_is_refused_before_any_work_naming_the_key() {
         (vec!["--set", "sac.batch_size=\"many\""], "batch_size"),
         (vec!["--set", "env.t_min=0"], "t_min"),
     ] {
-        let out = vts().args(["train", "--algo", "moseac", "--run-dir"]).arg(&dir).args(&args).output().unwrap();
+        let out = vts()
+            .args(["train", "--algo", "moseac", "--run-dir"])
+            .arg(&dir)
+            .args(&args)
+            .output()
+            .unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(key), "{args:?}: {err}");
-        assert!(!dir.exists(), "no directory is made for a bad configuration");
+        assert!(
+            !dir.exists(),
+            "no directory is made for a bad configuration"
+        );
     }
     let out = vts().args(["train", "--algo", "sac"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -122,7 +192,12 @@ fn bad_configuration_is_refused_before_any_work_naming_the_key() {
 fn a_corrupt_checkpoint_is_refused_with_a_clear_error() {
     let base = scratch("corrupt");
     let dir = base.join("run");
-    run_ok(vts().args(["train", "--algo", "sac-20hz", "--steps", "400", "--run-dir"]).arg(&dir).args(TINY));
+    run_ok(
+        vts()
+            .args(["train", "--algo", "sac-20hz", "--steps", "400", "--run-dir"])
+            .arg(&dir)
+            .args(TINY),
+    );
     let ckpt = dir.join("checkpoint.ckpt");
     let mut bytes = std::fs::read(&ckpt).unwrap();
     let n = bytes.len();
@@ -132,7 +207,10 @@ fn a_corrupt_checkpoint_is_refused_with_a_clear_error() {
         let out = vts().args(&args).arg(&dir).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("checksum") && err.contains("checkpoint.ckpt"), "{err}");
+        assert!(
+            err.contains("checksum") && err.contains("checkpoint.ckpt"),
+            "{err}"
+        );
     }
     let _ = std::fs::remove_dir_all(&base);
 }
@@ -142,25 +220,67 @@ fn rollout_reads_actions_and_names_bad_lines() {
     let base = scratch("rollout");
     let actions = base.join("a.csv");
     std::fs::write(&actions, "duration,fx,fy\n0.5,100,100\n0.5,100,100\n").unwrap();
-    let out = run_ok(vts().args(["rollout", "--task", "-0.5,-0.5,0.5,0.5,0.9,-0.9", "--actions"]).arg(&actions));
-    let lines: Vec<serde_json::Value> =
-        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let out = run_ok(
+        vts()
+            .args([
+                "rollout",
+                "--task",
+                "-0.5,-0.5,0.5,0.5,0.9,-0.9",
+                "--actions",
+            ])
+            .arg(&actions),
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert_eq!(lines.len(), 2);
-    for key in ["step", "x", "y", "vx", "vy", "task_reward", "elapsed", "event", "terminated", "truncated"] {
+    for key in [
+        "step",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "task_reward",
+        "elapsed",
+        "event",
+        "terminated",
+        "truncated",
+    ] {
         assert!(lines[0].get(key).is_some(), "missing {key}");
     }
-    assert!(lines[1]["x"].as_f64().unwrap() > lines[0]["x"].as_f64().unwrap(), "pushed towards +x");
+    assert!(
+        lines[1]["x"].as_f64().unwrap() > lines[0]["x"].as_f64().unwrap(),
+        "pushed towards +x"
+    );
 
     std::fs::write(&actions, "0.5,100,100\n0.2,NaN,3\n").unwrap();
-    let out = vts().args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"]).arg(&actions).output().unwrap();
+    let out = vts()
+        .args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"])
+        .arg(&actions)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
     std::fs::write(&actions, "0.5,100\n").unwrap();
-    let out = vts().args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"]).arg(&actions).output().unwrap();
+    let out = vts()
+        .args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"])
+        .arg(&actions)
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 1"));
-    let out = vts().args(["rollout", "--task", "0,0,0.5", "--actions"]).arg(&actions).output().unwrap();
+    let out = vts()
+        .args(["rollout", "--task", "0,0,0.5", "--actions"])
+        .arg(&actions)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    let out = vts().args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"]).arg(base.join("missing.csv")).output().unwrap();
+    let out = vts()
+        .args(["rollout", "--task", "0,0,0.5,0.5,-0.5,-0.5", "--actions"])
+        .arg(base.join("missing.csv"))
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.csv"));
     let _ = std::fs::remove_dir_all(&base);
 }

@@ -18,7 +18,15 @@ pub(crate) struct Adam {
 
 impl Adam {
     pub(crate) fn new(like: &Tensor, lr: f64, beta1: f64, beta2: f64, eps: f64) -> Self {
-        Self { m: like.zeros_like(), v: like.zeros_like(), step: 0, lr, beta1, beta2, eps }
+        Self {
+            m: like.zeros_like(),
+            v: like.zeros_like(),
+            step: 0,
+            lr,
+            beta1,
+            beta2,
+            eps,
+        }
     }
 
     /// One step on `param` from its accumulated gradient, which is then zeroed.
@@ -50,7 +58,11 @@ pub(crate) struct ScalarAdam {
 
 impl ScalarAdam {
     pub(crate) fn new() -> Self {
-        Self { m: 0.0, v: 0.0, step: 0 }
+        Self {
+            m: 0.0,
+            v: 0.0,
+            step: 0,
+        }
     }
 
     /// The change to apply to the parameter for gradient `g`.

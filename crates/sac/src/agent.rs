@@ -141,7 +141,9 @@ impl Sac {
     /// The target entropy eta, in nats: configured, or `-action_dim`.
     pub fn target_entropy(&self) -> f64 {
         match self.config.entropy {
-            Entropy::Auto { target: Some(t), .. } => t,
+            Entropy::Auto {
+                target: Some(t), ..
+            } => t,
             _ => -(self.action_dim as f64),
         }
     }
@@ -153,8 +155,12 @@ impl Sac {
 
     fn noise(&mut self, rows: usize) -> Tensor {
         let n = rows * self.action_dim;
-        let v: Vec<f32> = (0..n).map(|_| StandardNormal.sample(&mut self.rng)).collect();
-        Tensor::from_slice(&v).view([rows as i64, self.action_dim as i64]).to_device(self.device)
+        let v: Vec<f32> = (0..n)
+            .map(|_| StandardNormal.sample(&mut self.rng))
+            .collect();
+        Tensor::from_slice(&v)
+            .view([rows as i64, self.action_dim as i64])
+            .to_device(self.device)
     }
 
     /// Mean and clamped log standard deviation of the pre-squash Gaussian.
@@ -171,10 +177,12 @@ impl Sac {
         let (mean, log_std) = self.gaussian(actor, obs);
         let u = &mean + log_std.exp() * eps;
         // log N(u; mean, std) with (u - mean) / std = eps.
-        let gauss = (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
+        let gauss =
+            (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
         // Change of variables through tanh: log |d tanh(u) / du| = log(1 - tanh(u)^2), written as
         // 2 (ln 2 - u - softplus(-2u)) so it stays exact where tanh(u) rounds to +-1.
-        let log_det = (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
+        let log_det =
+            (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
         (u.tanh(), gauss - log_det)
     }
 
@@ -184,7 +192,9 @@ impl Sac {
         assert_eq!(obs.len(), self.obs_dim, "observation length");
         let eps = (!deterministic).then(|| self.noise(1));
         tch::no_grad(|| {
-            let x = Tensor::from_slice(obs).view([1, self.obs_dim as i64]).to_device(self.device);
+            let x = Tensor::from_slice(obs)
+                .view([1, self.obs_dim as i64])
+                .to_device(self.device);
             let a = match eps {
                 None => self.gaussian(&self.actor, &x).0.tanh(),
                 Some(eps) => self.sample(&self.actor, &x, &eps).0,
@@ -217,9 +227,15 @@ impl Sac {
         // Critic step: the sum of both critics' mean squared errors.
         let q = self
             .critic_net
-            .forward(&self.critic_net.views(&self.critic), &Tensor::cat(&[&batch.obs, &batch.action], 1))
+            .forward(
+                &self.critic_net.views(&self.critic),
+                &Tensor::cat(&[&batch.obs, &batch.action], 1),
+            )
             .squeeze_dim(-1);
-        let critic_loss = (q - y.unsqueeze(0)).square().mean_dim(1, false, Kind::Float).sum(Kind::Float);
+        let critic_loss = (q - y.unsqueeze(0))
+            .square()
+            .mean_dim(1, false, Kind::Float)
+            .sum(Kind::Float);
         let critic_loss_value = finite("critic loss", update, &critic_loss)?;
         critic_loss.backward();
         self.critic_opt.step(&mut self.critic);
@@ -228,7 +244,10 @@ impl Sac {
         let (a_pi, logp) = self.sample(&self.actor, &batch.obs, &eps_now);
         let q_pi = self
             .critic_net
-            .forward(&self.critic_net.views(&self.critic.detach()), &Tensor::cat(&[&batch.obs, &a_pi], 1))
+            .forward(
+                &self.critic_net.views(&self.critic.detach()),
+                &Tensor::cat(&[&batch.obs, &a_pi], 1),
+            )
             .amin(0, false)
             .squeeze_dim(-1);
         let actor_loss = (&logp * alpha - q_pi).mean(Kind::Float);
@@ -241,7 +260,9 @@ impl Sac {
         if let Entropy::Auto { lr, .. } = self.config.entropy {
             let grad = -(mean_logp + self.target_entropy());
             let c = &self.config;
-            self.log_alpha += self.alpha_opt.delta(grad, lr, c.adam_beta1, c.adam_beta2, c.adam_eps);
+            self.log_alpha +=
+                self.alpha_opt
+                    .delta(grad, lr, c.adam_beta1, c.adam_beta2, c.adam_eps);
         }
 
         // Polyak update of the target critics: target += tau * (critic - target).
@@ -249,7 +270,12 @@ impl Sac {
             let _ = self.critic_target.lerp_(&self.critic, self.config.tau);
         });
         self.updates = update;
-        Ok(UpdateStats { critic_loss: critic_loss_value, actor_loss: actor_loss_value, alpha, log_prob: mean_logp })
+        Ok(UpdateStats {
+            critic_loss: critic_loss_value,
+            actor_loss: actor_loss_value,
+            alpha,
+            log_prob: mean_logp,
+        })
     }
 }
 
@@ -262,7 +288,15 @@ pub(crate) fn td_target(batch: &Batch, q_next: &Tensor, next_logp: &Tensor, alph
 
 fn finite(loss: &'static str, update: u64, t: &Tensor) -> Result<f64, SacError> {
     let v = f64::try_from(t).expect("a scalar tensor converts to f64");
-    if v.is_finite() { Ok(v) } else { Err(SacError::NonFinite { loss, update, value: v }) }
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(SacError::NonFinite {
+            loss,
+            update,
+            value: v,
+        })
+    }
 }
 
 #[cfg(test)]
@@ -270,7 +304,11 @@ mod tests {
     use super::*;
 
     fn small() -> SacConfig {
-        SacConfig { hidden: vec![16, 16], batch_size: 4, ..SacConfig::default() }
+        SacConfig {
+            hidden: vec![16, 16],
+            batch_size: 4,
+            ..SacConfig::default()
+        }
     }
 
     fn values(t: &Tensor) -> Vec<f64> {
@@ -283,9 +321,13 @@ mod tests {
         // compare exp(log pi(a)) * da/deps, with da/deps by finite differences, against the
         // standard normal density of eps. A wrong Jacobian term fails this by a wide margin.
         let agent = Sac::new(2, 1, &small(), 3).unwrap();
-        let obs = Tensor::from_slice(&[0.3f32, -0.7]).view([1, 2]).repeat([4001, 1]);
+        let obs = Tensor::from_slice(&[0.3f32, -0.7])
+            .view([1, 2])
+            .repeat([4001, 1]);
         let grid: Vec<f32> = (0..4001).map(|i| -4.0 + 8.0 * i as f32 / 4000.0).collect();
-        let eps = Tensor::from_slice(&grid).view([4001, 1]).to_kind(Kind::Float);
+        let eps = Tensor::from_slice(&grid)
+            .view([4001, 1])
+            .to_kind(Kind::Float);
         let (a, logp) = tch::no_grad(|| agent.sample(&agent.actor, &obs, &eps));
         let (a, logp) = (values(&a), values(&logp));
         let mut mass = 0.0;
@@ -294,7 +336,10 @@ mod tests {
             let e = grid[i] as f64;
             let std_normal = (-0.5 * e * e).exp() / (2.0 * std::f64::consts::PI).sqrt();
             let density = logp[i].exp() * da;
-            assert!((density - std_normal).abs() < 2e-3 * std_normal.max(1e-3), "eps {e}: {density} vs {std_normal}");
+            assert!(
+                (density - std_normal).abs() < 2e-3 * std_normal.max(1e-3),
+                "eps {e}: {density} vs {std_normal}"
+            );
             mass += logp[i].exp() * (a[i + 1] - a[i - 1]) / 2.0;
         }
         // The squashed density integrates to one over [-1, 1] (the grid covers +-4 sigma).
@@ -306,16 +351,31 @@ mod tests {
         // At |u| ~ 15, 1 - tanh(u)^2 rounds to 0 in f32: the naive log(1 - a^2) is -inf, the
         // softplus form stays finite and close to the exact 2 (ln 2 - |u| - ln(1 + e^{-2|u|})).
         let agent = Sac::new(1, 1, &small(), 0).unwrap();
-        let (mean, log_std) = tch::no_grad(|| agent.gaussian(&agent.actor, &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu))));
+        let (mean, log_std) = tch::no_grad(|| {
+            agent.gaussian(
+                &agent.actor,
+                &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu)),
+            )
+        });
         let (m, s) = (values(&mean)[0], values(&log_std)[0].exp());
         let u = 15.0;
         let eps = Tensor::from_slice(&[((u - m) / s) as f32]).view([1, 1]);
-        let (_, logp) = tch::no_grad(|| agent.sample(&agent.actor, &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu)), &eps));
+        let (_, logp) = tch::no_grad(|| {
+            agent.sample(
+                &agent.actor,
+                &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu)),
+                &eps,
+            )
+        });
         let e = (u - m) / s;
-        let exact = -0.5 * e * e - s.ln() - LOG_SQRT_2PI - 2.0 * (LN_2 - u - (-2.0 * u).exp().ln_1p());
+        let exact =
+            -0.5 * e * e - s.ln() - LOG_SQRT_2PI - 2.0 * (LN_2 - u - (-2.0 * u).exp().ln_1p());
         let got = values(&logp)[0];
         assert!(got.is_finite());
-        assert!((got - exact).abs() < 1e-3 * exact.abs().max(1.0), "{got} vs {exact}");
+        assert!(
+            (got - exact).abs() < 1e-3 * exact.abs().max(1.0),
+            "{got} vs {exact}"
+        );
     }
 
     #[test]
@@ -346,8 +406,13 @@ mod tests {
             let obs = vec![x; agent.obs_dim];
             let a = vec![0.5 - x; agent.action_dim];
             buf.push(&vts_core::Transition {
-                obs: &obs, action: &a, reward: x, next_obs: &obs,
-                terminated: i % 7 == 0, truncated: false, discount: 0.99,
+                obs: &obs,
+                action: &a,
+                reward: x,
+                next_obs: &obs,
+                terminated: i % 7 == 0,
+                truncated: false,
+                discount: 0.99,
             });
         }
         buf.sample(n, &mut rng, tch::Device::Cpu)
@@ -389,6 +454,9 @@ mod tests {
         batch.reward = Tensor::from_slice(&[f32::NAN, 0.0, 0.0, 0.0]);
         agent.update(&batch_for(&agent, 4, 3)).unwrap();
         let err = agent.update(&batch).unwrap_err().to_string();
-        assert!(err.contains("critic loss") && err.contains("update 2"), "{err}");
+        assert!(
+            err.contains("critic loss") && err.contains("update 2"),
+            "{err}"
+        );
     }
 }

@@ -142,7 +142,9 @@ impl ReplayBuffer {
         }
         let b = batch as i64;
         let t = |i: usize, shape: &[i64]| {
-            Tensor::from_slice(&self.staging[i]).view(shape).to_device(device)
+            Tensor::from_slice(&self.staging[i])
+                .view(shape)
+                .to_device(device)
         };
         Batch {
             obs: t(0, &[b, od as i64]),
@@ -169,7 +171,8 @@ impl ReplayBuffer {
     ) -> Result<Self, String> {
         let mut buf = Self::new(obs_dim, action_dim, capacity);
         let row = buf.row();
-        if rows.len() % row != 0 || rows.len() / row > capacity || next >= capacity.max(1) {
+        if !rows.len().is_multiple_of(row) || rows.len() / row > capacity || next >= capacity.max(1)
+        {
             return Err(format!(
                 "replay data of {} floats does not fit rows of {row} and capacity {capacity}",
                 rows.len()
@@ -229,7 +232,10 @@ mod tests {
         let mut rng = Pcg64::seed_from_u64(0);
         let b = buf.sample(1, &mut rng, tch::Device::Cpu);
         assert_eq!(f64::try_from(&b.mask.sum(tch::Kind::Float)).unwrap(), 0.0);
-        assert_eq!(f64::try_from(&b.discount.sum(tch::Kind::Float)).unwrap(), 0.5);
+        assert_eq!(
+            f64::try_from(&b.discount.sum(tch::Kind::Float)).unwrap(),
+            0.5
+        );
     }
 
     #[test]

@@ -117,10 +117,14 @@ pub fn save_checkpoint(
 
     let tmp = path.with_extension("tmp");
     let file = File::create(&tmp).map_err(io)?;
-    let mut w = CrcWriter { inner: BufWriter::new(file), crc: crc32fast::Hasher::new() };
+    let mut w = CrcWriter {
+        inner: BufWriter::new(file),
+        crc: crc32fast::Hasher::new(),
+    };
     w.write_all(MAGIC).map_err(io)?;
     w.write_all(&VERSION.to_le_bytes()).map_err(io)?;
-    w.write_all(&(header.len() as u64).to_le_bytes()).map_err(io)?;
+    w.write_all(&(header.len() as u64).to_le_bytes())
+        .map_err(io)?;
     w.write_all(&header).map_err(io)?;
     for blob in blobs.drain(..) {
         write_f32s(&mut w, &blob).map_err(io)?;
@@ -145,21 +149,30 @@ pub fn save_checkpoint(
 /// A truncated, corrupted or foreign file is an error saying so, never a panic.
 pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
     let corrupt = |why: String| {
-        SacError::Checkpoint(format!("{} is not a valid checkpoint: {why}", path.display()))
+        SacError::Checkpoint(format!(
+            "{} is not a valid checkpoint: {why}",
+            path.display()
+        ))
     };
     let bytes = fs::read(path)
         .map_err(|e| SacError::Checkpoint(format!("reading {}: {e}", path.display())))?;
     if bytes.len() < 24 || &bytes[..8] != MAGIC {
-        return Err(corrupt("it does not start with the moseac-rs checkpoint header".into()));
+        return Err(corrupt(
+            "it does not start with the moseac-rs checkpoint header".into(),
+        ));
     }
     let (body, tail) = bytes.split_at(bytes.len() - 4);
     let stored = u32::from_le_bytes(tail.try_into().expect("4 bytes"));
     if crc32fast::hash(body) != stored {
-        return Err(corrupt("its checksum does not match (truncated or damaged)".into()));
+        return Err(corrupt(
+            "its checksum does not match (truncated or damaged)".into(),
+        ));
     }
     let version = u32::from_le_bytes(body[8..12].try_into().expect("4 bytes"));
     if version != VERSION {
-        return Err(corrupt(format!("format version {version}, this build reads {VERSION}")));
+        return Err(corrupt(format!(
+            "format version {version}, this build reads {VERSION}"
+        )));
     }
     let header_len = u64::from_le_bytes(body[12..20].try_into().expect("8 bytes")) as usize;
     let header_end = 20usize
@@ -175,8 +188,11 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
     let mut floats = body[header_end..]
         .chunks_exact(4)
         .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")));
-    let mut blobs: Vec<Vec<f32>> =
-        header.blobs.iter().map(|&n| floats.by_ref().take(n).collect()).collect();
+    let mut blobs: Vec<Vec<f32>> = header
+        .blobs
+        .iter()
+        .map(|&n| floats.by_ref().take(n).collect())
+        .collect();
 
     let mut agent = Sac::new(header.obs_dim, header.action_dim, &header.config, 0)?;
     let rows = blobs.pop().expect("8 blobs");
@@ -214,5 +230,9 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
         header.buffer_next,
     )
     .map_err(corrupt)?;
-    Ok(Checkpoint { agent, buffer, extra: header.extra })
+    Ok(Checkpoint {
+        agent,
+        buffer,
+        extra: header.extra,
+    })
 }

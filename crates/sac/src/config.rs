@@ -106,7 +106,11 @@ impl Default for SacConfig {
             batch_size: 256,
             actor_lr: 3e-5,
             critic_lr: 3e-5,
-            entropy: Entropy::Auto { init: 0.12, target: None, lr: 3e-5 },
+            entropy: Entropy::Auto {
+                init: 0.12,
+                target: None,
+                lr: 3e-5,
+            },
             tau: 0.005,
             buffer_capacity: 1_000_000,
             log_std_min: -20.0,
@@ -123,20 +127,30 @@ impl SacConfig {
     /// Checks every value, naming the key and its valid range in the error.
     pub fn validate(&self) -> Result<(), crate::SacError> {
         let bad = |key: &str, want: &str, got: String| {
-            Err(crate::SacError::Config(format!("{key} must be {want}, got {got}")))
+            Err(crate::SacError::Config(format!(
+                "{key} must be {want}, got {got}"
+            )))
         };
         let unit = |key: &str, x: f64, lo_open: bool| -> Result<(), crate::SacError> {
             let ok = x.is_finite() && x <= 1.0 && if lo_open { x > 0.0 } else { x >= 0.0 };
             if ok {
                 Ok(())
             } else {
-                bad(key, if lo_open { "in (0, 1]" } else { "in [0, 1]" }, x.to_string())
+                bad(
+                    key,
+                    if lo_open { "in (0, 1]" } else { "in [0, 1]" },
+                    x.to_string(),
+                )
             }
         };
         unit("gamma", self.gamma, false)?;
         unit("tau", self.tau, true)?;
         if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad("hidden", "a non-empty list of widths >= 1", format!("{:?}", self.hidden));
+            return bad(
+                "hidden",
+                "a non-empty list of widths >= 1",
+                format!("{:?}", self.hidden),
+            );
         }
         if self.batch_size == 0 {
             return bad("batch_size", "at least 1", "0".into());
@@ -159,7 +173,11 @@ impl SacConfig {
                     return bad("entropy.auto.init", "a finite number > 0", init.to_string());
                 }
                 if let Some(t) = target.filter(|t| !t.is_finite()) {
-                    return bad("entropy.auto.target", "a finite number of nats", t.to_string());
+                    return bad(
+                        "entropy.auto.target",
+                        "a finite number of nats",
+                        t.to_string(),
+                    );
                 }
                 if !(lr.is_finite() && lr > 0.0) {
                     return bad("entropy.auto.lr", "a finite number > 0", lr.to_string());
@@ -167,7 +185,11 @@ impl SacConfig {
             }
             Entropy::Fixed { alpha } => {
                 if !(alpha.is_finite() && alpha >= 0.0) {
-                    return bad("entropy.fixed.alpha", "a finite number >= 0", alpha.to_string());
+                    return bad(
+                        "entropy.fixed.alpha",
+                        "a finite number >= 0",
+                        alpha.to_string(),
+                    );
                 }
             }
         }
@@ -181,7 +203,10 @@ impl SacConfig {
                 format!("{} (log_std_max {})", self.log_std_min, self.log_std_max),
             );
         }
-        for (key, b) in [("adam_beta1", self.adam_beta1), ("adam_beta2", self.adam_beta2)] {
+        for (key, b) in [
+            ("adam_beta1", self.adam_beta1),
+            ("adam_beta2", self.adam_beta2),
+        ] {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
                 return bad(key, "in [0, 1)", b.to_string());
             }

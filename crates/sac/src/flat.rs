@@ -48,9 +48,18 @@ impl FlatMlp {
             offset += k * i * o;
             let bias_offset = offset;
             offset += k * o;
-            layers.push(Layer { weight_offset, weight_shape, bias_offset, bias_shape });
+            layers.push(Layer {
+                weight_offset,
+                weight_shape,
+                bias_offset,
+                bias_shape,
+            });
         }
-        Self { layers, ensemble, numel: offset }
+        Self {
+            layers,
+            ensemble,
+            numel: offset,
+        }
     }
 
     /// The number of parameters.
@@ -85,8 +94,10 @@ impl FlatMlp {
                     let w_len: i64 = l.weight_shape.iter().product();
                     let b_len: i64 = l.bias_shape.iter().product();
                     (
-                        flat.narrow(0, l.weight_offset, w_len).view(l.weight_shape.as_slice()),
-                        flat.narrow(0, l.bias_offset, b_len).view(l.bias_shape.as_slice()),
+                        flat.narrow(0, l.weight_offset, w_len)
+                            .view(l.weight_shape.as_slice()),
+                        flat.narrow(0, l.bias_offset, b_len)
+                            .view(l.bias_shape.as_slice()),
                     )
                 })
                 .collect(),
@@ -119,11 +130,18 @@ impl FlatMlp {
 
 /// A flat parameter tensor on `device`, built from host values, requiring gradients.
 pub(crate) fn leaf(values: &[f32], device: tch::Device) -> Tensor {
-    Tensor::from_slice(values).to_device(device).set_requires_grad(true)
+    Tensor::from_slice(values)
+        .to_device(device)
+        .set_requires_grad(true)
 }
 
 /// Copies a tensor of f32 to a host vector.
 pub(crate) fn to_host(t: &Tensor) -> Vec<f32> {
-    let flat = t.detach().to_device(tch::Device::Cpu).to_kind(Kind::Float).contiguous().view(-1);
+    let flat = t
+        .detach()
+        .to_device(tch::Device::Cpu)
+        .to_kind(Kind::Float)
+        .contiguous()
+        .view(-1);
     Vec::<f32>::try_from(&flat).expect("an f32 tensor converts to Vec<f32>")
 }

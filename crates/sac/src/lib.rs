@@ -54,7 +54,9 @@ pub enum SacError {
     #[error("invalid SAC configuration: {0}")]
     Config(String),
     /// A loss became NaN or infinite: training must stop.
-    #[error("the {loss} became {value} at update {update}; training stopped (the last checkpoint is kept)")]
+    #[error(
+        "the {loss} became {value} at update {update}; training stopped (the last checkpoint is kept)"
+    )]
     NonFinite {
         /// Which loss.
         loss: &'static str,
@@ -91,4 +93,34 @@ pub mod pcg_as_string {
         let text = String::deserialize(d)?;
         serde_json::from_str(&text).map_err(D::Error::custom)
     }
+}
+
+/// The floating-point operations of one [`Sac::update`], counting multiply-adds as two and
+/// only the matrix products (the rest is a few percent).
+///
+/// Per linear layer of `i` inputs and `o` outputs on a batch of `b`, a forward pass costs
+/// `2 b i o`, a backward pass `2 b i o` for the weight gradient plus `2 b i o` for the input
+/// gradient. One update runs the actor forward twice (target and actor step) and backward once,
+/// the twin critics forward three times (target, critic step, actor step) and backward twice
+/// (critic step with weight gradients, actor step with input gradients only), which gives
+/// `4 F_actor + 12 F_critic` with `F` the forward cost of one network.
+///
+/// ```
+/// // The paper's networks: about 0.57 GFLOP.
+/// let flops = sac::update_flops(11, 3, &[256, 256], 256);
+/// assert!((flops / 1e9 - 0.569).abs() < 0.001);
+/// ```
+pub fn update_flops(obs_dim: usize, action_dim: usize, hidden: &[usize], batch: usize) -> f64 {
+    let forward = |input: usize, output: usize| {
+        let mut widths = vec![input];
+        widths.extend(hidden);
+        widths.push(output);
+        widths
+            .windows(2)
+            .map(|w| 2.0 * batch as f64 * w[0] as f64 * w[1] as f64)
+            .sum::<f64>()
+    };
+    let actor = forward(obs_dim, 2 * action_dim);
+    let critic = forward(obs_dim + action_dim, 1);
+    4.0 * actor + 12.0 * critic
 }

@@ -35,7 +35,12 @@ fn train(agent: &mut Sac, buffer: &mut ReplayBuffer, rng: &mut Pcg64, steps: usi
 #[test]
 fn a_resumed_run_repeats_an_uninterrupted_one() {
     sac::set_threads(1);
-    let cfg = SacConfig { hidden: vec![32, 32], batch_size: 8, buffer_capacity: 50, ..SacConfig::default() };
+    let cfg = SacConfig {
+        hidden: vec![32, 32],
+        batch_size: 8,
+        buffer_capacity: 50,
+        ..SacConfig::default()
+    };
     let dir = std::env::temp_dir().join(format!("sac-ckpt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.ckpt");
@@ -46,7 +51,13 @@ fn a_resumed_run_repeats_an_uninterrupted_one() {
     fill(&mut buffer, &mut agent, 60); // wraps the buffer of 50
     train(&mut agent, &mut buffer, &mut rng, 10);
     let rng_json = serde_json::to_string(&rng).unwrap();
-    save_checkpoint(&path, &agent, &buffer, &serde_json::json!({ "rng": rng_json })).unwrap();
+    save_checkpoint(
+        &path,
+        &agent,
+        &buffer,
+        &serde_json::json!({ "rng": rng_json }),
+    )
+    .unwrap();
     let straight = train(&mut agent, &mut buffer, &mut rng, 10);
     let straight_act = agent.act(&[0.1, 0.2, 0.3], false);
 
@@ -64,31 +75,57 @@ fn a_resumed_run_repeats_an_uninterrupted_one() {
 
 #[test]
 fn damaged_or_foreign_files_are_refused() {
-    let cfg = SacConfig { hidden: vec![8], batch_size: 2, buffer_capacity: 10, ..SacConfig::default() };
+    let cfg = SacConfig {
+        hidden: vec![8],
+        batch_size: 2,
+        buffer_capacity: 10,
+        ..SacConfig::default()
+    };
     let dir = std::env::temp_dir().join(format!("sac-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("good.ckpt");
     let agent = Sac::new(2, 1, &cfg, 0).unwrap();
-    save_checkpoint(&path, &agent, &ReplayBuffer::new(2, 1, 10), &serde_json::Value::Null).unwrap();
-    assert!(!dir.join("good.tmp").exists(), "the temporary file is renamed away");
+    save_checkpoint(
+        &path,
+        &agent,
+        &ReplayBuffer::new(2, 1, 10),
+        &serde_json::Value::Null,
+    )
+    .unwrap();
+    assert!(
+        !dir.join("good.tmp").exists(),
+        "the temporary file is renamed away"
+    );
     let bytes = std::fs::read(&path).unwrap();
 
     let mut flipped = bytes.clone();
     let mid = flipped.len() / 2;
     flipped[mid] ^= 0x40;
     std::fs::write(dir.join("flipped.ckpt"), &flipped).unwrap();
-    let err = load_checkpoint(&dir.join("flipped.ckpt")).unwrap_err().to_string();
+    let err = load_checkpoint(&dir.join("flipped.ckpt"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("checksum"), "{err}");
 
     std::fs::write(dir.join("short.ckpt"), &bytes[..bytes.len() / 3]).unwrap();
-    let err = load_checkpoint(&dir.join("short.ckpt")).unwrap_err().to_string();
+    let err = load_checkpoint(&dir.join("short.ckpt"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("not a valid checkpoint"), "{err}");
 
-    std::fs::write(dir.join("text.ckpt"), b"hello, this is not a checkpoint at all").unwrap();
-    let err = load_checkpoint(&dir.join("text.ckpt")).unwrap_err().to_string();
+    std::fs::write(
+        dir.join("text.ckpt"),
+        b"hello, this is not a checkpoint at all",
+    )
+    .unwrap();
+    let err = load_checkpoint(&dir.join("text.ckpt"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("header"), "{err}");
 
-    let err = load_checkpoint(&dir.join("missing.ckpt")).unwrap_err().to_string();
+    let err = load_checkpoint(&dir.join("missing.ckpt"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("missing.ckpt"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

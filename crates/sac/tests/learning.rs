@@ -33,7 +33,11 @@ fn sac_steers_a_point_mass_to_the_origin() {
         actor_lr: 1e-3,
         critic_lr: 1e-3,
         gamma: 0.9,
-        entropy: Entropy::Auto { init: 0.1, target: None, lr: 1e-3 },
+        entropy: Entropy::Auto {
+            init: 0.1,
+            target: None,
+            lr: 1e-3,
+        },
         buffer_capacity: 10_000,
         ..SacConfig::default()
     };
@@ -46,7 +50,11 @@ fn sac_steers_a_point_mass_to_the_origin() {
         if t % 20 == 0 {
             x = rng.random_range(-1.0..1.0);
         }
-        let u = if t < 300 { [rng.random_range(-1.0..1.0)] } else { [agent.act(&[x], false)[0]] };
+        let u = if t < 300 {
+            [rng.random_range(-1.0..1.0)]
+        } else {
+            [agent.act(&[x], false)[0]]
+        };
         let next = step(x, u[0]);
         buffer.push(&Transition {
             obs: &[x],

@@ -56,7 +56,9 @@ pub enum RangeError {
     #[error("t_min must be a finite number of seconds greater than 0, got {0}")]
     BadMin(f64),
     /// `max` was not finite or was below `min`.
-    #[error("t_max must be a finite number of seconds with t_min <= t_max, got t_min = {min}, t_max = {max}")]
+    #[error(
+        "t_max must be a finite number of seconds with t_min <= t_max, got t_min = {min}, t_max = {max}"
+    )]
     BadMax {
         /// The lower bound given.
         min: f64,

@@ -84,7 +84,9 @@ impl Step {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepError {
     /// The action held a NaN or infinite value.
-    #[error("action has a non-finite value (duration {duration}, control {control:?}); the state is unchanged")]
+    #[error(
+        "action has a non-finite value (duration {duration}, control {control:?}); the state is unchanged"
+    )]
     NonFinite {
         /// The duration given, in seconds.
         duration: f64,

@@ -281,6 +281,9 @@ fn monitor(
                 } else {
                     eprintln!("{line}");
                 }
+                if t.phase == Phase::Training {
+                    bars[i].reset_elapsed();
+                }
                 if matches!(t.phase, Phase::Done | Phase::Failed(_)) {
                     bars[i].finish();
                 }
