@@ -625,7 +625,7 @@ pub fn default_vts(root: &Path) -> PathBuf {
 }
 
 /// Provisions libtorch and builds the release `vts`, returning its path.
-fn build_vts(root: &Path) -> Result<PathBuf> {
+pub fn build_vts(root: &Path) -> Result<PathBuf> {
     crate::setup::run(root)?;
     crate::cargo(root, &["build", "--release", "-p", "cli"])?;
     let vts = default_vts(root);

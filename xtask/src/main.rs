@@ -3,6 +3,7 @@
 //! xtask links no libtorch: it provisions libtorch on a bare machine (`setup`) and drives the
 //! `vts` binary as processes (`experiments`), so it builds before libtorch exists.
 
+mod bench;
 mod experiments;
 mod figures;
 mod report;
@@ -47,6 +48,8 @@ enum Task {
     Experiments(experiments::Args),
     /// Rebuild a results folder's report (figures, statistics, report.md) from its finished runs.
     Report(report::Args),
+    /// Print the speed figures: SAC update (1 and 2 threads) against sgemm, action, env step, training.
+    Bench(bench::Args),
 }
 
 fn main() {
@@ -73,6 +76,7 @@ fn run(task: Task) -> Result<()> {
         }
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Report(args) => report::run(&root, args),
+        Task::Bench(args) => bench::run(&root, args),
     }
 }
 

@@ -645,11 +645,21 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         }
         _ => "This run does not support the paper's claims on energy or time.",
     };
+    let budgets: BTreeSet<i64> = runs.iter().filter_map(Run::total_steps).collect();
+    let max_budget = budgets.iter().max().copied();
+    // On less than the paper's budget the policies are barely trained: say so in the headline
+    // itself, not only further down, so that nobody quotes it as a replication.
+    let overall = match max_budget.filter(|&b| b < PAPER_STEPS as i64) {
+        Some(b) => format!(
+            "{overall} But these policies trained for {b} steps ({:.1}% of the paper's budget), \
+             so this checks the pipeline; it is no evidence for or against the paper.",
+            100.0 * b as f64 / PAPER_STEPS as f64
+        ),
+        None => overall.to_owned(),
+    };
     let mut md = String::new();
     let w = &mut md;
     let _ = writeln!(w, "# MOSEAC reproduction report\n");
-    let budgets: BTreeSet<i64> = runs.iter().filter_map(Run::total_steps).collect();
-    let max_budget = budgets.iter().max().copied();
     let _ = writeln!(
         w,
         "The paper's Section 5: MOSEAC, SEAC, CTCO and SAC at 20 Hz and 60 Hz trained on the \

@@ -148,6 +148,9 @@ pub struct LoopConfig {
     pub eval_seed: u64,
     /// Environment steps between checkpoints.
     pub checkpoint_every: u64,
+    /// Train on these explicit tasks, drawn uniformly at each reset; empty means a fresh random
+    /// task every episode (the paper's setting).
+    pub tasks: Vec<vts_env::Task>,
 }
 
 impl Default for LoopConfig {
@@ -162,6 +165,7 @@ impl Default for LoopConfig {
             eval_episodes: 5,
             eval_seed: 1_000_003,
             checkpoint_every: 10_000,
+            tasks: Vec::new(),
         }
     }
 }
@@ -220,6 +224,10 @@ impl RunConfig {
             if v == 0 {
                 return err(format!("{key} must be >= 1 environment steps, got 0"));
             }
+        }
+        for (i, task) in t.tasks.iter().enumerate() {
+            task.validate(&self.env)
+                .map_err(|e| ConfigError(format!("train.tasks[{i}]: {e}")))?;
         }
         if t.eval_episodes == 0 {
             return err("train.eval_episodes must be >= 1, got 0".into());

@@ -61,9 +61,10 @@ pub fn rbf_profile(w: &[f32], tau: f64) -> f64 {
 }
 
 /// The number of base steps of `dt` seconds in an option of `d` seconds: `max(1, floor(d / dt))`
-/// (with a tolerance of 1e-9 so that 0.3 / 0.01 counts as 30).
+/// (with a tolerance of 1e-6 of a base step, so that 0.3 / 0.01 counts as 30 even when the duration
+/// comes from an f32 policy output and lands a hair below the multiple).
 pub fn base_steps(d: f64, dt: f64) -> u32 {
-    ((d / dt + 1e-9).floor() as u32).max(1)
+    ((d / dt + 1e-6).floor() as u32).max(1)
 }
 
 /// Executes the policy's normalised action `u` in `env`, under `reward` and `gamma`.

@@ -152,7 +152,7 @@ impl Trainer {
         let mut env = env_for(&config)?;
         // The loop's generator is seeded apart from the learner's (which uses `seed` itself).
         let mut rng = Pcg64::seed_from_u64(config.seed ^ 0x9E37_79B9_7F4A_7C15);
-        let (obs, _) = env.reset(rng.random());
+        let obs = reset(&mut env, &mut rng, &config.train.tasks);
         let eval_env = env_for(&config)?;
         let state = LoopState {
             env,
@@ -326,8 +326,7 @@ impl Trainer {
             );
             self.reward.on_episode_end(&finished);
             self.state.episodes += 1;
-            let seed = self.state.rng.random();
-            self.state.obs = self.state.env.reset(seed).0;
+            self.state.obs = reset(&mut self.state.env, &mut self.state.rng, &cfg.train.tasks);
         } else {
             self.state.obs = out.obs;
         }
@@ -421,6 +420,15 @@ impl Trainer {
             self.config.train.eval_episodes,
             &self.config.env,
         )
+    }
+}
+
+/// Starts a training episode: one of the explicit tasks if there are any, else a random one.
+fn reset(env: &mut KinematicsEnv, rng: &mut Pcg64, tasks: &[Task]) -> Vec<f64> {
+    if tasks.is_empty() {
+        env.reset(rng.random()).0
+    } else {
+        env.reset_to(tasks[rng.random_range(0..tasks.len())])
     }
 }
 

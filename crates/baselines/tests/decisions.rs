@@ -1,0 +1,119 @@
+//! Each algorithm's decision does what its paper says, checked against hand computations.
+
+use baselines::{ActionConfig, SeacConfig, base_steps, execute, rbf_profile};
+use vts_core::{Action, RewardScheme, VtsEnv};
+use vts_env::{EnvConfig, KinematicsEnv, Task};
+
+const TASK: Task = Task {
+    agent: [-0.5, 0.0],
+    goal: [0.8, 0.8],
+    obstacle: [-0.8, -0.8],
+};
+
+/// The task reward alone.
+struct TaskReward;
+impl RewardScheme for TaskReward {
+    fn reward(&self, p: &vts_core::RewardParts) -> f64 {
+        p.task_reward
+    }
+    fn on_episode_end(&mut self, _: &vts_core::EpisodeStats) {}
+    fn on_update_tick(&mut self, _: &vts_core::UpdateTick) -> bool {
+        false
+    }
+    fn gauges(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+}
+
+fn env() -> KinematicsEnv {
+    let mut cfg = EnvConfig::default();
+    cfg.max_steps = 10_000;
+    let mut env = KinematicsEnv::new(cfg).unwrap();
+    env.reset_to(TASK);
+    env
+}
+
+/// The normalised action whose duration maps to `d` seconds on [0.01, 1].
+fn unit_duration(d: f64) -> f32 {
+    (2.0 * (d - 0.01) / 0.99 - 1.0) as f32
+}
+
+#[test]
+fn a_ctco_option_runs_k_base_steps_with_the_basis_forces_and_discounts() {
+    let (gamma, dt) = (0.99, 0.01);
+    // D = 0.03 s: k = 3 base steps at phases 0, 1/3, 2/3.
+    let u = [unit_duration(0.03), 1.0, 0.0, -0.5, 0.0, 0.0, 1.0];
+    let mut by_option = env();
+    let out = execute(
+        &mut by_option,
+        &ActionConfig::Ctco { n_basis: 3, dt },
+        &u,
+        &TaskReward,
+        gamma,
+    )
+    .unwrap();
+    assert_eq!(out.base_steps, 3);
+    assert_eq!(base_steps(0.03, 0.01), 3);
+    assert_eq!(base_steps(0.005, 0.01), 1);
+    assert!((out.discount - gamma.powi(3)).abs() < 1e-15);
+
+    // The same forces by hand: centres -1/6, 1/2, 7/6, variance 0.5 (4/9)^2, normalised.
+    let var = 0.5 * (4.0f64 / 9.0).powi(2);
+    let centres = [-1.0 / 6.0, 0.5, 7.0 / 6.0];
+    let force = |w: [f64; 3], tau: f64| {
+        let phi: Vec<f64> = centres
+            .iter()
+            .map(|c| (-(tau - c).powi(2) / (2.0 * var)).exp())
+            .collect();
+        100.0 * w.iter().zip(&phi).map(|(w, p)| w * p).sum::<f64>() / phi.iter().sum::<f64>()
+    };
+    let mut by_hand = env();
+    let mut reward = 0.0;
+    for i in 0..3 {
+        // Phase i * dt / D, D as decoded from the f32 action (a hair off 0.03 s).
+        let tau = i as f64 * dt / out.duration;
+        let (fx, fy) = (force([1.0, 0.0, -0.5], tau), force([0.0, 0.0, 1.0], tau));
+        assert!((100.0 * rbf_profile(&[1.0, 0.0, -0.5], tau) - fx).abs() < 1e-9);
+        let s = by_hand.step(&Action::new(dt, vec![fx, fy])).unwrap();
+        reward += gamma.powi(i) * s.parts.task_reward;
+    }
+    assert!(
+        (out.reward - reward).abs() < 1e-12,
+        "{} vs {reward}",
+        out.reward
+    );
+    // The same physics up to the last bits of the force's summation order.
+    for (a, b) in [
+        (by_option.position(), by_hand.position()),
+        (by_option.velocity(), by_hand.velocity()),
+    ] {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12,
+            "{a:?} vs {b:?}"
+        );
+    }
+    assert!((out.duration - 0.03).abs() < 1e-7);
+    assert!((out.elapsed - 0.03).abs() < 1e-12);
+}
+
+#[test]
+fn seac_reward_is_linear_in_task_reward_energy_and_time() {
+    let seac = SeacConfig {
+        w_task: 2.0,
+        w_energy: 0.3,
+        w_time: 0.7,
+    };
+    for d in [0.01, 0.2, 0.77, 1.0] {
+        let mut e = env();
+        let u = [unit_duration(d), 0.8, 0.6];
+        let out = execute(&mut e, &ActionConfig::Variable {}, &u, &seac, 0.99).unwrap();
+        assert!((out.duration - d).abs() < 1e-6);
+        let want = 2.0 * out.task_reward - 0.3 - 0.7 * out.duration;
+        assert!(
+            (out.reward - want).abs() < 1e-12,
+            "{} vs {want}",
+            out.reward
+        );
+        assert_eq!(out.discount, 0.99);
+    }
+}
