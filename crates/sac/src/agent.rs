@@ -53,6 +53,8 @@ pub struct Sac {
     pub(crate) updates: u64,
     /// Drives the policy's Gaussian noise, in training and in stochastic actions.
     pub(crate) rng: Pcg64,
+    /// A host copy of the actor's parameters and the update count it was taken at, for acting.
+    pub(crate) host_actor: Option<(u64, Vec<f32>)>,
 }
 
 const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_7;
@@ -110,6 +112,7 @@ impl Sac {
             alpha_opt: ScalarAdam::new(),
             updates: 0,
             rng,
+            host_actor: None,
         })
     }
 
@@ -188,19 +191,36 @@ impl Sac {
 
     /// The policy's action for one observation, each dimension in `[-1, 1]`: `tanh(mean)` when
     /// `deterministic` (evaluation), a sample otherwise.
+    ///
+    /// It runs on the host from a copy of the actor taken after the last update, since one small
+    /// forward pass costs less in plain Rust than libtorch's overhead per operation.
     pub fn act(&mut self, obs: &[f32], deterministic: bool) -> Vec<f32> {
         assert_eq!(obs.len(), self.obs_dim, "observation length");
-        let eps = (!deterministic).then(|| self.noise(1));
-        tch::no_grad(|| {
-            let x = Tensor::from_slice(obs)
-                .view([1, self.obs_dim as i64])
-                .to_device(self.device);
-            let a = match eps {
-                None => self.gaussian(&self.actor, &x).0.tanh(),
-                Some(eps) => self.sample(&self.actor, &x, &eps).0,
-            };
-            crate::flat::to_host(&a)
-        })
+        if self
+            .host_actor
+            .as_ref()
+            .is_none_or(|(at, _)| *at != self.updates)
+        {
+            self.host_actor = Some((self.updates, crate::flat::to_host(&self.actor)));
+        }
+        let params = &self.host_actor.as_ref().expect("just filled").1;
+        let out = self.actor_net.forward_host(params, obs);
+        let (mean, log_std) = out.split_at(self.action_dim);
+        let (lo, hi) = (
+            self.config.log_std_min as f32,
+            self.config.log_std_max as f32,
+        );
+        mean.iter()
+            .zip(log_std)
+            .map(|(&m, &ls)| {
+                if deterministic {
+                    m.tanh()
+                } else {
+                    let eps: f32 = StandardNormal.sample(&mut self.rng);
+                    (m + ls.clamp(lo, hi).exp() * eps).tanh()
+                }
+            })
+            .collect()
     }
 
     /// One gradient step of SAC on `batch`, in CleanRL's order: target under no_grad, twin-Q
@@ -376,6 +396,25 @@ mod tests {
             (got - exact).abs() < 1e-3 * exact.abs().max(1.0),
             "{got} vs {exact}"
         );
+    }
+
+    #[test]
+    fn acting_on_the_host_matches_the_tensor_forward_pass() {
+        let mut agent = Sac::new(3, 2, &small(), 8).unwrap();
+        let batch = batch_for(&agent, 4, 1);
+        agent.update(&batch).unwrap();
+        for obs in [[0.1f32, -0.4, 0.9], [1.0, 2.0, -3.0]] {
+            let x = Tensor::from_slice(&obs).view([1, 3]);
+            let want = values(&tch::no_grad(|| agent.gaussian(&agent.actor, &x).0.tanh()));
+            let got = agent.act(&obs, true);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((*g as f64 - w).abs() < 1e-5, "{got:?} vs {want:?}");
+            }
+        }
+        // The host copy follows updates.
+        let before = agent.act(&[0.1, -0.4, 0.9], true);
+        agent.update(&batch).unwrap();
+        assert_ne!(before, agent.act(&[0.1, -0.4, 0.9], true));
     }
 
     #[test]

@@ -222,6 +222,7 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
     agent.actor_opt.step = header.actor_opt_step;
     agent.critic_opt.step = header.critic_opt_step;
     agent.rng = header.rng;
+    agent.host_actor = None;
     let buffer = ReplayBuffer::from_raw(
         header.obs_dim,
         header.action_dim,

@@ -106,20 +106,58 @@ impl FlatMlp {
 
     /// The forward pass. Input `[B, in]`; output `[B, out]`, or `[k, B, out]` for an ensemble
     /// (the input is shared by its members).
+    ///
+    /// An ensemble runs its members one after another rather than as one batched matmul: on
+    /// libtorch's CPU kernels `bmm` of two 256x256 products is markedly slower than two `mm`
+    /// (measured by `vts bench`), while the weights stay stacked in one flat tensor.
     pub(crate) fn forward(&self, views: &Views, x: &Tensor) -> Tensor {
-        let last = views.0.len() - 1;
-        let mut h = match self.ensemble {
+        match self.ensemble {
+            None => Self::chain(
+                views
+                    .0
+                    .iter()
+                    .map(|(w, b)| (w.shallow_clone(), b.shallow_clone())),
+                x,
+            ),
             Some(k) => {
-                let s = x.size();
-                x.unsqueeze(0).expand([k, s[0], s[1]], false)
+                let outs: Vec<Tensor> = (0..k)
+                    .map(|m| Self::chain(views.0.iter().map(|(w, b)| (w.get(m), b.get(m))), x))
+                    .collect();
+                Tensor::stack(&outs, 0)
             }
-            None => x.shallow_clone(),
-        };
-        for (i, (w, b)) in views.0.iter().enumerate() {
-            h = match self.ensemble {
-                Some(_) => b.baddbmm(&h, w, 1.0, 1.0),
-                None => b.addmm(&h, w),
-            };
+        }
+    }
+
+    /// The forward pass for one input on the host, from `params` (a copy of the flat tensor),
+    /// for a single network: acting needs one small forward pass per environment step, and
+    /// libtorch's per-operation overhead would be most of its cost.
+    pub(crate) fn forward_host(&self, params: &[f32], x: &[f32]) -> Vec<f32> {
+        debug_assert!(self.ensemble.is_none());
+        let last = self.layers.len() - 1;
+        let mut h = x.to_vec();
+        for (i, l) in self.layers.iter().enumerate() {
+            let (n_in, n_out) = (l.weight_shape[0] as usize, l.weight_shape[1] as usize);
+            let w = &params[l.weight_offset as usize..][..n_in * n_out];
+            let mut out = params[l.bias_offset as usize..][..n_out].to_vec();
+            // out += h[k] * W[k, :], row by row: contiguous and vectorisable.
+            for (hk, row) in h.iter().zip(w.chunks_exact(n_out)) {
+                for (o, wk) in out.iter_mut().zip(row) {
+                    *o += hk * wk;
+                }
+            }
+            if i < last {
+                out.iter_mut().for_each(|o| *o = o.max(0.0));
+            }
+            h = out;
+        }
+        h
+    }
+
+    fn chain(layers: impl ExactSizeIterator<Item = (Tensor, Tensor)>, x: &Tensor) -> Tensor {
+        let last = layers.len() - 1;
+        let mut h = x.shallow_clone();
+        for (i, (w, b)) in layers.enumerate() {
+            h = b.addmm(&h, &w);
             if i < last {
                 h = h.relu();
             }
