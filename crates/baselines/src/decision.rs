@@ -38,7 +38,7 @@ pub struct Outcome {
 ///
 /// ```
 /// // One basis function: the profile is its weight, whatever the phase.
-/// assert!((baselines::rbf_profile(&[0.4], 0.7) - 0.4).abs() < 1e-12);
+/// assert!((baselines::rbf_profile(&[0.4], 0.7) - 0.4).abs() < 1e-6); // 0.4 as f32
 /// ```
 pub fn rbf_profile(w: &[f32], tau: f64) -> f64 {
     let n = w.len();

@@ -26,8 +26,10 @@ impl RewardScheme for TaskReward {
 }
 
 fn env() -> KinematicsEnv {
-    let mut cfg = EnvConfig::default();
-    cfg.max_steps = 10_000;
+    let cfg = EnvConfig {
+        max_steps: 10_000,
+        ..EnvConfig::default()
+    };
     let mut env = KinematicsEnv::new(cfg).unwrap();
     env.reset_to(TASK);
     env
