@@ -24,8 +24,9 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 
 /// Environment steps per run in the `quick` profile: with five runs on two cores at roughly
-/// 150-200 environment steps per second each, the matrix, evaluation and report take about ten
-/// minutes. Change this one number to resize the smoke run.
+/// 90-100 environment steps per second each (one gradient step per environment step), the
+/// matrix, evaluation and report take about six minutes. Change this one number to resize the
+/// smoke run.
 pub const QUICK_STEPS: u64 = 12_000;
 
 /// Environment steps per run in the `quick` profile before the first gradient step (and of
@@ -63,7 +64,7 @@ pub const MANIFEST: &str = "experiments.json";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Profile {
-    /// A smoke-scale run: the whole matrix, evaluation and report in about ten minutes on two
+    /// A smoke-scale run: the whole matrix, evaluation and report in about six minutes on two
     /// cores; it cannot reproduce the paper's numbers.
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
@@ -259,7 +260,7 @@ pub enum Emit {
 /// The arguments of `cargo xtask experiments`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The budget: quick (smoke scale, about ten minutes on two cores), short (3e5 steps per
+    /// The budget: quick (smoke scale, about six minutes on two cores), short (3e5 steps per
     /// run) or paper (3e6 steps per run, the paper's).
     #[arg(long, value_enum, default_value_t = Profile::Quick)]
     pub profile: Profile,

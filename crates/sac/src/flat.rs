@@ -140,10 +140,8 @@ impl FlatMlp {
             let w = &params[l.weight_offset as usize..][..n_in * n_out];
             let mut out = params[l.bias_offset as usize..][..n_out].to_vec();
             // out += h[k] * W[k, :], row by row: contiguous and vectorisable.
-            for (hk, row) in h.iter().zip(w.chunks_exact(n_out)) {
-                for (o, wk) in out.iter_mut().zip(row) {
-                    *o += hk * wk;
-                }
+            for (&hk, row) in h.iter().zip(w.chunks_exact(n_out)) {
+                axpy(&mut out, hk, row);
             }
             if i < last {
                 out.iter_mut().for_each(|o| *o = o.max(0.0));
@@ -163,6 +161,15 @@ impl FlatMlp {
             }
         }
         h
+    }
+}
+
+/// `out += a * x`. A function of its own so that `out` is a `&mut` argument: the compiler then
+/// knows it aliases nothing and vectorises the loop (inline, it did not, at five times the cost).
+#[inline(never)]
+fn axpy(out: &mut [f32], a: f32, x: &[f32]) {
+    for (o, xi) in out.iter_mut().zip(x) {
+        *o += a * xi;
     }
 }
 
