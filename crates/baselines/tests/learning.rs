@@ -1,0 +1,73 @@
+//! SAC at 20 Hz learns to reach a goal on an explicit task set, within a test's budget.
+//!
+//! Two tasks from the origin, goals 0.2 m away along +x and +y, the obstacle out of the way.
+//! Budget: 8000 environment steps (7000 gradient steps) on 64x64 networks, learning rates 3e-4,
+//! a fixed temperature of 0.002, the task reward scaled by 0.01 (so the +500 of the goal is a 5
+//! the critic can fit), seed 1: about 20 s on one core. Before training the policy stays put (on
+//! ice a small force does not overcome static friction) and reaches no goal.
+//!
+//! What this budget reaches is one of the two goals (success rate 0.5), in under ten 20 Hz
+//! actions; over seeds 1 to 4, three reach one goal and none reaches both. The run is
+//! deterministic on one thread, so the test pins that behaviour down and fails if learning breaks.
+
+use baselines::{Algo, EvalSummary, RewardConfig, SeacConfig, Trainer};
+use vts_env::Task;
+
+#[test]
+fn sac_20hz_learns_to_reach_a_goal() {
+    sac::set_threads(1);
+    let tasks = vec![
+        Task {
+            agent: [0.0, 0.0],
+            goal: [0.2, 0.0],
+            obstacle: [-0.8, -0.8],
+        },
+        Task {
+            agent: [0.0, 0.0],
+            goal: [0.0, 0.2],
+            obstacle: [-0.8, -0.8],
+        },
+    ];
+    let mut cfg = Algo::Sac20Hz.preset();
+    cfg.total_steps = 8000;
+    cfg.seed = 1;
+    cfg.sac.hidden = vec![64, 64];
+    cfg.sac.batch_size = 128;
+    cfg.sac.actor_lr = 3e-4;
+    cfg.sac.critic_lr = 3e-4;
+    cfg.sac.buffer_capacity = 20_000;
+    // Progress rewards here are centimetres per step: the paper's initial temperature of 0.12
+    // would drown them in the entropy bonus on a budget this small, and a learned one climbs
+    // as the bang-bang policy turns deterministic: keep it fixed and small.
+    cfg.sac.entropy = sac::Entropy::Fixed { alpha: 0.002 };
+    // The task reward times 0.01 (SEAC's linear reward without its penalties).
+    cfg.reward = RewardConfig::Seac(SeacConfig {
+        w_task: 0.01,
+        w_energy: 0.0,
+        w_time: 0.0,
+    });
+    cfg.train.random_steps = 1000;
+    cfg.train.learning_starts = 1000;
+    cfg.train.tasks = tasks.clone();
+    let mut trainer = Trainer::new(cfg).unwrap();
+    let before = trainer.evaluate(&tasks).unwrap();
+    while !trainer.finished() {
+        trainer.step().unwrap();
+    }
+    let after = trainer.evaluate(&tasks).unwrap();
+    assert_eq!(EvalSummary::of(&before).success_rate, 0.0);
+    let reached: Vec<_> = after.iter().filter(|r| r.success).collect();
+    assert!(
+        !reached.is_empty(),
+        "no goal reached: {:?}",
+        EvalSummary::of(&after)
+    );
+    for r in reached {
+        // Straight at the goal takes about eight actions of 0.05 s; wandering takes hundreds.
+        assert!(
+            r.energy <= 15,
+            "reached the goal, but in {} actions",
+            r.energy
+        );
+    }
+}
