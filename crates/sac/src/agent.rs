@@ -226,8 +226,10 @@ impl Sac {
     /// One gradient step of SAC on `batch`, in CleanRL's order: target under no_grad, twin-Q
     /// minimum, critic step, actor step, temperature step, Polyak update.
     ///
-    /// A NaN or infinite loss is an error naming the loss and the update number; the networks
-    /// are then left as they were before the failing optimiser step.
+    /// A NaN or infinite loss is an error naming the loss and the update number. The step
+    /// stops there (a NaN critic loss before any weight changes, a NaN actor loss after the
+    /// critic's step), so the caller should stop and fall back on its last checkpoint, as `vts
+    /// train` does.
     pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats, SacError> {
         let b = batch.obs.size()[0] as usize;
         let alpha = self.alpha();
