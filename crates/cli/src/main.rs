@@ -75,6 +75,7 @@ impl From<baselines::TrainError> for Failure {
 }
 
 fn main() -> ExitCode {
+    sac::tune_allocator();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

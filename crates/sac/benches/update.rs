@@ -31,6 +31,7 @@ fn filled_buffer() -> ReplayBuffer {
 }
 
 fn update(c: &mut Criterion) {
+    sac::tune_allocator();
     let cfg = SacConfig::default();
     let mut buf = filled_buffer();
     let mut rng = Pcg64::seed_from_u64(0);

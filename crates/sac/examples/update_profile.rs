@@ -3,6 +3,9 @@ use rand::SeedableRng;
 use vts_core::Transition;
 fn main() {
     sac::set_threads(1);
+    if std::env::var_os("DEFAULT_MALLOC").is_none() {
+        sac::tune_allocator();
+    }
     let n: usize = std::env::var("N").map_or(200, |s| s.parse().unwrap());
     let cfg = sac::SacConfig::default();
     let mut agent = sac::Sac::new(11, 3, &cfg, 0).unwrap();

@@ -124,3 +124,22 @@ pub fn update_flops(obs_dim: usize, action_dim: usize, hidden: &[usize], batch: 
     let critic = forward(obs_dim + action_dim, 1);
     4.0 * actor + 12.0 * critic
 }
+
+/// Keeps freed memory inside the process instead of handing it back to the OS after every update.
+///
+/// Each update allocates and frees a few megabytes of tensors. glibc's default thresholds return
+/// the large ones to the kernel (`munmap`, heap trimming) and fault them in again on the next
+/// update; profiling showed page faults and the allocator at about 10% of an update, and these
+/// settings make an update 10-15% faster (`vts bench`). Call it once at start-up; it does
+/// nothing off glibc.
+pub fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    #[allow(unsafe_code)]
+    // SAFETY: mallopt only sets allocator parameters; it is called with valid option codes and
+    // values, and glibc makes it safe to call at any time.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
+}
