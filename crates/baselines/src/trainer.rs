@@ -338,7 +338,7 @@ impl Trainer {
                 let batch = self.buffer.sample(
                     cfg.sac.batch_size,
                     &mut self.state.rng,
-                    tch_device(&self.agent),
+                    self.agent.device(),
                 );
                 self.state.last_update = Some(self.agent.update(&batch)?);
             }
@@ -430,10 +430,6 @@ fn reset(env: &mut KinematicsEnv, rng: &mut Pcg64, tasks: &[Task]) -> Vec<f64> {
     } else {
         env.reset_to(tasks[rng.random_range(0..tasks.len())])
     }
-}
-
-fn tch_device(agent: &Sac) -> tch::Device {
-    agent.config().device.to_tch().unwrap_or(tch::Device::Cpu)
 }
 
 impl RunConfig {

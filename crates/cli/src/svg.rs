@@ -223,31 +223,16 @@ where
         line,
         path_blue.mix(0.8).stroke_width(2),
     )))?;
-    // One marker per action, its area proportional to the action's duration.
-    chart.draw_series(
-        points
-            .iter()
-            .filter(|p| p.x.is_finite() && p.y.is_finite())
-            .map(|p| {
-                Circle::new(
-                    (clamp(p.x), clamp(p.y)),
-                    marker_radius(p.duration),
-                    path_blue.mix(0.25).filled(),
-                )
-            }),
-    )?;
-    chart.draw_series(
-        points
-            .iter()
-            .filter(|p| p.x.is_finite() && p.y.is_finite())
-            .map(|p| {
-                Circle::new(
-                    (clamp(p.x), clamp(p.y)),
-                    marker_radius(p.duration),
-                    path_blue.stroke_width(1),
-                )
-            }),
-    )?;
+    // One marker per action, its area proportional to the action's duration: a translucent
+    // disc, then its outline.
+    for style in [path_blue.mix(0.25).filled(), path_blue.stroke_width(1)] {
+        chart.draw_series(
+            points
+                .iter()
+                .filter(|p| p.x.is_finite() && p.y.is_finite())
+                .map(|p| Circle::new((clamp(p.x), clamp(p.y)), marker_radius(p.duration), style)),
+        )?;
+    }
     // Start and goal on top.
     let start = (clamp(task.agent[0]), clamp(task.agent[1]));
     let goal = (clamp(task.goal[0]), clamp(task.goal[1]));

@@ -1,4 +1,5 @@
 use serde::{Deserialize, Serialize};
+pub use vts_core::ConfigError;
 
 /// How often the scheduler checks the trend of the episode-average rewards (the paper's
 /// k_update).
@@ -132,30 +133,6 @@ impl MoseacConfig {
                 0,
             )),
             _ => Ok(()),
-        }
-    }
-}
-
-/// A [`MoseacConfig`] value (or a restored scheduler's state) outside its valid range. The
-/// message names the key, the valid range and the value found, e.g.
-/// `psi must be a finite number >= 0, got -1`.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{key} must be {expected}, got {got}")]
-pub struct ConfigError {
-    /// The offending key, as spelt in TOML (`psi`, `check_every.env_steps`, ...).
-    pub key: &'static str,
-    /// The valid range, in words.
-    pub expected: String,
-    /// The value found, as text.
-    pub got: String,
-}
-
-impl ConfigError {
-    pub(crate) fn new(key: &'static str, expected: &str, got: impl ToString) -> Self {
-        Self {
-            key,
-            expected: expected.to_owned(),
-            got: got.to_string(),
         }
     }
 }

@@ -131,6 +131,11 @@ impl Sac {
         self.action_dim
     }
 
+    /// The device the networks live on.
+    pub fn device(&self) -> tch::Device {
+        self.device
+    }
+
     /// The current temperature alpha.
     pub fn alpha(&self) -> f64 {
         self.log_alpha.exp()

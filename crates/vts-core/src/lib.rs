@@ -28,11 +28,13 @@
 //! ```
 
 mod action;
+mod config;
 mod env;
 mod reward;
 mod transition;
 
 pub use action::{Action, DurationRange, RangeError};
+pub use config::ConfigError;
 pub use env::{Event, Step, StepError, VtsEnv};
 pub use reward::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 pub use transition::Transition;

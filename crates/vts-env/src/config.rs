@@ -5,6 +5,7 @@ use std::str::FromStr;
 
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
+pub use vts_core::ConfigError;
 
 /// The surface the agent drives on, which sets the friction coefficient mu.
 ///
@@ -205,25 +206,6 @@ impl ParseError {
             expected,
         }
     }
-}
-
-/// Why an [`EnvConfig`] is invalid: the offending key, what would be valid, and the value given.
-///
-/// ```
-/// use vts_env::EnvConfig;
-/// let err = EnvConfig { t_min: 0.0, ..EnvConfig::default() }.validate().unwrap_err();
-/// assert_eq!(err.key, "t_min");
-/// assert_eq!(err.to_string(), "t_min must be > 0 seconds and <= t_max (1), got 0");
-/// ```
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{key} must be {expected}, got {got}")]
-pub struct ConfigError {
-    /// The configuration key at fault, as spelled in TOML.
-    pub key: &'static str,
-    /// What would be valid, in words.
-    pub expected: String,
-    /// The value given.
-    pub got: String,
 }
 
 /// The environment's configuration; the defaults are the contract's (`shared/spec/env.md`) and

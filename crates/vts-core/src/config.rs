@@ -1,0 +1,32 @@
+/// A configuration value outside its valid range. The message names the key as spelt in TOML,
+/// what would be valid and the value found, so that a user can fix the file without reading code.
+///
+/// Shared by every crate's configuration (`vts-env`'s `EnvConfig`, `moseac-sched`'s
+/// `MoseacConfig`), so that callers handle one error type.
+///
+/// ```
+/// use vts_core::ConfigError;
+/// let e = ConfigError::new("psi", "a finite number >= 0", -1);
+/// assert_eq!(e.to_string(), "psi must be a finite number >= 0, got -1");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key} must be {expected}, got {got}")]
+pub struct ConfigError {
+    /// The configuration key at fault, as spelled in TOML (`t_min`, `check_every.env_steps`).
+    pub key: &'static str,
+    /// What would be valid, in words.
+    pub expected: String,
+    /// The value given, as text.
+    pub got: String,
+}
+
+impl ConfigError {
+    /// An error for `key`, which should be `expected` but was `got`.
+    pub fn new(key: &'static str, expected: &str, got: impl ToString) -> Self {
+        Self {
+            key,
+            expected: expected.to_owned(),
+            got: got.to_string(),
+        }
+    }
+}
