@@ -23,13 +23,19 @@ fn main() {
         });
     }
     let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
-    let t = std::time::Instant::now();
-    for _ in 0..n {
-        let b = buf.sample(256, &mut rng, tch::Device::Cpu);
-        agent.update(&b).unwrap();
+    // Chunks of 20 updates: the fastest chunk is the figure least disturbed by other load on
+    // the machine, the median the typical one.
+    let mut chunks = Vec::new();
+    for _ in 0..n.div_ceil(20) {
+        let t = std::time::Instant::now();
+        for _ in 0..20 {
+            let b = buf.sample(256, &mut rng, tch::Device::Cpu);
+            agent.update(&b).unwrap();
+        }
+        chunks.push(t.elapsed().as_secs_f64() * 1e3 / 20.0);
     }
-    println!(
-        "{:.2} ms per update",
-        t.elapsed().as_secs_f64() * 1e3 / n as f64
-    );
+    chunks.sort_by(f64::total_cmp);
+    if let (Some(min), Some(median)) = (chunks.first(), chunks.get(chunks.len() / 2)) {
+        println!("{min:.2} ms per update (fastest chunk of 20), median {median:.2} ms");
+    }
 }

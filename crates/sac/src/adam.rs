@@ -29,22 +29,60 @@ impl Adam {
         }
     }
 
-    /// One step on `param` from its accumulated gradient, which is then zeroed.
-    pub(crate) fn step(&mut self, param: &mut Tensor) {
-        tch::no_grad(|| {
-            let mut grad = param.grad();
-            self.step += 1;
-            let t = self.step as i32;
-            let bc1 = 1.0 - self.beta1.powi(t);
-            let bc2 = 1.0 - self.beta2.powi(t);
-            // m = beta1 m + (1 - beta1) g;  v = beta2 v + (1 - beta2) g^2
-            let _ = self.m.lerp_(&grad, 1.0 - self.beta1);
-            let _ = self.v.lerp_(&grad.square(), 1.0 - self.beta2);
-            // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam
-            let denom = (self.v.sqrt() / bc2.sqrt()) + self.eps;
-            let _ = param.addcdiv_(&(&self.m * (-self.lr / bc1)), &denom);
-            let _ = grad.zero_();
+    /// One step on `param` from its gradient `grad`.
+    ///
+    /// On the CPU it is one fused loop over the four arrays, in `f32` as libtorch computes
+    /// ([`adam_loop`]); elsewhere, tensor operations. The loop replaced six libtorch operations,
+    /// six passes over memory, that took about 11% of an update.
+    pub(crate) fn step(&mut self, param: &mut Tensor, grad: &Tensor) {
+        self.step += 1;
+        let t = self.step as i32;
+        let bc1 = 1.0 - self.beta1.powi(t);
+        let bc2 = 1.0 - self.beta2.powi(t);
+        // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam, with
+        // m = beta1 m + (1 - beta1) g and v = beta2 v + (1 - beta2) g^2.
+        let step_size = (self.lr / bc1) as f32;
+        let sqrt_bc2 = bc2.sqrt() as f32;
+        let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
+        let fused = crate::host::with_slices([&*param, grad, &self.m, &self.v], |[p, g, m, v]| {
+            adam_loop(p, g, m, v, [b1, b2, step_size, sqrt_bc2, eps]);
         });
+        if fused.is_none() {
+            self.tensor_step(param, grad, bc1, bc2);
+        }
+    }
+
+    /// The same step as tensor operations, for devices other than the CPU.
+    fn tensor_step(&mut self, param: &mut Tensor, grad: &Tensor, bc1: f64, bc2: f64) {
+        let _ = self.m.lerp_(grad, 1.0 - self.beta1);
+        let _ = self.v.lerp_(&grad.square(), 1.0 - self.beta2);
+        let denom = (self.v.sqrt() / bc2.sqrt()) + self.eps;
+        let _ = param.addcdiv_(&(&self.m * (-self.lr / bc1)), &denom);
+    }
+}
+
+/// Moments below this (2^-100) are flushed to zero.
+const TINY_MOMENT: f32 = 7.888_609e-31;
+/// Gradients below this (2^-58) add nothing to the second moment: their squares, scaled by
+/// `1 - beta2`, would be subnormal.
+const TINY_GRAD: f32 = 3.469_447e-18;
+
+/// Adam's update over plain arrays; `c` is `[beta1, beta2, lr / bc1, sqrt(bc2), eps]`.
+///
+/// It never computes with subnormal floats, which cost the CPU a microcode assist each (the
+/// loop ran 17 times slower on them, and profiles of real updates hit them: the moments of
+/// dead ReLU units decay into that range). Moments under 2^-100 become zero and gradients
+/// under 2^-58 leave the second moment alone; against `eps = 1e-8` the effect on a step is
+/// below 1e-20 of the learning rate. PyTorch's Adam keeps them (libtorch offers flushing only
+/// through the thread's floating-point mode, which Rust code must not change).
+fn adam_loop(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 5]) {
+    let [b1, b2, step_size, sqrt_bc2, eps] = c;
+    let flush = |x: f32, tiny: f32| if x.abs() < tiny { 0.0 } else { x };
+    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        let g_v = flush(g, TINY_GRAD);
+        *m = flush(b1 * *m + (1.0 - b1) * g, TINY_MOMENT);
+        *v = flush(b2 * *v + (1.0 - b2) * g_v * g_v, TINY_MOMENT);
+        *p -= step_size * *m / (v.sqrt() / sqrt_bc2 + eps);
     }
 }
 
@@ -74,5 +112,54 @@ impl ScalarAdam {
         let bc1 = 1.0 - beta1.powi(t);
         let bc2 = 1.0 - beta2.powi(t);
         -lr / bc1 * self.m / ((self.v).sqrt() / bc2.sqrt() + eps)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn host(t: &Tensor) -> Vec<f32> {
+        Vec::<f32>::try_from(t).unwrap()
+    }
+
+    #[test]
+    fn fused_loop_matches_the_tensor_operations() {
+        let grads: Vec<Vec<f32>> = (0..5)
+            .map(|k| (0..257).map(|i| ((i * 7 + k * 3) as f32 * 0.37).sin()).collect())
+            .collect();
+        let init: Vec<f32> = (0..257).map(|i| (i as f32 * 0.11).cos()).collect();
+        let (mut p1, mut p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
+        let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
+        let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
+        for g in &grads {
+            let g = Tensor::from_slice(g);
+            a1.step(&mut p1, &g);
+            a2.step += 1;
+            let t = a2.step as i32;
+            a2.tensor_step(&mut p2, &g, 1.0 - 0.9f64.powi(t), 1.0 - 0.999f64.powi(t));
+        }
+        let (x, y) = (host(&p1), host(&p2));
+        assert_ne!(x, init, "the steps moved nothing");
+        for (a, b) in x.iter().zip(&y) {
+            assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn no_subnormal_ever_enters_the_moments() {
+        // Gradients whose squares (and moments, as they decay) would be subnormal.
+        let mut p = Tensor::from_slice(&[1.0f32, -1.0, 0.5, 2.0]);
+        let mut adam = Adam::new(&p, 1e-3, 0.9, 0.999, 1e-8);
+        adam.step(&mut p, &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]));
+        for _ in 0..800 {
+            adam.step(&mut p, &Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu)));
+        }
+        for x in host(&adam.m).into_iter().chain(host(&adam.v)) {
+            assert!(!x.is_subnormal(), "{x:e}");
+        }
+        // Exact Adam would move these parameters by at most lr * 1e-19 / 1e-8 = 1e-14, below
+        // f32's resolution at 1: the flush changes nothing a float can hold.
+        assert_eq!(host(&p), [1.0, -1.0, 0.5, 2.0]);
     }
 }

@@ -5,7 +5,8 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use crate::adam::{Adam, ScalarAdam};
-use crate::flat::{FlatMlp, leaf};
+use crate::flat::{FlatMlp, flat};
+use crate::passes::{Net, Pass, backward, forward};
 use crate::{Batch, Entropy, SacConfig, SacError};
 
 /// The losses and temperature of one gradient step, for logging.
@@ -43,9 +44,17 @@ pub struct Sac {
     pub(crate) device: tch::Device,
     actor_net: FlatMlp,
     critic_net: FlatMlp,
+    /// The flat parameter tensors. They are only ever changed in place, since `nets` holds views
+    /// into them.
     pub(crate) actor: Tensor,
     pub(crate) critic: Tensor,
     pub(crate) critic_target: Tensor,
+    /// The flat gradients of the last update, in the parameters' layout.
+    actor_grad: Tensor,
+    critic_grad: Tensor,
+    nets: Nets,
+    /// Buffers for the passes, for the last batch size seen.
+    work: Option<Workspace>,
     pub(crate) actor_opt: Adam,
     pub(crate) critic_opt: Adam,
     pub(crate) log_alpha: f64,
@@ -57,8 +66,43 @@ pub struct Sac {
     pub(crate) host_actor: Option<(u64, Vec<f32>)>,
 }
 
+/// The layer views of every network and gradient, made once in [`Sac::new`].
+#[derive(Debug)]
+struct Nets {
+    actor: Net,
+    actor_grad: Net,
+    critic: Vec<Net>,
+    critic_grad: Vec<Net>,
+    target: Vec<Net>,
+    /// Each critic's first-layer weights on the action inputs, transposed (`[hidden_0, A]`): the
+    /// critics' gradient with respect to the action is the first layer's gradient times these.
+    critic_action_rows_t: Vec<Tensor>,
+}
+
+/// Preallocated buffers of one batch size: the critics' input and one pass per network.
+#[derive(Debug)]
+struct Workspace {
+    critic_in: Tensor,
+    actor: Pass,
+    critic: Vec<Pass>,
+}
+
+/// A reparameterised policy sample and what its backward pass needs.
+struct PolicySample {
+    /// `tanh(u)`, `[B, A]`.
+    action: Tensor,
+    /// `log pi(action | obs)`, `[B]`.
+    log_prob: Tensor,
+    /// The actor's log-std outputs before clamping, `[B, A]`.
+    raw_log_std: Tensor,
+    /// `exp(clamp(raw_log_std))`, `[B, A]`.
+    std: Tensor,
+}
+
 const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_7;
 const LN_2: f64 = std::f64::consts::LN_2;
+/// The twin critics.
+const CRITICS: i64 = 2;
 
 impl Sac {
     /// A new learner for observations of `obs_dim` and actions of `action_dim`, its initial
@@ -84,11 +128,29 @@ impl Sac {
             v
         };
         let actor_net = FlatMlp::new(&widths(obs_dim, 2 * action_dim), None);
-        let critic_net = FlatMlp::new(&widths(obs_dim + action_dim, 1), Some(2));
-        let actor = leaf(&actor_net.init(&mut rng), device);
+        let critic_net = FlatMlp::new(&widths(obs_dim + action_dim, 1), Some(CRITICS));
+        let actor = flat(&actor_net.init(&mut rng), device);
         let critic_init = critic_net.init(&mut rng);
-        let critic = leaf(&critic_init, device);
-        let critic_target = Tensor::from_slice(&critic_init).to_device(device);
+        let critic = flat(&critic_init, device);
+        let critic_target = flat(&critic_init, device);
+        let (actor_grad, critic_grad) = (actor.zeros_like(), critic.zeros_like());
+        let members = |t: &Tensor| -> Vec<Net> {
+            (0..CRITICS)
+                .map(|m| critic_net.net(t, Some(m)))
+                .collect()
+        };
+        let critic_nets = members(&critic);
+        let nets = Nets {
+            actor: actor_net.net(&actor, None),
+            actor_grad: actor_net.net(&actor_grad, None),
+            critic_action_rows_t: critic_nets
+                .iter()
+                .map(|n| n.w[0].narrow(0, obs_dim as i64, action_dim as i64).tr())
+                .collect(),
+            critic: critic_nets,
+            critic_grad: members(&critic_grad),
+            target: members(&critic_target),
+        };
         let adam = |p: &Tensor, lr: f64| {
             Adam::new(p, lr, config.adam_beta1, config.adam_beta2, config.adam_eps)
         };
@@ -108,6 +170,10 @@ impl Sac {
             actor,
             critic,
             critic_target,
+            actor_grad,
+            critic_grad,
+            nets,
+            work: None,
             log_alpha,
             alpha_opt: ScalarAdam::new(),
             updates: 0,
@@ -171,19 +237,35 @@ impl Sac {
             .to_device(self.device)
     }
 
-    /// Mean and clamped log standard deviation of the pre-squash Gaussian.
-    fn gaussian(&self, actor: &Tensor, obs: &Tensor) -> (Tensor, Tensor) {
-        let out = self.actor_net.forward(&self.actor_net.views(actor), obs);
-        let parts = out.split(self.action_dim as i64, 1);
-        let log_std = parts[1].clamp(self.config.log_std_min, self.config.log_std_max);
-        (parts[0].shallow_clone(), log_std)
+    /// The buffers for batches of `batch` rows, allocated when the batch size changes.
+    fn workspace(&mut self, batch: i64) -> Workspace {
+        match self.work.take() {
+            Some(w) if w.actor.batch() == batch => w,
+            _ => Workspace {
+                critic_in: Tensor::zeros(
+                    [batch, (self.obs_dim + self.action_dim) as i64],
+                    (Kind::Float, self.device),
+                ),
+                actor: Pass::new(self.actor_net.sizes(), batch, self.device),
+                critic: (0..CRITICS)
+                    .map(|_| Pass::new(self.critic_net.sizes(), batch, self.device))
+                    .collect(),
+            },
+        }
     }
 
-    /// A reparameterised sample `a = tanh(mean + std * eps)` and its exact log-probability under
-    /// the squashed Gaussian, summed over dimensions: `[B, A]` and `[B]`.
-    fn sample(&self, actor: &Tensor, obs: &Tensor, eps: &Tensor) -> (Tensor, Tensor) {
-        let (mean, log_std) = self.gaussian(actor, obs);
-        let u = &mean + log_std.exp() * eps;
+    /// A reparameterised sample `a = tanh(mean + std * eps)` from the actor on `obs`, and its
+    /// exact log-probability under the squashed Gaussian, summed over dimensions.
+    ///
+    /// `raw_log_std` is a view into `pass`, valid until the actor's next forward pass.
+    fn sample(&self, obs: &Tensor, eps: &Tensor, pass: &mut Pass) -> PolicySample {
+        forward(&self.nets.actor, obs, pass);
+        let a_dim = self.action_dim as i64;
+        let mean = pass.out.narrow(1, 0, a_dim);
+        let raw_log_std = pass.out.narrow(1, a_dim, a_dim);
+        let log_std = raw_log_std.clamp(self.config.log_std_min, self.config.log_std_max);
+        let std = log_std.exp();
+        let u = &mean + &std * eps;
         // log N(u; mean, std) with (u - mean) / std = eps.
         let gauss =
             (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
@@ -191,7 +273,12 @@ impl Sac {
         // 2 (ln 2 - u - softplus(-2u)) so it stays exact where tanh(u) rounds to +-1.
         let log_det =
             (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
-        (u.tanh(), gauss - log_det)
+        PolicySample {
+            action: u.tanh(),
+            log_prob: gauss - log_det,
+            raw_log_std,
+            std,
+        }
     }
 
     /// The policy's action for one observation, each dimension in `[-1, 1]`: `tanh(mean)` when
@@ -231,6 +318,9 @@ impl Sac {
     /// One gradient step of SAC on `batch`, in CleanRL's order: target under no_grad, twin-Q
     /// minimum, critic step, actor step, temperature step, Polyak update.
     ///
+    /// The gradients are hand-written passes on preallocated buffers (`crate::passes`), checked
+    /// against autograd in the tests.
+    ///
     /// A NaN or infinite loss is an error naming the loss and the update number. The step
     /// stops there (a NaN critic loss before any weight changes, a NaN actor loss after the
     /// critic's step), so the caller should stop and fall back on its last checkpoint, as `vts
@@ -240,50 +330,33 @@ impl Sac {
         let alpha = self.alpha();
         let (eps_next, eps_now) = (self.noise(b), self.noise(b));
         let update = self.updates + 1;
+        let _no_grad = tch::no_grad_guard();
+        let mut work = self.workspace(b as i64);
+        let result = self.step(batch, &eps_next, &eps_now, alpha, update, &mut work);
+        self.work = Some(work);
+        result
+    }
 
-        // Target: y = r + discount * (1 - terminated) * (min Q'(s', a') - alpha log pi(a'|s')).
-        let y = tch::no_grad(|| {
-            let (next_a, next_logp) = self.sample(&self.actor, &batch.next_obs, &eps_next);
-            let q_next = self.critic_net.forward(
-                &self.critic_net.views(&self.critic_target),
-                &Tensor::cat(&[&batch.next_obs, &next_a], 1),
-            );
-            td_target(batch, &q_next.squeeze_dim(-1), &next_logp, alpha)
-        });
-
-        // Critic step: the sum of both critics' mean squared errors.
-        let q = self
-            .critic_net
-            .forward(
-                &self.critic_net.views(&self.critic),
-                &Tensor::cat(&[&batch.obs, &batch.action], 1),
-            )
-            .squeeze_dim(-1);
-        let critic_loss = (q - y.unsqueeze(0))
-            .square()
-            .mean_dim(1, false, Kind::Float)
-            .sum(Kind::Float);
+    fn step(
+        &mut self,
+        batch: &Batch,
+        eps_next: &Tensor,
+        eps_now: &Tensor,
+        alpha: f64,
+        update: u64,
+        work: &mut Workspace,
+    ) -> Result<UpdateStats, SacError> {
+        let y = self.td_target(batch, eps_next, alpha, work);
+        let critic_loss = self.critic_gradient(batch, &y, work);
         let critic_loss_value = finite("critic loss", update, &critic_loss)?;
-        critic_loss.backward();
-        self.critic_opt.step(&mut self.critic);
+        self.critic_opt.step(&mut self.critic, &self.critic_grad);
 
-        // Actor step: the critics' weights are detached, so no gradient flows into them.
-        let (a_pi, logp) = self.sample(&self.actor, &batch.obs, &eps_now);
-        let q_pi = self
-            .critic_net
-            .forward(
-                &self.critic_net.views(&self.critic.detach()),
-                &Tensor::cat(&[&batch.obs, &a_pi], 1),
-            )
-            .amin(0, false)
-            .squeeze_dim(-1);
-        let actor_loss = (&logp * alpha - q_pi).mean(Kind::Float);
+        let (actor_loss, logp) = self.actor_gradient(&batch.obs, eps_now, alpha, work);
         let actor_loss_value = finite("actor loss", update, &actor_loss)?;
-        actor_loss.backward();
-        self.actor_opt.step(&mut self.actor);
+        self.actor_opt.step(&mut self.actor, &self.actor_grad);
 
         // Temperature step: d/d(log alpha) of -log_alpha * (log pi + eta) is -(mean log pi + eta).
-        let mean_logp = finite("log-probability", update, &logp.detach().mean(Kind::Float))?;
+        let mean_logp = finite("log-probability", update, &logp.mean(Kind::Float))?;
         if let Entropy::Auto { lr, .. } = self.config.entropy {
             let grad = -(mean_logp + self.target_entropy());
             let c = &self.config;
@@ -293,9 +366,7 @@ impl Sac {
         }
 
         // Polyak update of the target critics: target += tau * (critic - target).
-        tch::no_grad(|| {
-            let _ = self.critic_target.lerp_(&self.critic, self.config.tau);
-        });
+        let _ = self.critic_target.lerp_(&self.critic, self.config.tau);
         self.updates = update;
         Ok(UpdateStats {
             critic_loss: critic_loss_value,
@@ -303,6 +374,102 @@ impl Sac {
             alpha,
             log_prob: mean_logp,
         })
+    }
+
+    /// The clipped double-Q target `y` (`[B]`) from the target critics and a fresh policy sample
+    /// on the next observations.
+    fn td_target(&self, batch: &Batch, eps: &Tensor, alpha: f64, work: &mut Workspace) -> Tensor {
+        let next = self.sample(&batch.next_obs, eps, &mut work.actor);
+        let _ = Tensor::cat_out(&work.critic_in, &[&batch.next_obs, &next.action], 1);
+        let q_next = self.critics(&self.nets.target, work);
+        td_target(batch, &q_next, &next.log_prob, alpha)
+    }
+
+    /// Both critics (`nets`) on `work.critic_in`: `[k, B]`.
+    fn critics(&self, nets: &[Net], work: &mut Workspace) -> Tensor {
+        let q: Vec<Tensor> = nets
+            .iter()
+            .zip(&mut work.critic)
+            .map(|(net, pass)| {
+                forward(net, &work.critic_in, pass);
+                pass.out.squeeze_dim(-1)
+            })
+            .collect();
+        Tensor::stack(&q, 0)
+    }
+
+    /// The critic loss, the sum of both critics' mean squared TD errors, with its gradient
+    /// written into `critic_grad`.
+    fn critic_gradient(&self, batch: &Batch, y: &Tensor, work: &mut Workspace) -> Tensor {
+        let _ = Tensor::cat_out(&work.critic_in, &[&batch.obs, &batch.action], 1);
+        let q = self.critics(&self.nets.critic, work);
+        let diff = q - y.unsqueeze(0);
+        let loss = diff.square().mean_dim(1, false, Kind::Float).sum(Kind::Float);
+        // d loss / d q_k = 2 (q_k - y) / B.
+        let d_q = diff * (2.0 / y.size()[0] as f64);
+        for (m, pass) in work.critic.iter_mut().enumerate() {
+            let d_out = d_q.get(m as i64).unsqueeze(1);
+            let _ = backward(
+                &self.nets.critic[m],
+                &work.critic_in,
+                pass,
+                &d_out,
+                Some(&self.nets.critic_grad[m]),
+            );
+        }
+        loss
+    }
+
+    /// The actor loss `mean(alpha log pi - min_k Q_k)` on a fresh sample, with its gradient
+    /// written into `actor_grad`, and the sample's log-probabilities (`[B]`). The critics' weights
+    /// get no gradient.
+    fn actor_gradient(
+        &self,
+        obs: &Tensor,
+        eps: &Tensor,
+        alpha: f64,
+        work: &mut Workspace,
+    ) -> (Tensor, Tensor) {
+        let pi = self.sample(obs, eps, &mut work.actor);
+        let _ = Tensor::cat_out(&work.critic_in, &[obs, &pi.action], 1);
+        let q = self.critics(&self.nets.critic, work);
+        let q_min = q.amin(0, false);
+        let loss = (&pi.log_prob * alpha - &q_min).mean(Kind::Float);
+        let scale = 1.0 / obs.size()[0] as f64;
+
+        // d loss / d q_k = -1/B for the smaller critic, split evenly on a tie (as autograd's amin).
+        let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
+        let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
+        let mut d_action: Option<Tensor> = None;
+        for (m, pass) in work.critic.iter_mut().enumerate() {
+            let d_out = d_q.get(m as i64).unsqueeze(1);
+            let d_first = backward(&self.nets.critic[m], &work.critic_in, pass, &d_out, None);
+            let rows_t = &self.nets.critic_action_rows_t[m];
+            d_action = Some(match d_action {
+                None => d_first.mm(rows_t),
+                Some(d) => d.addmm(&d_first, rows_t),
+            });
+        }
+        let d_action = d_action.expect("at least one critic");
+
+        // Through a = tanh(u) and log pi: d a / d u = 1 - a^2, and d log pi / d u = 2 a (the
+        // Jacobian term's derivative); u = mean + std eps, and log pi has -log std besides.
+        let a = &pi.action;
+        let d_u = d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale);
+        let d_log_std = &d_u * eps * &pi.std - alpha * scale;
+        // The clamp passes gradient where lo <= raw <= hi, as autograd's clamp.
+        let (lo, hi) = (self.config.log_std_min, self.config.log_std_max);
+        let inside = pi.raw_log_std.ge(lo).logical_and(&pi.raw_log_std.le(hi));
+        let d_raw = d_log_std * inside;
+        let d_out = Tensor::cat(&[&d_u, &d_raw], 1);
+        let _ = backward(
+            &self.nets.actor,
+            obs,
+            &mut work.actor,
+            &d_out,
+            Some(&self.nets.actor_grad),
+        );
+        (loss, pi.log_prob)
     }
 }
 
@@ -342,6 +509,14 @@ mod tests {
         Vec::<f64>::try_from(&t.to_kind(Kind::Double).contiguous().view(-1)).unwrap()
     }
 
+    /// The production sample (hand-written passes) on `obs` with noise `eps`: actions and
+    /// log-probabilities.
+    fn sample_values(agent: &Sac, obs: &Tensor, eps: &Tensor) -> (Vec<f64>, Vec<f64>) {
+        let mut pass = Pass::new(agent.actor_net.sizes(), obs.size()[0], tch::Device::Cpu);
+        let pi = tch::no_grad(|| agent.sample(obs, eps, &mut pass));
+        (values(&pi.action), values(&pi.log_prob))
+    }
+
     #[test]
     fn log_prob_matches_a_numerical_density() {
         // One action dimension: walk eps over a fine grid, map it through the actor to a, and
@@ -355,8 +530,7 @@ mod tests {
         let eps = Tensor::from_slice(&grid)
             .view([4001, 1])
             .to_kind(Kind::Float);
-        let (a, logp) = tch::no_grad(|| agent.sample(&agent.actor, &obs, &eps));
-        let (a, logp) = (values(&a), values(&logp));
+        let (a, logp) = sample_values(&agent, &obs, &eps);
         let mut mass = 0.0;
         for i in 1..4000 {
             let da = (a[i + 1] - a[i - 1]) / (grid[i + 1] - grid[i - 1]) as f64;
@@ -378,26 +552,16 @@ mod tests {
         // At |u| ~ 15, 1 - tanh(u)^2 rounds to 0 in f32: the naive log(1 - a^2) is -inf, the
         // softplus form stays finite and close to the exact 2 (ln 2 - |u| - ln(1 + e^{-2|u|})).
         let agent = Sac::new(1, 1, &small(), 0).unwrap();
-        let (mean, log_std) = tch::no_grad(|| {
-            agent.gaussian(
-                &agent.actor,
-                &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu)),
-            )
-        });
+        let zero = Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu));
+        let (mean, log_std) = tch::no_grad(|| reference::gaussian(&agent, &agent.actor, &zero));
         let (m, s) = (values(&mean)[0], values(&log_std)[0].exp());
         let u = 15.0;
         let eps = Tensor::from_slice(&[((u - m) / s) as f32]).view([1, 1]);
-        let (_, logp) = tch::no_grad(|| {
-            agent.sample(
-                &agent.actor,
-                &Tensor::zeros([1, 1], (Kind::Float, tch::Device::Cpu)),
-                &eps,
-            )
-        });
+        let (_, logp) = sample_values(&agent, &zero, &eps);
         let e = (u - m) / s;
         let exact =
             -0.5 * e * e - s.ln() - LOG_SQRT_2PI - 2.0 * (LN_2 - u - (-2.0 * u).exp().ln_1p());
-        let got = values(&logp)[0];
+        let got = logp[0];
         assert!(got.is_finite());
         assert!(
             (got - exact).abs() < 1e-3 * exact.abs().max(1.0),
@@ -412,7 +576,9 @@ mod tests {
         agent.update(&batch).unwrap();
         for obs in [[0.1f32, -0.4, 0.9], [1.0, 2.0, -3.0]] {
             let x = Tensor::from_slice(&obs).view([1, 3]);
-            let want = values(&tch::no_grad(|| agent.gaussian(&agent.actor, &x).0.tanh()));
+            let want = values(&tch::no_grad(|| {
+                reference::gaussian(&agent, &agent.actor, &x).0.tanh()
+            }));
             let got = agent.act(&obs, true);
             for (g, w) in got.iter().zip(&want) {
                 assert!((*g as f64 - w).abs() < 1e-5, "{got:?} vs {want:?}");
@@ -422,6 +588,134 @@ mod tests {
         let before = agent.act(&[0.1, -0.4, 0.9], true);
         agent.update(&batch).unwrap();
         assert_ne!(before, agent.act(&[0.1, -0.4, 0.9], true));
+    }
+
+    /// `got` equals `want` to within `tol` of the largest `|want|`.
+    fn assert_close(what: &str, got: &Tensor, want: &Tensor, tol: f64) {
+        let (g, w) = (values(got), values(want));
+        assert_eq!(g.len(), w.len(), "{what}: lengths");
+        let scale = w.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1e-6);
+        let worst = g
+            .iter()
+            .zip(&w)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= tol * scale,
+            "{what}: worst difference {worst:e} against a scale of {scale:e}"
+        );
+    }
+
+    /// Runs the hand-written target, critic gradient and actor gradient on one batch and checks
+    /// each against autograd (`reference`), from the same parameters and noise.
+    fn check_gradients_against_autograd(agent: &Sac, batch: &Batch, eps_scale: f64) {
+        let b = batch.obs.size()[0];
+        let alpha = 0.37;
+        let mut rng = Pcg64::seed_from_u64(99);
+        let mut noise = || {
+            let v: Vec<f32> = (0..b as usize * agent.action_dim)
+                .map(|_| {
+                    let e: f32 = StandardNormal.sample(&mut rng);
+                    eps_scale as f32 * e
+                })
+                .collect();
+            Tensor::from_slice(&v).view([b, agent.action_dim as i64])
+        };
+        let (eps_next, eps_now) = (noise(), noise());
+        let mut work = fresh_workspace(agent, b);
+        let _g = tch::no_grad_guard();
+        let y = agent.td_target(batch, &eps_next, alpha, &mut work);
+        assert_close(
+            "TD target",
+            &y,
+            &reference::td_target(agent, batch, &eps_next, alpha),
+            1e-5,
+        );
+        let loss = agent.critic_gradient(batch, &y, &mut work);
+        let (ref_loss, ref_grad) = reference::critic_gradient(agent, batch, &y);
+        assert_close("critic loss", &loss, &ref_loss, 1e-5);
+        assert_close("critic gradient", &agent.critic_grad, &ref_grad, 1e-4);
+
+        let (loss, logp) = agent.actor_gradient(&batch.obs, &eps_now, alpha, &mut work);
+        let (ref_loss, ref_logp, ref_grad) =
+            reference::actor_gradient(agent, &batch.obs, &eps_now, alpha);
+        assert_close("actor loss", &loss, &ref_loss, 1e-5);
+        assert_close("log-probabilities", &logp, &ref_logp, 1e-5);
+        assert_close("actor gradient", &agent.actor_grad, &ref_grad, 1e-4);
+    }
+
+    fn fresh_workspace(agent: &Sac, b: i64) -> Workspace {
+        Workspace {
+            critic_in: Tensor::zeros(
+                [b, (agent.obs_dim + agent.action_dim) as i64],
+                (Kind::Float, tch::Device::Cpu),
+            ),
+            actor: Pass::new(agent.actor_net.sizes(), b, tch::Device::Cpu),
+            critic: (0..CRITICS)
+                .map(|_| Pass::new(agent.critic_net.sizes(), b, tch::Device::Cpu))
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn hand_written_gradients_match_autograd() {
+        // Paper-like depth at a small width, three hidden layers to exercise the chain.
+        let cfg = SacConfig {
+            hidden: vec![32, 24, 16],
+            ..small()
+        };
+        let agent = Sac::new(5, 3, &cfg, 11).unwrap();
+        check_gradients_against_autograd(&agent, &batch_for(&agent, 16, 4), 1.0);
+    }
+
+    #[test]
+    fn hand_written_gradients_match_autograd_at_the_clamp_and_in_saturation() {
+        // A log-std range so narrow that many raw outputs (about 0.18 to 0.21 in the first
+        // dimension, -0.34 to -0.30 in the second, at this seed) fall outside it on either side,
+        // where the clamp passes no gradient, and noise large enough to drive tanh into
+        // saturation.
+        let (lo, hi) = (-0.32, 0.19);
+        let cfg = SacConfig {
+            log_std_min: lo,
+            log_std_max: hi,
+            ..small()
+        };
+        let agent = Sac::new(3, 2, &cfg, 5).unwrap();
+        let batch = batch_for(&agent, 32, 6);
+        let raw = tch::no_grad(|| {
+            let out = agent
+                .actor_net
+                .forward(&agent.actor_net.views(&agent.actor), &batch.obs);
+            values(&out.narrow(1, 2, 2))
+        });
+        let below = raw.iter().filter(|&&r| r < lo).count();
+        let above = raw.iter().filter(|&&r| r > hi).count();
+        assert!(
+            below > 0 && above > 0 && below + above < raw.len(),
+            "the case must hit both sides of the clamp and its inside: {below} below, {above} \
+             above, of {}",
+            raw.len()
+        );
+        check_gradients_against_autograd(&agent, &batch, 4.0);
+    }
+
+    #[test]
+    fn hand_written_gradients_split_ties_between_critics_as_autograd() {
+        // Identical critics tie everywhere: amin's gradient goes half to each.
+        let agent = Sac::new(3, 2, &small(), 2).unwrap();
+        let half = agent.critic_net.numel() / 2;
+        tch::no_grad(|| {
+            // Member 1 := member 0, layer by layer (the layout stacks members per layer).
+            for (dst, src) in agent.nets.critic[1].w.iter().zip(&agent.nets.critic[0].w) {
+                dst.shallow_clone().copy_(src);
+            }
+            for (dst, src) in agent.nets.critic[1].b.iter().zip(&agent.nets.critic[0].b) {
+                dst.shallow_clone().copy_(src);
+            }
+        });
+        assert!(half > 0);
+        let batch = batch_for(&agent, 8, 3);
+        check_gradients_against_autograd(&agent, &batch, 1.0);
     }
 
     #[test]
@@ -504,5 +798,78 @@ mod tests {
             err.contains("critic loss") && err.contains("update 2"),
             "{err}"
         );
+    }
+}
+
+/// The autograd implementation the hand-written passes replaced, kept as their reference.
+#[cfg(test)]
+mod reference {
+    use super::*;
+
+    /// Mean and clamped log standard deviation of the pre-squash Gaussian.
+    pub(super) fn gaussian(agent: &Sac, actor: &Tensor, obs: &Tensor) -> (Tensor, Tensor) {
+        let net = &agent.actor_net;
+        let out = net.forward(&net.views(actor), obs);
+        let parts = out.split(agent.action_dim as i64, 1);
+        let c = &agent.config;
+        let log_std = parts[1].clamp(c.log_std_min, c.log_std_max);
+        (parts[0].shallow_clone(), log_std)
+    }
+
+    fn sample(agent: &Sac, actor: &Tensor, obs: &Tensor, eps: &Tensor) -> (Tensor, Tensor) {
+        let (mean, log_std) = gaussian(agent, actor, obs);
+        let u = &mean + log_std.exp() * eps;
+        let gauss =
+            (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
+        let log_det =
+            (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
+        (u.tanh(), gauss - log_det)
+    }
+
+    fn critics(agent: &Sac, params: &Tensor, obs: &Tensor, action: &Tensor) -> Tensor {
+        let net = &agent.critic_net;
+        net.forward(&net.views(params), &Tensor::cat(&[obs, action], 1))
+            .squeeze_dim(-1)
+    }
+
+    fn leaf(t: &Tensor) -> Tensor {
+        t.detach().copy().set_requires_grad(true)
+    }
+
+    pub(super) fn td_target(agent: &Sac, batch: &Batch, eps: &Tensor, alpha: f64) -> Tensor {
+        tch::no_grad(|| {
+            let (next_a, next_logp) = sample(agent, &agent.actor, &batch.next_obs, eps);
+            let q_next = critics(agent, &agent.critic_target, &batch.next_obs, &next_a);
+            super::td_target(batch, &q_next, &next_logp, alpha)
+        })
+    }
+
+    pub(super) fn critic_gradient(agent: &Sac, batch: &Batch, y: &Tensor) -> (Tensor, Tensor) {
+        tch::with_grad(|| {
+            let params = leaf(&agent.critic);
+            let q = critics(agent, &params, &batch.obs, &batch.action);
+            let loss = (q - y.unsqueeze(0))
+                .square()
+                .mean_dim(1, false, Kind::Float)
+                .sum(Kind::Float);
+            loss.backward();
+            (loss.detach(), params.grad())
+        })
+    }
+
+    pub(super) fn actor_gradient(
+        agent: &Sac,
+        obs: &Tensor,
+        eps: &Tensor,
+        alpha: f64,
+    ) -> (Tensor, Tensor, Tensor) {
+        tch::with_grad(|| {
+            let params = leaf(&agent.actor);
+            let (a_pi, logp) = sample(agent, &params, obs, eps);
+            let q_pi = critics(agent, &agent.critic.detach(), obs, &a_pi).amin(0, false);
+            let loss = (&logp * alpha - q_pi).mean(Kind::Float);
+            loss.backward();
+            (loss.detach(), logp.detach(), params.grad())
+        })
     }
 }

@@ -1,9 +1,9 @@
 //! Networks whose parameters live in one flat tensor each.
 //!
-//! Keeping all of a network's weights in a single contiguous leaf tensor makes the optimiser, the
+//! Keeping all of a network's weights in a single contiguous tensor makes the optimiser, the
 //! Polyak update and the checkpoint one operation per network instead of one per layer: Adam is
-//! six tensor ops whatever the depth, and saving is one copy. The layers are views into the flat
-//! tensor, taken afresh at every forward pass so that autograd routes their gradients into it.
+//! a few tensor ops whatever the depth, and saving is one copy. The layers are views into the
+//! flat tensor, made once ([`FlatMlp::net`]); the passes in `crate::passes` run on them.
 
 use rand::RngExt;
 use rand_pcg::Pcg64;
@@ -24,12 +24,14 @@ struct Layer {
 /// to `[k, in, out]` and every layer is one batched matmul (the twin critics).
 #[derive(Debug)]
 pub(crate) struct FlatMlp {
+    sizes: Vec<usize>,
     layers: Vec<Layer>,
     ensemble: Option<i64>,
     numel: i64,
 }
 
-/// The views of one forward pass.
+/// The views of one autograd forward pass (the tests' reference implementation).
+#[cfg(test)]
 pub(crate) struct Views(Vec<(Tensor, Tensor)>);
 
 impl FlatMlp {
@@ -56,10 +58,16 @@ impl FlatMlp {
             });
         }
         Self {
+            sizes: sizes.to_vec(),
             layers,
             ensemble,
             numel: offset,
         }
+    }
+
+    /// The layer widths, input first.
+    pub(crate) fn sizes(&self) -> &[usize] {
+        &self.sizes
     }
 
     /// The number of parameters.
@@ -85,7 +93,33 @@ impl FlatMlp {
         out
     }
 
+    /// The layers of one network in `flat` (a parameter tensor or a gradient of this layout) as
+    /// views made once: of member `m` for an ensemble, of the network otherwise.
+    pub(crate) fn net(&self, flat: &Tensor, member: Option<i64>) -> crate::passes::Net {
+        debug_assert_eq!(member.is_some(), self.ensemble.is_some());
+        let layers = self
+            .layers
+            .iter()
+            .map(|l| {
+                let w_len: i64 = l.weight_shape.iter().product();
+                let b_len: i64 = l.bias_shape.iter().product();
+                let w = flat
+                    .narrow(0, l.weight_offset, w_len)
+                    .view(l.weight_shape.as_slice());
+                let b = flat
+                    .narrow(0, l.bias_offset, b_len)
+                    .view(l.bias_shape.as_slice());
+                match member {
+                    Some(m) => (w.get(m), b.get(m).view([-1])),
+                    None => (w, b),
+                }
+            })
+            .collect();
+        crate::passes::Net::new(layers)
+    }
+
     /// Views of each layer into `flat` (pass `flat.detach()` to stop gradients at the weights).
+    #[cfg(test)]
     pub(crate) fn views(&self, flat: &Tensor) -> Views {
         Views(
             self.layers
@@ -104,12 +138,10 @@ impl FlatMlp {
         )
     }
 
-    /// The forward pass. Input `[B, in]`; output `[B, out]`, or `[k, B, out]` for an ensemble
-    /// (the input is shared by its members).
-    ///
-    /// An ensemble runs its members one after another rather than as one batched matmul: on
-    /// libtorch's CPU kernels `bmm` of two 256x256 products is markedly slower than two `mm`
-    /// (measured by `vts bench`), while the weights stay stacked in one flat tensor.
+    /// The forward pass through autograd, the tests' reference for `crate::passes`. Input
+    /// `[B, in]`; output `[B, out]`, or `[k, B, out]` for an ensemble (the input is shared by its
+    /// members).
+    #[cfg(test)]
     pub(crate) fn forward(&self, views: &Views, x: &Tensor) -> Tensor {
         match self.ensemble {
             None => Self::chain(
@@ -151,6 +183,7 @@ impl FlatMlp {
         h
     }
 
+    #[cfg(test)]
     fn chain(layers: impl ExactSizeIterator<Item = (Tensor, Tensor)>, x: &Tensor) -> Tensor {
         let last = layers.len() - 1;
         let mut h = x.shallow_clone();
@@ -173,11 +206,9 @@ fn axpy(out: &mut [f32], a: f32, x: &[f32]) {
     }
 }
 
-/// A flat parameter tensor on `device`, built from host values, requiring gradients.
-pub(crate) fn leaf(values: &[f32], device: tch::Device) -> Tensor {
-    Tensor::from_slice(values)
-        .to_device(device)
-        .set_requires_grad(true)
+/// A flat parameter tensor on `device`, built from host values.
+pub(crate) fn flat(values: &[f32], device: tch::Device) -> Tensor {
+    Tensor::from_slice(values).to_device(device)
 }
 
 /// Copies a tensor of f32 to a host vector.

@@ -41,6 +41,8 @@ mod buffer;
 mod checkpoint;
 mod config;
 mod flat;
+mod host;
+mod passes;
 
 pub use agent::{Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
