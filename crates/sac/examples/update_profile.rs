@@ -2,7 +2,7 @@
 use rand::SeedableRng;
 use vts_core::Transition;
 fn main() {
-    sac::set_threads(1);
+    sac::set_threads(std::env::var("THREADS").map_or(1, |s| s.parse().unwrap()));
     if std::env::var_os("DEFAULT_MALLOC").is_none() {
         sac::tune_allocator();
     }

@@ -7,6 +7,7 @@ use tch::{Kind, Tensor};
 use crate::adam::{Adam, ScalarAdam};
 use crate::flat::{FlatMlp, flat};
 use crate::passes::{Net, Pass, backward, forward};
+use crate::worker::{THREADS, Worker};
 use crate::{Batch, Entropy, SacConfig, SacError};
 
 /// The losses and temperature of one gradient step, for logging.
@@ -55,6 +56,8 @@ pub struct Sac {
     nets: Nets,
     /// Buffers for the passes, for the last batch size seen.
     work: Option<Workspace>,
+    /// The thread critic 1 runs on, when [`crate::set_threads`] allows two.
+    worker: Option<Worker>,
     pub(crate) actor_opt: Adam,
     pub(crate) critic_opt: Adam,
     pub(crate) log_alpha: f64,
@@ -71,12 +74,12 @@ pub struct Sac {
 struct Nets {
     actor: Net,
     actor_grad: Net,
-    critic: Vec<Net>,
-    critic_grad: Vec<Net>,
-    target: Vec<Net>,
+    critic: [Net; 2],
+    critic_grad: [Net; 2],
+    target: [Net; 2],
     /// Each critic's first-layer weights on the action inputs, transposed (`[hidden_0, A]`): the
     /// critics' gradient with respect to the action is the first layer's gradient times these.
-    critic_action_rows_t: Vec<Tensor>,
+    critic_action_rows_t: [Tensor; 2],
 }
 
 /// Preallocated buffers of one batch size: the critics' input and one pass per network.
@@ -84,7 +87,7 @@ struct Nets {
 struct Workspace {
     critic_in: Tensor,
     actor: Pass,
-    critic: Vec<Pass>,
+    critic: [Pass; 2],
 }
 
 /// A reparameterised policy sample and what its backward pass needs.
@@ -134,19 +137,16 @@ impl Sac {
         let critic = flat(&critic_init, device);
         let critic_target = flat(&critic_init, device);
         let (actor_grad, critic_grad) = (actor.zeros_like(), critic.zeros_like());
-        let members = |t: &Tensor| -> Vec<Net> {
-            (0..CRITICS)
-                .map(|m| critic_net.net(t, Some(m)))
-                .collect()
-        };
+        let members = |t: &Tensor| [0, 1].map(|m| critic_net.net(t, Some(m)));
         let critic_nets = members(&critic);
         let nets = Nets {
             actor: actor_net.net(&actor, None),
             actor_grad: actor_net.net(&actor_grad, None),
-            critic_action_rows_t: critic_nets
-                .iter()
-                .map(|n| n.w[0].narrow(0, obs_dim as i64, action_dim as i64).tr())
-                .collect(),
+            critic_action_rows_t: [0, 1].map(|m| {
+                critic_nets[m].w[0]
+                    .narrow(0, obs_dim as i64, action_dim as i64)
+                    .tr()
+            }),
             critic: critic_nets,
             critic_grad: members(&critic_grad),
             target: members(&critic_target),
@@ -174,6 +174,7 @@ impl Sac {
             critic_grad,
             nets,
             work: None,
+            worker: None,
             log_alpha,
             alpha_opt: ScalarAdam::new(),
             updates: 0,
@@ -241,16 +242,34 @@ impl Sac {
     fn workspace(&mut self, batch: i64) -> Workspace {
         match self.work.take() {
             Some(w) if w.actor.batch() == batch => w,
-            _ => Workspace {
-                critic_in: Tensor::zeros(
-                    [batch, (self.obs_dim + self.action_dim) as i64],
-                    (Kind::Float, self.device),
-                ),
-                actor: Pass::new(self.actor_net.sizes(), batch, self.device),
-                critic: (0..CRITICS)
-                    .map(|_| Pass::new(self.critic_net.sizes(), batch, self.device))
-                    .collect(),
-            },
+            _ => self.new_workspace(batch),
+        }
+    }
+
+    fn new_workspace(&self, batch: i64) -> Workspace {
+        Workspace {
+            critic_in: Tensor::zeros(
+                [batch, (self.obs_dim + self.action_dim) as i64],
+                (Kind::Float, self.device),
+            ),
+            actor: Pass::new(self.actor_net.sizes(), batch, self.device),
+            critic: [0, 1].map(|_| Pass::new(self.critic_net.sizes(), batch, self.device)),
+        }
+    }
+
+    /// Runs `f` on the jobs of both critics: critic 1's on the worker thread when there is one.
+    fn on_critics<T, R>(&self, f: fn(T) -> R, jobs: [T; 2]) -> [R; 2]
+    where
+        T: Send + 'static,
+        R: Send + 'static,
+    {
+        let [a, b] = jobs;
+        match &self.worker {
+            Some(worker) => {
+                let (a, b) = worker.join(f, a, b);
+                [a, b]
+            }
+            None => [f(a), f(b)],
         }
     }
 
@@ -330,6 +349,12 @@ impl Sac {
         let alpha = self.alpha();
         let (eps_next, eps_now) = (self.noise(b), self.noise(b));
         let update = self.updates + 1;
+        let threads = THREADS.load(std::sync::atomic::Ordering::Relaxed);
+        if threads < 2 {
+            self.worker = None;
+        } else if self.worker.as_ref().is_none_or(|w| w.threads() != threads) {
+            self.worker = Some(Worker::start(threads));
+        }
         let _no_grad = tch::no_grad_guard();
         let mut work = self.workspace(b as i64);
         let result = self.step(batch, &eps_next, &eps_now, alpha, update, &mut work);
@@ -385,16 +410,16 @@ impl Sac {
         td_target(batch, &q_next, &next.log_prob, alpha)
     }
 
-    /// Both critics (`nets`) on `work.critic_in`: `[k, B]`.
-    fn critics(&self, nets: &[Net], work: &mut Workspace) -> Tensor {
-        let q: Vec<Tensor> = nets
-            .iter()
-            .zip(&mut work.critic)
-            .map(|(net, pass)| {
-                forward(net, &work.critic_in, pass);
-                pass.out.squeeze_dim(-1)
-            })
-            .collect();
+    /// Both critics (`nets`) on `work.critic_in`: `[2, B]`.
+    fn critics(&self, nets: &[Net; 2], work: &Workspace) -> Tensor {
+        let jobs = [0, 1].map(|m| {
+            (
+                nets[m].shallow_clone(),
+                work.critic_in.shallow_clone(),
+                work.critic[m].shallow_clone(),
+            )
+        });
+        let q = self.on_critics(critic_forward, jobs);
         Tensor::stack(&q, 0)
     }
 
@@ -402,22 +427,15 @@ impl Sac {
     /// written into `critic_grad`.
     fn critic_gradient(&self, batch: &Batch, y: &Tensor, work: &mut Workspace) -> Tensor {
         let _ = Tensor::cat_out(&work.critic_in, &[&batch.obs, &batch.action], 1);
-        let q = self.critics(&self.nets.critic, work);
-        let diff = q - y.unsqueeze(0);
-        let loss = diff.square().mean_dim(1, false, Kind::Float).sum(Kind::Float);
-        // d loss / d q_k = 2 (q_k - y) / B.
-        let d_q = diff * (2.0 / y.size()[0] as f64);
-        for (m, pass) in work.critic.iter_mut().enumerate() {
-            let d_out = d_q.get(m as i64).unsqueeze(1);
-            let _ = backward(
-                &self.nets.critic[m],
-                &work.critic_in,
-                pass,
-                &d_out,
-                Some(&self.nets.critic_grad[m]),
-            );
-        }
-        loss
+        let jobs = [0, 1].map(|m| CriticStep {
+            net: self.nets.critic[m].shallow_clone(),
+            grad: self.nets.critic_grad[m].shallow_clone(),
+            x: work.critic_in.shallow_clone(),
+            pass: work.critic[m].shallow_clone(),
+            y: y.shallow_clone(),
+        });
+        let [l0, l1] = self.on_critics(critic_step, jobs);
+        l0 + l1
     }
 
     /// The actor loss `mean(alpha log pi - min_k Q_k)` on a fresh sample, with its gradient
@@ -440,17 +458,15 @@ impl Sac {
         // d loss / d q_k = -1/B for the smaller critic, split evenly on a tie (as autograd's amin).
         let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
         let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
-        let mut d_action: Option<Tensor> = None;
-        for (m, pass) in work.critic.iter_mut().enumerate() {
-            let d_out = d_q.get(m as i64).unsqueeze(1);
-            let d_first = backward(&self.nets.critic[m], &work.critic_in, pass, &d_out, None);
-            let rows_t = &self.nets.critic_action_rows_t[m];
-            d_action = Some(match d_action {
-                None => d_first.mm(rows_t),
-                Some(d) => d.addmm(&d_first, rows_t),
-            });
-        }
-        let d_action = d_action.expect("at least one critic");
+        let jobs = [0, 1].map(|m| ActionGradient {
+            net: self.nets.critic[m].shallow_clone(),
+            x: work.critic_in.shallow_clone(),
+            pass: work.critic[m].shallow_clone(),
+            d_q: d_q.get(m as i64).unsqueeze(1),
+            action_rows_t: self.nets.critic_action_rows_t[m].shallow_clone(),
+        });
+        let [d0, d1] = self.on_critics(action_gradient, jobs);
+        let d_action = d0 + d1;
 
         // Through a = tanh(u) and log pi: d a / d u = 1 - a^2, and d log pi / d u = 2 a (the
         // Jacobian term's derivative); u = mean + std eps, and log pi has -log std besides.
@@ -471,6 +487,49 @@ impl Sac {
         );
         (loss, pi.log_prob)
     }
+}
+
+/// One critic's forward pass: `(net, input, buffers)` to `Q`, `[B]`.
+fn critic_forward((net, x, mut pass): (Net, Tensor, Pass)) -> Tensor {
+    forward(&net, &x, &mut pass);
+    pass.out.squeeze_dim(-1)
+}
+
+/// One critic's share of the critic step.
+struct CriticStep {
+    net: Net,
+    grad: Net,
+    x: Tensor,
+    pass: Pass,
+    y: Tensor,
+}
+
+/// One critic's mean squared TD error, its gradient written into `job.grad`.
+fn critic_step(mut job: CriticStep) -> Tensor {
+    forward(&job.net, &job.x, &mut job.pass);
+    let diff = job.pass.out.squeeze_dim(-1) - &job.y;
+    let loss = diff.square().mean(Kind::Float);
+    // d loss / d q = 2 (q - y) / B.
+    let d_out = (diff * (2.0 / job.y.size()[0] as f64)).unsqueeze(1);
+    let _ = backward(&job.net, &job.x, &mut job.pass, &d_out, Some(&job.grad));
+    loss
+}
+
+/// One critic's share of the actor step's gradient with respect to the action.
+struct ActionGradient {
+    net: Net,
+    x: Tensor,
+    pass: Pass,
+    /// The actor loss's gradient with respect to this critic's output, `[B, 1]`.
+    d_q: Tensor,
+    action_rows_t: Tensor,
+}
+
+/// This critic's part of `d loss / d action`, `[B, A]`, backpropagated from the last forward
+/// pass through `job.pass`.
+fn action_gradient(mut job: ActionGradient) -> Tensor {
+    let d_first = backward(&job.net, &job.x, &mut job.pass, &job.d_q, None);
+    d_first.mm(&job.action_rows_t)
 }
 
 /// The clipped double-Q target `r + discount * mask * (min_k Q'_k - alpha * log pi)`, from the
@@ -622,7 +681,7 @@ mod tests {
             Tensor::from_slice(&v).view([b, agent.action_dim as i64])
         };
         let (eps_next, eps_now) = (noise(), noise());
-        let mut work = fresh_workspace(agent, b);
+        let mut work = agent.new_workspace(b);
         let _g = tch::no_grad_guard();
         let y = agent.td_target(batch, &eps_next, alpha, &mut work);
         assert_close(
@@ -642,19 +701,6 @@ mod tests {
         assert_close("actor loss", &loss, &ref_loss, 1e-5);
         assert_close("log-probabilities", &logp, &ref_logp, 1e-5);
         assert_close("actor gradient", &agent.actor_grad, &ref_grad, 1e-4);
-    }
-
-    fn fresh_workspace(agent: &Sac, b: i64) -> Workspace {
-        Workspace {
-            critic_in: Tensor::zeros(
-                [b, (agent.obs_dim + agent.action_dim) as i64],
-                (Kind::Float, tch::Device::Cpu),
-            ),
-            actor: Pass::new(agent.actor_net.sizes(), b, tch::Device::Cpu),
-            critic: (0..CRITICS)
-                .map(|_| Pass::new(agent.critic_net.sizes(), b, tch::Device::Cpu))
-                .collect(),
-        }
     }
 
     #[test]

@@ -43,6 +43,7 @@ mod config;
 mod flat;
 mod host;
 mod passes;
+mod worker;
 
 pub use agent::{Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
@@ -72,10 +73,15 @@ pub enum SacError {
     Checkpoint(String),
 }
 
-/// Sets libtorch's intra-op thread count (call it once, before training). One thread gives
-/// bit-identical runs for the same seed.
+/// Sets the threads of [`Sac::update`] (call it once, before training, on the thread that
+/// trains). One thread runs everything in turn; two or more run the twin critics on two threads,
+/// each with half of `n` for libtorch's own operations. One and two threads give bit-identical
+/// runs for the same seed; with more, libtorch splits matrix products between threads and the
+/// floating-point sums may group differently.
 pub fn set_threads(n: usize) {
-    tch::set_num_threads(n.max(1) as i32);
+    let n = n.max(1);
+    worker::THREADS.store(n, std::sync::atomic::Ordering::Relaxed);
+    tch::set_num_threads(worker::intra_op_threads(n) as i32);
 }
 
 /// Serde helpers that store a [`rand_pcg::Pcg64`] as a string: its 128-bit state does not fit a

@@ -12,6 +12,8 @@
 
 use tch::{Kind, Tensor};
 
+use crate::host;
+
 /// One network's weights `[in, out]`, their transposes and biases `[out]`: views into a flat
 /// tensor, made once. The flat tensor must only ever be changed in place (Adam, Polyak, loading a
 /// checkpoint all do), or the views would go stale.
@@ -31,6 +33,16 @@ impl Net {
 
     fn depth(&self) -> usize {
         self.w.len()
+    }
+
+    /// Handles to the same views, to hand to another thread.
+    pub(crate) fn shallow_clone(&self) -> Self {
+        let all = |v: &[Tensor]| v.iter().map(Tensor::shallow_clone).collect();
+        Self {
+            w: all(&self.w),
+            w_t: all(&self.w_t),
+            b: all(&self.b),
+        }
     }
 }
 
@@ -57,6 +69,16 @@ impl Pass {
         }
     }
 
+    /// Handles to the same buffers, to hand to another thread.
+    pub(crate) fn shallow_clone(&self) -> Self {
+        let all = |v: &[Tensor]| v.iter().map(Tensor::shallow_clone).collect();
+        Self {
+            h: all(&self.h),
+            dh: all(&self.dh),
+            out: self.out.shallow_clone(),
+        }
+    }
+
     /// The batch size the buffers hold.
     pub(crate) fn batch(&self) -> i64 {
         self.out.size()[0]
@@ -64,16 +86,20 @@ impl Pass {
 }
 
 /// `out = relu(... relu(x W_0 + b_0) ...) W_L + b_L`, every layer written into `pass`.
+///
+/// Hidden layers are an `mm` followed by one fused pass adding the bias and applying ReLU
+/// ([`bias_relu`]); on this libtorch build `addmm` (which copies the bias into the output and
+/// then accumulates the product onto it) cost about 12% more than `mm` for a 256x256x256
+/// product, more than the fused pass.
 pub(crate) fn forward(net: &Net, x: &Tensor, pass: &mut Pass) {
     let last = net.depth() - 1;
-    for l in 0..=last {
+    for l in 0..last {
         let input = if l == 0 { x } else { &pass.h[l - 1] };
-        let out = if l == last { &pass.out } else { &pass.h[l] };
-        let _ = net.b[l].addmm_out(out, input, &net.w[l]);
-        if l < last {
-            let _ = pass.h[l].relu_();
-        }
+        let _ = input.mm_out(&pass.h[l], &net.w[l]);
+        bias_relu(&mut pass.h[l], &net.b[l]);
     }
+    let input = if last == 0 { x } else { &pass.h[last - 1] };
+    let _ = net.b[last].addmm_out(&pass.out, input, &net.w[last]);
 }
 
 /// Backpropagates `d_out` (`[B, out]`, the loss's gradient with respect to the output of the
@@ -91,20 +117,79 @@ pub(crate) fn backward(
     d_out: &Tensor,
     grads: Option<&Net>,
 ) -> Tensor {
+    let last = net.depth() - 1;
+    if let Some(g) = grads {
+        let _ = d_out.sum_intlist_out(&g.b[last], [0i64].as_slice(), false, Kind::Float);
+    }
     let mut dz = d_out.shallow_clone();
-    for l in (0..net.depth()).rev() {
+    for l in (0..=last).rev() {
         let input = if l == 0 { x } else { &pass.h[l - 1] };
         if let Some(g) = grads {
             let _ = input.tr().mm_out(&g.w[l], &dz);
-            let _ = dz.sum_intlist_out(&g.b[l], [0i64].as_slice(), false, Kind::Float);
         }
         if l > 0 {
-            let dh = &pass.dh[l - 1];
-            let _ = dz.mm_out(dh, &net.w_t[l]);
-            // ReLU's backward from its output, in place: dh *= (h > 0).
-            let _ = pass.h[l - 1].threshold_backward_grad_input(dh, dh, 0.0);
-            dz = dh.shallow_clone();
+            let _ = dz.mm_out(&pass.dh[l - 1], &net.w_t[l]);
+            relu_backward(
+                &mut pass.dh[l - 1],
+                &pass.h[l - 1],
+                grads.map(|g| &g.b[l - 1]),
+            );
+            dz = pass.dh[l - 1].shallow_clone();
         }
     }
     dz
+}
+
+/// `h = relu(h + b)` over the rows of `h` (`[B, width]`), in one pass on the CPU.
+fn bias_relu(h: &mut Tensor, b: &Tensor) {
+    let width = b.numel();
+    let fused = host::with_slices([&*h, b], |[h, b]| {
+        for row in h.chunks_exact_mut(width) {
+            for (x, &bias) in row.iter_mut().zip(b.iter()) {
+                let v = *x + bias;
+                // `v < 0` is false for NaN, which passes through as in libtorch's ReLU.
+                *x = if v < 0.0 { 0.0 } else { v };
+            }
+        }
+    });
+    if fused.is_none() {
+        let _ = h.g_add_(b);
+        let _ = h.relu_();
+    }
+}
+
+/// ReLU's backward from its output `h`, in place: `dh *= (h > 0)`; with `db`, also the bias
+/// gradient, the column sums of the result. One pass on the CPU.
+fn relu_backward(dh: &mut Tensor, h: &Tensor, db: Option<&Tensor>) {
+    let width = h.size()[1] as usize;
+    let fused = match db {
+        Some(db) => host::with_slices([&*dh, h, db], |[dh, h, db]| {
+            mask_rows(dh, h, Some(db), width);
+        }),
+        None => host::with_slices([&*dh, h], |[dh, h]| mask_rows(dh, h, None, width)),
+    };
+    if fused.is_none() {
+        let _ = h.threshold_backward_grad_input(dh, dh, 0.0);
+        if let Some(db) = db {
+            let _ = dh.sum_intlist_out(db, [0i64].as_slice(), false, Kind::Float);
+        }
+    }
+}
+
+/// The loop of [`relu_backward`]; `db` accumulates row by row (vectorised across columns).
+fn mask_rows(dh: &mut [f32], h: &[f32], mut db: Option<&mut [f32]>, width: usize) {
+    if let Some(db) = db.as_deref_mut() {
+        db.fill(0.0);
+    }
+    for (dh_row, h_row) in dh.chunks_exact_mut(width).zip(h.chunks_exact(width)) {
+        for (d, &x) in dh_row.iter_mut().zip(h_row) {
+            // As libtorch's threshold_backward: zero where `h <= 0`, NaN passing through.
+            *d = if x <= 0.0 { 0.0 } else { *d };
+        }
+        if let Some(db) = db.as_deref_mut() {
+            for (b, &d) in db.iter_mut().zip(dh_row.iter()) {
+                *b += d;
+            }
+        }
+    }
 }

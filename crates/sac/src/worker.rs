@@ -1,0 +1,159 @@
+//! A second thread for the twin critics, so that on two cores each critic runs on its own.
+//!
+//! The critics are independent until their minimum is taken: the target, the critic step and the
+//! actor step's pass through them each split into one job per critic. On two threads, critic 0
+//! runs on the caller's thread and critic 1 on this worker, each with one libtorch (and MKL)
+//! thread. That keeps both cores busy through the small operations between the matrix products
+//! too, which libtorch's own intra-op threads leave to one core, and each critic's arithmetic is
+//! the same on either thread: two threads give the same numbers as one, bit for bit.
+
+use std::any::Any;
+use std::sync::mpsc;
+use std::sync::atomic::AtomicUsize;
+
+/// Threads for the update, as set by [`crate::set_threads`]: 1 runs the critics one after the
+/// other; 2 or more runs them on two threads, each with half the threads for libtorch.
+pub(crate) static THREADS: AtomicUsize = AtomicUsize::new(1);
+
+/// libtorch threads per critic thread for a thread budget of `threads`.
+pub(crate) fn intra_op_threads(threads: usize) -> usize {
+    if threads >= 2 {
+        (threads / 2).max(1)
+    } else {
+        1
+    }
+}
+
+type Job = Box<dyn FnOnce() -> Box<dyn Any + Send> + Send>;
+
+/// The worker thread: it runs one job at a time and sends back its result.
+pub(crate) struct Worker {
+    jobs: mpsc::Sender<Job>,
+    results: mpsc::Receiver<std::thread::Result<Box<dyn Any + Send>>>,
+    /// The thread budget it was started for.
+    threads: usize,
+}
+
+impl std::fmt::Debug for Worker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Worker")
+            .field("threads", &self.threads)
+            .finish()
+    }
+}
+
+impl Worker {
+    /// Starts the worker for a budget of `threads`.
+    pub(crate) fn start(threads: usize) -> Self {
+        let (jobs, inbox) = mpsc::channel::<Job>();
+        let (outbox, results) = mpsc::channel();
+        let intra = intra_op_threads(threads);
+        std::thread::Builder::new()
+            .name("sac-critic".into())
+            .spawn(move || {
+                // libtorch's and MKL's thread counts are per thread: set this one's.
+                tch::set_num_threads(intra as i32);
+                let _no_grad = tch::no_grad_guard();
+                while let Some(job) = receive(&inbox) {
+                    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
+                    if outbox.send(result).is_err() {
+                        break;
+                    }
+                }
+            })
+            .expect("spawn the critic worker thread");
+        Self {
+            jobs,
+            results,
+            threads,
+        }
+    }
+
+    /// The thread budget it was started for.
+    pub(crate) fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Runs `f(here)` on this thread and `f(there)` on the worker, and returns both results.
+    /// A panic in the worker's job is raised here.
+    pub(crate) fn join<T, R>(&self, f: fn(T) -> R, here: T, there: T) -> (R, R)
+    where
+        T: Send + 'static,
+        R: Send + 'static,
+    {
+        self.jobs
+            .send(Box::new(move || Box::new(f(there)) as Box<dyn Any + Send>))
+            .expect("the critic worker is running");
+        let mine = f(here);
+        let theirs = match receive(&self.results).expect("the critic worker is running") {
+            Ok(result) => *result.downcast::<R>().expect("the job's result type"),
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        (mine, theirs)
+    }
+}
+
+/// How long a thread waiting for the other spins before it blocks.
+///
+/// Waking a blocked thread costs this VM about 0.2 ms (the idle virtual CPU is descheduled),
+/// and one update joins the two threads four times, about 1 ms apart; blocking there made two
+/// threads barely faster than one. Spinning through an update and the environment steps between
+/// updates keeps both threads awake; after 5 ms without work (evaluation, checkpoints) the worker
+/// blocks.
+const SPIN: std::time::Duration = std::time::Duration::from_millis(5);
+
+/// The next message, spinning for up to [`SPIN`] before blocking; `None` once the sender is gone.
+fn receive<T>(rx: &mpsc::Receiver<T>) -> Option<T> {
+    let start = std::time::Instant::now();
+    loop {
+        for _ in 0..64 {
+            match rx.try_recv() {
+                Ok(message) => return Some(message),
+                Err(mpsc::TryRecvError::Disconnected) => return None,
+                Err(mpsc::TryRecvError::Empty) => std::hint::spin_loop(),
+            }
+        }
+        if start.elapsed() > SPIN {
+            return rx.recv().ok();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joins_both_results_in_order() {
+        let w = Worker::start(2);
+        let (a, b) = w.join(|x: u64| x * 10, 1, 2);
+        assert_eq!((a, b), (10, 20));
+        // The worker stays up for the next job.
+        assert_eq!(w.join(|x: i32| -x, 3, 4), (-3, -4));
+    }
+
+    #[test]
+    fn a_panic_on_the_worker_reaches_the_caller() {
+        let w = Worker::start(2);
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            w.join(
+                |x: u32| {
+                    assert!(x < 5, "job {x} failed");
+                    x
+                },
+                1,
+                7,
+            )
+        }));
+        assert!(caught.is_err());
+        assert_eq!(w.join(|x: u32| x + 1, 1, 2), (2, 3), "the worker survives");
+    }
+
+    #[test]
+    fn thread_budget_splits_between_the_critics() {
+        assert_eq!(intra_op_threads(1), 1);
+        assert_eq!(intra_op_threads(2), 1);
+        assert_eq!(intra_op_threads(3), 1);
+        assert_eq!(intra_op_threads(8), 4);
+    }
+}
