@@ -65,6 +65,34 @@ fn time(seconds: f64, mut f: impl FnMut()) -> f64 {
     (slices[4] + slices[5]) / 2.0
 }
 
+/// The rate of 256x256x256 sgemm on `threads` threads, in GFLOP/s. For two it is the better of
+/// MKL splitting each product over two threads and two threads multiplying at once, one libtorch
+/// thread each (the way `Sac::update` uses two threads): the most the two cores give.
+fn sgemm_gflops(threads: usize, seconds: f64) -> f64 {
+    let flop = 2.0 * 256f64.powi(3);
+    let rate = move |seconds: f64| {
+        let a = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
+        let b = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
+        let c = Tensor::zeros([256, 256], (Kind::Float, tch::Device::Cpu));
+        flop / time(seconds, || {
+            let _ = black_box(a.mm_out(&c, &b));
+        }) / 1e9
+    };
+    tch::set_num_threads(threads as i32);
+    let split = rate(seconds);
+    if threads < 2 {
+        return split;
+    }
+    tch::set_num_threads(1);
+    let other = std::thread::spawn(move || {
+        tch::set_num_threads(1);
+        rate(seconds)
+    });
+    let here = rate(seconds);
+    let together = here + other.join().expect("the sgemm thread finishes");
+    split.max(together)
+}
+
 fn filled_buffer(obs_dim: usize, act_dim: usize) -> ReplayBuffer {
     let mut buf = ReplayBuffer::new(obs_dim, act_dim, 20_000);
     let mut rng = Pcg64::seed_from_u64(1);
@@ -93,19 +121,12 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let cfg = SacConfig::default();
     let mut buf = filled_buffer(11, 3);
     let mut rng = Pcg64::seed_from_u64(2);
-    let sgemm_flop = 2.0 * 256f64.powi(3);
     let flop = sac::update_flops(11, 3, &cfg.hidden, cfg.batch_size);
     let mut update = [0.0; 2];
     let mut sgemm = [0.0; 2];
     for (i, threads) in [1usize, 2].into_iter().enumerate() {
+        sgemm[i] = sgemm_gflops(threads, s);
         sac::set_threads(threads);
-        let a = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
-        let b = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
-        sgemm[i] = sgemm_flop
-            / time(s, || {
-                let _ = black_box(a.matmul(&b));
-            })
-            / 1e9;
         let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
         update[i] = 1e3
             * time(s, || {

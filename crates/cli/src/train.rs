@@ -39,7 +39,8 @@ pub struct TrainArgs {
     /// The run directory (default runs/<env>__<algo>__<seed>__<timestamp>).
     #[arg(long)]
     run_dir: Option<PathBuf>,
-    /// libtorch threads (1 gives bit-identical runs).
+    /// Threads for the gradient updates: 1, or 2 to split each batch between two threads (both
+    /// repeat a run bit for bit, but give different numbers; resume with the count you started).
     #[arg(long, default_value_t = 1)]
     threads: usize,
     /// cpu or cuda.
@@ -74,7 +75,7 @@ pub struct EvalArgs {
     /// Output CSV (default <run>/eval.csv).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// libtorch threads.
+    /// Threads for libtorch (evaluation only acts, on the host: 1 is plenty).
     #[arg(long, default_value_t = 1)]
     threads: usize,
 }

@@ -44,8 +44,11 @@ fn update(c: &mut Criterion) {
                 agent.update(&batch).unwrap()
             })
         });
+        // MKL's own split over the threads (the update on two threads runs two single-threaded
+        // halves instead; `vts bench` measures that limit too).
+        tch::set_num_threads(threads as i32);
         let a = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
-        c.bench_function(&format!("sgemm 256^3, {threads} thread(s)"), |b| {
+        c.bench_function(&format!("sgemm 256^3, {threads} thread(s) in MKL"), |b| {
             b.iter(|| a.matmul(&a))
         });
     }

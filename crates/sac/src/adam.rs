@@ -3,6 +3,8 @@
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
+use crate::worker::Worker;
+
 /// Adam's moments and step count for one flat parameter tensor (Kingma and Ba, 2014, with
 /// PyTorch's formulation of the bias correction).
 #[derive(Debug)]
@@ -29,26 +31,38 @@ impl Adam {
         }
     }
 
-    /// One step on `param` from its gradient `grad`.
+    /// One step on `param` from its gradient `grad`, split in two halves between this thread
+    /// and `worker` when there is one (the step is elementwise: the split changes no bit).
     ///
     /// On the CPU it is one fused loop over the four arrays, in `f32` as libtorch computes
     /// ([`adam_loop`]); elsewhere, tensor operations. The loop replaced six libtorch operations,
     /// six passes over memory, that took about 11% of an update.
-    pub(crate) fn step(&mut self, param: &mut Tensor, grad: &Tensor) {
+    pub(crate) fn step(&mut self, param: &mut Tensor, grad: &Tensor, worker: Option<&Worker>) {
         self.step += 1;
         let t = self.step as i32;
         let bc1 = 1.0 - self.beta1.powi(t);
         let bc2 = 1.0 - self.beta2.powi(t);
+        let four = [&*param, grad, &self.m, &self.v];
+        if !crate::host::fits(&four) {
+            self.tensor_step(param, grad, bc1, bc2);
+            return;
+        }
         // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam, with
         // m = beta1 m + (1 - beta1) g and v = beta2 v + (1 - beta2) g^2.
-        let step_size = (self.lr / bc1) as f32;
-        let sqrt_bc2 = bc2.sqrt() as f32;
-        let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
-        let fused = crate::host::with_slices([&*param, grad, &self.m, &self.v], |[p, g, m, v]| {
-            adam_loop(p, g, m, v, [b1, b2, step_size, sqrt_bc2, eps]);
-        });
-        if fused.is_none() {
-            self.tensor_step(param, grad, bc1, bc2);
+        let c = [
+            self.beta1 as f32,
+            self.beta2 as f32,
+            (self.lr / bc1) as f32,
+            bc2.sqrt() as f32,
+            self.eps as f32,
+        ];
+        let n = param.numel() as i64;
+        match worker {
+            Some(worker) if n >= 2 => {
+                let half = |start, len| four.map(|t| t.narrow(0, start, len));
+                let _ = worker.join(fused_step, (half(0, n / 2), c), (half(n / 2, n - n / 2), c));
+            }
+            _ => fused_step((four.map(Tensor::shallow_clone), c)),
         }
     }
 
@@ -59,6 +73,13 @@ impl Adam {
         let denom = (self.v.sqrt() / bc2.sqrt()) + self.eps;
         let _ = param.addcdiv_(&(&self.m * (-self.lr / bc1)), &denom);
     }
+}
+
+/// [`adam_loop`] over `[param, grad, m, v]` (CPU tensors that `crate::host::fits`).
+fn fused_step((t, c): ([Tensor; 4], [f32; 5])) {
+    let [p, g, m, v] = &t;
+    let ran = crate::host::with_slices([p, g, m, v], |[p, g, m, v]| adam_loop(p, g, m, v, c));
+    debug_assert!(ran.is_some(), "the caller checked that the tensors fit");
 }
 
 /// Moments below this (2^-100) are flushed to zero.
@@ -126,7 +147,11 @@ mod tests {
     #[test]
     fn fused_loop_matches_the_tensor_operations() {
         let grads: Vec<Vec<f32>> = (0..5)
-            .map(|k| (0..257).map(|i| ((i * 7 + k * 3) as f32 * 0.37).sin()).collect())
+            .map(|k| {
+                (0..257)
+                    .map(|i| ((i * 7 + k * 3) as f32 * 0.37).sin())
+                    .collect()
+            })
             .collect();
         let init: Vec<f32> = (0..257).map(|i| (i as f32 * 0.11).cos()).collect();
         let (mut p1, mut p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
@@ -134,7 +159,7 @@ mod tests {
         let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
         for g in &grads {
             let g = Tensor::from_slice(g);
-            a1.step(&mut p1, &g);
+            a1.step(&mut p1, &g, None);
             a2.step += 1;
             let t = a2.step as i32;
             a2.tensor_step(&mut p2, &g, 1.0 - 0.9f64.powi(t), 1.0 - 0.999f64.powi(t));
@@ -147,13 +172,38 @@ mod tests {
     }
 
     #[test]
+    fn a_step_split_between_two_threads_changes_no_bit() {
+        let init: Vec<f32> = (0..1001).map(|i| (i as f32 * 0.3).sin()).collect();
+        let grad = Tensor::from_slice(&init.iter().map(|x| x * x - 0.3).collect::<Vec<_>>());
+        let (mut p1, mut p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
+        let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
+        let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
+        let worker = Worker::start(2);
+        for _ in 0..3 {
+            a1.step(&mut p1, &grad, None);
+            a2.step(&mut p2, &grad, Some(&worker));
+        }
+        assert_ne!(host(&p1), init);
+        assert_eq!(host(&p1), host(&p2));
+        assert_eq!(host(&a1.v), host(&a2.v));
+    }
+
+    #[test]
     fn no_subnormal_ever_enters_the_moments() {
         // Gradients whose squares (and moments, as they decay) would be subnormal.
         let mut p = Tensor::from_slice(&[1.0f32, -1.0, 0.5, 2.0]);
         let mut adam = Adam::new(&p, 1e-3, 0.9, 0.999, 1e-8);
-        adam.step(&mut p, &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]));
+        adam.step(
+            &mut p,
+            &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]),
+            None,
+        );
         for _ in 0..800 {
-            adam.step(&mut p, &Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu)));
+            adam.step(
+                &mut p,
+                &Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu)),
+                None,
+            );
         }
         for x in host(&adam.m).into_iter().chain(host(&adam.v)) {
             assert!(!x.is_subnormal(), "{x:e}");

@@ -6,7 +6,7 @@ use tch::{Kind, Tensor};
 
 use crate::adam::{Adam, ScalarAdam};
 use crate::flat::{FlatMlp, flat};
-use crate::passes::{Net, Pass, backward, forward};
+use crate::shard::{Head, Nets, Shard, Workspace, actor_shard, critic_shard, rows};
 use crate::worker::{THREADS, Worker};
 use crate::{Batch, Entropy, SacConfig, SacError};
 
@@ -43,20 +43,23 @@ pub struct Sac {
     pub(crate) obs_dim: usize,
     pub(crate) action_dim: usize,
     pub(crate) device: tch::Device,
-    actor_net: FlatMlp,
-    critic_net: FlatMlp,
+    pub(crate) actor_net: FlatMlp,
+    pub(crate) critic_net: FlatMlp,
     /// The flat parameter tensors. They are only ever changed in place, since `nets` holds views
     /// into them.
     pub(crate) actor: Tensor,
     pub(crate) critic: Tensor,
     pub(crate) critic_target: Tensor,
     /// The flat gradients of the last update, in the parameters' layout.
-    actor_grad: Tensor,
-    critic_grad: Tensor,
-    nets: Nets,
-    /// Buffers for the passes, for the last batch size seen.
-    work: Option<Workspace>,
-    /// The thread critic 1 runs on, when [`crate::set_threads`] allows two.
+    pub(crate) actor_grad: Tensor,
+    pub(crate) critic_grad: Tensor,
+    /// Views of the parameters and of the gradients above.
+    pub(crate) nets: Nets,
+    /// The second shard's gradient buffers and views, made when two threads first update.
+    spare: Option<Spare>,
+    /// Buffers for each shard's passes, for the last batch split seen.
+    work: Vec<Workspace>,
+    /// The thread the second shard runs on, when [`crate::set_threads`] allows two.
     worker: Option<Worker>,
     pub(crate) actor_opt: Adam,
     pub(crate) critic_opt: Adam,
@@ -69,43 +72,43 @@ pub struct Sac {
     pub(crate) host_actor: Option<(u64, Vec<f32>)>,
 }
 
-/// The layer views of every network and gradient, made once in [`Sac::new`].
+/// Gradient buffers for the second shard, added into the first's after each phase.
 #[derive(Debug)]
-struct Nets {
-    actor: Net,
-    actor_grad: Net,
-    critic: [Net; 2],
-    critic_grad: [Net; 2],
-    target: [Net; 2],
-    /// Each critic's first-layer weights on the action inputs, transposed (`[hidden_0, A]`): the
-    /// critics' gradient with respect to the action is the first layer's gradient times these.
-    critic_action_rows_t: [Tensor; 2],
+struct Spare {
+    actor_grad: Tensor,
+    critic_grad: Tensor,
+    nets: Nets,
 }
 
-/// Preallocated buffers of one batch size: the critics' input and one pass per network.
-#[derive(Debug)]
-struct Workspace {
-    critic_in: Tensor,
-    actor: Pass,
-    critic: [Pass; 2],
-}
-
-/// A reparameterised policy sample and what its backward pass needs.
-struct PolicySample {
-    /// `tanh(u)`, `[B, A]`.
-    action: Tensor,
-    /// `log pi(action | obs)`, `[B]`.
-    log_prob: Tensor,
-    /// The actor's log-std outputs before clamping, `[B, A]`.
-    raw_log_std: Tensor,
-    /// `exp(clamp(raw_log_std))`, `[B, A]`.
-    std: Tensor,
-}
-
-const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_7;
-const LN_2: f64 = std::f64::consts::LN_2;
 /// The twin critics.
 const CRITICS: i64 = 2;
+
+/// Views of `actor`, `critic` and `target`, with gradients in `actor_grad` and `critic_grad`.
+fn nets(
+    actor_net: &FlatMlp,
+    critic_net: &FlatMlp,
+    params: [&Tensor; 3],
+    grads: [&Tensor; 2],
+    obs_dim: usize,
+    action_dim: usize,
+) -> Nets {
+    let [actor, critic, target] = params;
+    let [actor_grad, critic_grad] = grads;
+    let members = |t: &Tensor| [0, 1].map(|m| critic_net.net(t, Some(m)));
+    let critic = members(critic);
+    Nets {
+        actor: actor_net.net(actor, None),
+        actor_grad: actor_net.net(actor_grad, None),
+        critic_action_rows_t: [0, 1].map(|m| {
+            critic[m].w[0]
+                .narrow(0, obs_dim as i64, action_dim as i64)
+                .tr()
+        }),
+        critic,
+        critic_grad: members(critic_grad),
+        target: members(target),
+    }
+}
 
 impl Sac {
     /// A new learner for observations of `obs_dim` and actions of `action_dim`, its initial
@@ -137,20 +140,14 @@ impl Sac {
         let critic = flat(&critic_init, device);
         let critic_target = flat(&critic_init, device);
         let (actor_grad, critic_grad) = (actor.zeros_like(), critic.zeros_like());
-        let members = |t: &Tensor| [0, 1].map(|m| critic_net.net(t, Some(m)));
-        let critic_nets = members(&critic);
-        let nets = Nets {
-            actor: actor_net.net(&actor, None),
-            actor_grad: actor_net.net(&actor_grad, None),
-            critic_action_rows_t: [0, 1].map(|m| {
-                critic_nets[m].w[0]
-                    .narrow(0, obs_dim as i64, action_dim as i64)
-                    .tr()
-            }),
-            critic: critic_nets,
-            critic_grad: members(&critic_grad),
-            target: members(&critic_target),
-        };
+        let nets = nets(
+            &actor_net,
+            &critic_net,
+            [&actor, &critic, &critic_target],
+            [&actor_grad, &critic_grad],
+            obs_dim,
+            action_dim,
+        );
         let adam = |p: &Tensor, lr: f64| {
             Adam::new(p, lr, config.adam_beta1, config.adam_beta2, config.adam_eps)
         };
@@ -173,7 +170,8 @@ impl Sac {
             actor_grad,
             critic_grad,
             nets,
-            work: None,
+            spare: None,
+            work: Vec::new(),
             worker: None,
             log_alpha,
             alpha_opt: ScalarAdam::new(),
@@ -238,66 +236,23 @@ impl Sac {
             .to_device(self.device)
     }
 
-    /// The buffers for batches of `batch` rows, allocated when the batch size changes.
-    fn workspace(&mut self, batch: i64) -> Workspace {
-        match self.work.take() {
-            Some(w) if w.actor.batch() == batch => w,
-            _ => self.new_workspace(batch),
+    /// The policy head's constants.
+    pub(crate) fn head(&self) -> Head {
+        Head {
+            action_dim: self.action_dim as i64,
+            log_std_min: self.config.log_std_min,
+            log_std_max: self.config.log_std_max,
         }
     }
 
-    fn new_workspace(&self, batch: i64) -> Workspace {
-        Workspace {
-            critic_in: Tensor::zeros(
-                [batch, (self.obs_dim + self.action_dim) as i64],
-                (Kind::Float, self.device),
-            ),
-            actor: Pass::new(self.actor_net.sizes(), batch, self.device),
-            critic: [0, 1].map(|_| Pass::new(self.critic_net.sizes(), batch, self.device)),
-        }
-    }
-
-    /// Runs `f` on the jobs of both critics: critic 1's on the worker thread when there is one.
-    fn on_critics<T, R>(&self, f: fn(T) -> R, jobs: [T; 2]) -> [R; 2]
-    where
-        T: Send + 'static,
-        R: Send + 'static,
-    {
-        let [a, b] = jobs;
-        match &self.worker {
-            Some(worker) => {
-                let (a, b) = worker.join(f, a, b);
-                [a, b]
-            }
-            None => [f(a), f(b)],
-        }
-    }
-
-    /// A reparameterised sample `a = tanh(mean + std * eps)` from the actor on `obs`, and its
-    /// exact log-probability under the squashed Gaussian, summed over dimensions.
-    ///
-    /// `raw_log_std` is a view into `pass`, valid until the actor's next forward pass.
-    fn sample(&self, obs: &Tensor, eps: &Tensor, pass: &mut Pass) -> PolicySample {
-        forward(&self.nets.actor, obs, pass);
-        let a_dim = self.action_dim as i64;
-        let mean = pass.out.narrow(1, 0, a_dim);
-        let raw_log_std = pass.out.narrow(1, a_dim, a_dim);
-        let log_std = raw_log_std.clamp(self.config.log_std_min, self.config.log_std_max);
-        let std = log_std.exp();
-        let u = &mean + &std * eps;
-        // log N(u; mean, std) with (u - mean) / std = eps.
-        let gauss =
-            (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
-        // Change of variables through tanh: log |d tanh(u) / du| = log(1 - tanh(u)^2), written as
-        // 2 (ln 2 - u - softplus(-2u)) so it stays exact where tanh(u) rounds to +-1.
-        let log_det =
-            (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
-        PolicySample {
-            action: u.tanh(),
-            log_prob: gauss - log_det,
-            raw_log_std,
-            std,
-        }
+    /// Buffers for a shard of `rows` rows.
+    pub(crate) fn new_workspace(&self, rows: i64) -> Workspace {
+        Workspace::new(
+            rows,
+            self.actor_net.sizes(),
+            self.critic_net.sizes(),
+            self.device,
+        )
     }
 
     /// The policy's action for one observation, each dimension in `[-1, 1]`: `tanh(mean)` when
@@ -338,49 +293,81 @@ impl Sac {
     /// minimum, critic step, actor step, temperature step, Polyak update.
     ///
     /// The gradients are hand-written passes on preallocated buffers (`crate::passes`), checked
-    /// against autograd in the tests.
+    /// against autograd in the tests. With two threads ([`crate::set_threads`]) the batch is
+    /// split into two halves, one per thread, whose gradients are summed (`crate::shard`); the
+    /// numbers then differ from one thread's in the last bits (the sums group differently) but
+    /// repeat exactly from run to run.
     ///
     /// A NaN or infinite loss is an error naming the loss and the update number. The step
     /// stops there (a NaN critic loss before any weight changes, a NaN actor loss after the
     /// critic's step), so the caller should stop and fall back on its last checkpoint, as `vts
     /// train` does.
     pub fn update(&mut self, batch: &Batch) -> Result<UpdateStats, SacError> {
-        let b = batch.obs.size()[0] as usize;
-        let alpha = self.alpha();
-        let (eps_next, eps_now) = (self.noise(b), self.noise(b));
-        let update = self.updates + 1;
         let threads = THREADS.load(std::sync::atomic::Ordering::Relaxed);
-        if threads < 2 {
-            self.worker = None;
-        } else if self.worker.as_ref().is_none_or(|w| w.threads() != threads) {
-            self.worker = Some(Worker::start(threads));
-        }
-        let _no_grad = tch::no_grad_guard();
-        let mut work = self.workspace(b as i64);
-        let result = self.step(batch, &eps_next, &eps_now, alpha, update, &mut work);
-        self.work = Some(work);
-        result
+        self.update_on(batch, threads)
     }
 
-    fn step(
+    /// [`Sac::update`] on `threads` threads.
+    pub(crate) fn update_on(
         &mut self,
         batch: &Batch,
-        eps_next: &Tensor,
-        eps_now: &Tensor,
-        alpha: f64,
-        update: u64,
-        work: &mut Workspace,
+        threads: usize,
     ) -> Result<UpdateStats, SacError> {
-        let y = self.td_target(batch, eps_next, alpha, work);
-        let critic_loss = self.critic_gradient(batch, &y, work);
-        let critic_loss_value = finite("critic loss", update, &critic_loss)?;
-        self.critic_opt.step(&mut self.critic, &self.critic_grad);
+        let b = batch.obs.size()[0];
+        let alpha = self.alpha();
+        let (eps_next, eps_now) = (self.noise(b as usize), self.noise(b as usize));
+        let update = self.updates + 1;
+        let bounds = if threads >= 2 && b >= 2 {
+            vec![(0, b / 2), (b / 2, b - b / 2)]
+        } else {
+            vec![(0, b)]
+        };
+        self.prepare(&bounds, threads);
+        let _no_grad = tch::no_grad_guard();
 
-        let (actor_loss, logp) = self.actor_gradient(&batch.obs, eps_now, alpha, work);
-        let actor_loss_value = finite("actor loss", update, &actor_loss)?;
-        self.actor_opt.step(&mut self.actor, &self.actor_grad);
+        let shards: Vec<Shard> = bounds
+            .iter()
+            .enumerate()
+            .map(|(i, &(start, len))| {
+                let nets = match (i, &self.spare) {
+                    (0, _) => &self.nets,
+                    (_, Some(spare)) => &spare.nets,
+                    (_, None) => unreachable!("prepare made the spare buffers"),
+                };
+                Shard::new(
+                    nets,
+                    &self.work[i],
+                    rows(batch, start, len),
+                    [&eps_next, &eps_now].map(|e| e.narrow(0, start, len)),
+                    self.head(),
+                    alpha,
+                    1.0 / b as f64,
+                )
+            })
+            .collect();
+
+        // Target and critic step.
+        let (shards, losses): (Vec<Shard>, Vec<Tensor>) =
+            self.on_shards(critic_shard, shards).into_iter().unzip();
+        let critic_loss = finite("critic loss", update, &sum(losses))?;
+        if let Some(spare) = self.spare.as_ref().filter(|_| shards.len() > 1) {
+            self.elementwise(add_job, &self.critic_grad, &spare.critic_grad, 1.0);
+        }
+        self.critic_opt
+            .step(&mut self.critic, &self.critic_grad, self.worker.as_ref());
+
+        // Actor step, through the updated critics.
+        let (losses, logps): (Vec<Tensor>, Vec<Tensor>) =
+            self.on_shards(actor_shard, shards).into_iter().unzip();
+        let actor_loss = finite("actor loss", update, &sum(losses))?;
+        if let Some(spare) = self.spare.as_ref().filter(|_| logps.len() > 1) {
+            self.elementwise(add_job, &self.actor_grad, &spare.actor_grad, 1.0);
+        }
+        self.actor_opt
+            .step(&mut self.actor, &self.actor_grad, self.worker.as_ref());
 
         // Temperature step: d/d(log alpha) of -log_alpha * (log pi + eta) is -(mean log pi + eta).
+        let logp = Tensor::cat(&logps, 0);
         let mean_logp = finite("log-probability", update, &logp.mean(Kind::Float))?;
         if let Entropy::Auto { lr, .. } = self.config.entropy {
             let grad = -(mean_logp + self.target_entropy());
@@ -391,152 +378,101 @@ impl Sac {
         }
 
         // Polyak update of the target critics: target += tau * (critic - target).
-        let _ = self.critic_target.lerp_(&self.critic, self.config.tau);
+        self.elementwise(lerp_job, &self.critic_target, &self.critic, self.config.tau);
         self.updates = update;
         Ok(UpdateStats {
-            critic_loss: critic_loss_value,
-            actor_loss: actor_loss_value,
+            critic_loss,
+            actor_loss,
             alpha,
             log_prob: mean_logp,
         })
     }
 
-    /// The clipped double-Q target `y` (`[B]`) from the target critics and a fresh policy sample
-    /// on the next observations.
-    fn td_target(&self, batch: &Batch, eps: &Tensor, alpha: f64, work: &mut Workspace) -> Tensor {
-        let next = self.sample(&batch.next_obs, eps, &mut work.actor);
-        let _ = Tensor::cat_out(&work.critic_in, &[&batch.next_obs, &next.action], 1);
-        let q_next = self.critics(&self.nets.target, work);
-        td_target(batch, &q_next, &next.log_prob, alpha)
+    /// Makes the buffers and the worker thread for shards of `bounds` on `threads` threads.
+    fn prepare(&mut self, bounds: &[(i64, i64)], threads: usize) {
+        let fits = self.work.len() == bounds.len()
+            && self
+                .work
+                .iter()
+                .zip(bounds)
+                .all(|(w, &(_, len))| w.rows() == len);
+        if !fits {
+            self.work = bounds
+                .iter()
+                .map(|&(_, len)| self.new_workspace(len))
+                .collect();
+        }
+        if bounds.len() < 2 {
+            self.worker = None;
+            return;
+        }
+        if self.spare.is_none() {
+            let (actor_grad, critic_grad) = (self.actor.zeros_like(), self.critic.zeros_like());
+            let nets = nets(
+                &self.actor_net,
+                &self.critic_net,
+                [&self.actor, &self.critic, &self.critic_target],
+                [&actor_grad, &critic_grad],
+                self.obs_dim,
+                self.action_dim,
+            );
+            self.spare = Some(Spare {
+                actor_grad,
+                critic_grad,
+                nets,
+            });
+        }
+        if self.worker.as_ref().is_none_or(|w| w.threads() != threads) {
+            self.worker = Some(Worker::start(threads));
+        }
     }
 
-    /// Both critics (`nets`) on `work.critic_in`: `[2, B]`.
-    fn critics(&self, nets: &[Net; 2], work: &Workspace) -> Tensor {
-        let jobs = [0, 1].map(|m| {
-            (
-                nets[m].shallow_clone(),
-                work.critic_in.shallow_clone(),
-                work.critic[m].shallow_clone(),
-            )
-        });
-        let q = self.on_critics(critic_forward, jobs);
-        Tensor::stack(&q, 0)
+    /// `f((a, b, x))`, an in-place elementwise change of the flat tensor `a` from `b`, split in
+    /// halves between this thread and the worker when there is one (no bit changes).
+    fn elementwise(&self, f: fn((Tensor, Tensor, f64)), a: &Tensor, b: &Tensor, x: f64) {
+        let n = a.numel() as i64;
+        match &self.worker {
+            Some(worker) if n >= 2 => {
+                let half = |start, len| (a.narrow(0, start, len), b.narrow(0, start, len), x);
+                let _ = worker.join(f, half(0, n / 2), half(n / 2, n - n / 2));
+            }
+            _ => f((a.shallow_clone(), b.shallow_clone(), x)),
+        }
     }
 
-    /// The critic loss, the sum of both critics' mean squared TD errors, with its gradient
-    /// written into `critic_grad`.
-    fn critic_gradient(&self, batch: &Batch, y: &Tensor, work: &mut Workspace) -> Tensor {
-        let _ = Tensor::cat_out(&work.critic_in, &[&batch.obs, &batch.action], 1);
-        let jobs = [0, 1].map(|m| CriticStep {
-            net: self.nets.critic[m].shallow_clone(),
-            grad: self.nets.critic_grad[m].shallow_clone(),
-            x: work.critic_in.shallow_clone(),
-            pass: work.critic[m].shallow_clone(),
-            y: y.shallow_clone(),
-        });
-        let [l0, l1] = self.on_critics(critic_step, jobs);
-        l0 + l1
-    }
-
-    /// The actor loss `mean(alpha log pi - min_k Q_k)` on a fresh sample, with its gradient
-    /// written into `actor_grad`, and the sample's log-probabilities (`[B]`). The critics' weights
-    /// get no gradient.
-    fn actor_gradient(
-        &self,
-        obs: &Tensor,
-        eps: &Tensor,
-        alpha: f64,
-        work: &mut Workspace,
-    ) -> (Tensor, Tensor) {
-        let pi = self.sample(obs, eps, &mut work.actor);
-        let _ = Tensor::cat_out(&work.critic_in, &[obs, &pi.action], 1);
-        let q = self.critics(&self.nets.critic, work);
-        let q_min = q.amin(0, false);
-        let loss = (&pi.log_prob * alpha - &q_min).mean(Kind::Float);
-        let scale = 1.0 / obs.size()[0] as f64;
-
-        // d loss / d q_k = -1/B for the smaller critic, split evenly on a tie (as autograd's amin).
-        let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
-        let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
-        let jobs = [0, 1].map(|m| ActionGradient {
-            net: self.nets.critic[m].shallow_clone(),
-            x: work.critic_in.shallow_clone(),
-            pass: work.critic[m].shallow_clone(),
-            d_q: d_q.get(m as i64).unsqueeze(1),
-            action_rows_t: self.nets.critic_action_rows_t[m].shallow_clone(),
-        });
-        let [d0, d1] = self.on_critics(action_gradient, jobs);
-        let d_action = d0 + d1;
-
-        // Through a = tanh(u) and log pi: d a / d u = 1 - a^2, and d log pi / d u = 2 a (the
-        // Jacobian term's derivative); u = mean + std eps, and log pi has -log std besides.
-        let a = &pi.action;
-        let d_u = d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale);
-        let d_log_std = &d_u * eps * &pi.std - alpha * scale;
-        // The clamp passes gradient where lo <= raw <= hi, as autograd's clamp.
-        let (lo, hi) = (self.config.log_std_min, self.config.log_std_max);
-        let inside = pi.raw_log_std.ge(lo).logical_and(&pi.raw_log_std.le(hi));
-        let d_raw = d_log_std * inside;
-        let d_out = Tensor::cat(&[&d_u, &d_raw], 1);
-        let _ = backward(
-            &self.nets.actor,
-            obs,
-            &mut work.actor,
-            &d_out,
-            Some(&self.nets.actor_grad),
-        );
-        (loss, pi.log_prob)
+    /// Runs `f` on each shard: the second on the worker thread.
+    fn on_shards<T, R>(&self, f: fn(T) -> R, jobs: Vec<T>) -> Vec<R>
+    where
+        T: Send + 'static,
+        R: Send + 'static,
+    {
+        match (&self.worker, <[T; 2]>::try_from(jobs)) {
+            (Some(worker), Ok([a, b])) => {
+                let (a, b) = worker.join(f, a, b);
+                vec![a, b]
+            }
+            (_, Ok(two)) => two.into_iter().map(f).collect(),
+            (_, Err(jobs)) => jobs.into_iter().map(f).collect(),
+        }
     }
 }
 
-/// One critic's forward pass: `(net, input, buffers)` to `Q`, `[B]`.
-fn critic_forward((net, x, mut pass): (Net, Tensor, Pass)) -> Tensor {
-    forward(&net, &x, &mut pass);
-    pass.out.squeeze_dim(-1)
+/// `a += b`.
+fn add_job((mut a, b, _): (Tensor, Tensor, f64)) {
+    let _ = a.g_add_(&b);
 }
 
-/// One critic's share of the critic step.
-struct CriticStep {
-    net: Net,
-    grad: Net,
-    x: Tensor,
-    pass: Pass,
-    y: Tensor,
+/// `a += weight * (b - a)`.
+fn lerp_job((mut a, b, weight): (Tensor, Tensor, f64)) {
+    let _ = a.lerp_(&b, weight);
 }
 
-/// One critic's mean squared TD error, its gradient written into `job.grad`.
-fn critic_step(mut job: CriticStep) -> Tensor {
-    forward(&job.net, &job.x, &mut job.pass);
-    let diff = job.pass.out.squeeze_dim(-1) - &job.y;
-    let loss = diff.square().mean(Kind::Float);
-    // d loss / d q = 2 (q - y) / B.
-    let d_out = (diff * (2.0 / job.y.size()[0] as f64)).unsqueeze(1);
-    let _ = backward(&job.net, &job.x, &mut job.pass, &d_out, Some(&job.grad));
-    loss
-}
-
-/// One critic's share of the actor step's gradient with respect to the action.
-struct ActionGradient {
-    net: Net,
-    x: Tensor,
-    pass: Pass,
-    /// The actor loss's gradient with respect to this critic's output, `[B, 1]`.
-    d_q: Tensor,
-    action_rows_t: Tensor,
-}
-
-/// This critic's part of `d loss / d action`, `[B, A]`, backpropagated from the last forward
-/// pass through `job.pass`.
-fn action_gradient(mut job: ActionGradient) -> Tensor {
-    let d_first = backward(&job.net, &job.x, &mut job.pass, &job.d_q, None);
-    d_first.mm(&job.action_rows_t)
-}
-
-/// The clipped double-Q target `r + discount * mask * (min_k Q'_k - alpha * log pi)`, from the
-/// target critics' values `q_next` (`[2, B]`) and the next actions' log-probabilities (`[B]`).
-pub(crate) fn td_target(batch: &Batch, q_next: &Tensor, next_logp: &Tensor, alpha: f64) -> Tensor {
-    let min_q = q_next.amin(0, false);
-    &batch.reward + &batch.discount * &batch.mask * (min_q - next_logp * alpha)
+/// The sum of the shards' scalar losses.
+fn sum(parts: Vec<Tensor>) -> Tensor {
+    parts
+        .into_iter()
+        .reduce(|a, b| a + b)
+        .expect("at least one shard")
 }
 
 fn finite(loss: &'static str, update: u64, t: &Tensor) -> Result<f64, SacError> {
@@ -555,6 +491,10 @@ fn finite(loss: &'static str, update: u64, t: &Tensor) -> Result<f64, SacError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::passes::Pass;
+    use crate::shard::{
+        LN_2, LOG_SQRT_2PI, actor_shard, sample, shard_critic_gradient, shard_target, td_target,
+    };
 
     fn small() -> SacConfig {
         SacConfig {
@@ -572,7 +512,7 @@ mod tests {
     /// log-probabilities.
     fn sample_values(agent: &Sac, obs: &Tensor, eps: &Tensor) -> (Vec<f64>, Vec<f64>) {
         let mut pass = Pass::new(agent.actor_net.sizes(), obs.size()[0], tch::Device::Cpu);
-        let pi = tch::no_grad(|| agent.sample(obs, eps, &mut pass));
+        let pi = tch::no_grad(|| sample(&agent.nets.actor, agent.head(), obs, eps, &mut pass));
         (values(&pi.action), values(&pi.log_prob))
     }
 
@@ -681,21 +621,30 @@ mod tests {
             Tensor::from_slice(&v).view([b, agent.action_dim as i64])
         };
         let (eps_next, eps_now) = (noise(), noise());
-        let mut work = agent.new_workspace(b);
+        let work = agent.new_workspace(b);
         let _g = tch::no_grad_guard();
-        let y = agent.td_target(batch, &eps_next, alpha, &mut work);
+        let mut shard = Shard::new(
+            &agent.nets,
+            &work,
+            rows(batch, 0, b),
+            [eps_next.shallow_clone(), eps_now.shallow_clone()],
+            agent.head(),
+            alpha,
+            1.0 / b as f64,
+        );
+        let y = shard_target(&mut shard);
         assert_close(
             "TD target",
             &y,
             &reference::td_target(agent, batch, &eps_next, alpha),
             1e-5,
         );
-        let loss = agent.critic_gradient(batch, &y, &mut work);
+        let loss = shard_critic_gradient(&mut shard, &y);
         let (ref_loss, ref_grad) = reference::critic_gradient(agent, batch, &y);
         assert_close("critic loss", &loss, &ref_loss, 1e-5);
         assert_close("critic gradient", &agent.critic_grad, &ref_grad, 1e-4);
 
-        let (loss, logp) = agent.actor_gradient(&batch.obs, &eps_now, alpha, &mut work);
+        let (loss, logp) = actor_shard(shard);
         let (ref_loss, ref_logp, ref_grad) =
             reference::actor_gradient(agent, &batch.obs, &eps_now, alpha);
         assert_close("actor loss", &loss, &ref_loss, 1e-5);
@@ -743,6 +692,52 @@ mod tests {
             raw.len()
         );
         check_gradients_against_autograd(&agent, &batch, 4.0);
+    }
+
+    #[test]
+    fn tensor_operation_paths_match_autograd_too() {
+        // The fused host loops stand aside (as on a GPU): the same checks through libtorch ops.
+        crate::host::TENSOR_OPS_ONLY.with(|f| f.set(true));
+        let cfg = SacConfig {
+            hidden: vec![32, 24],
+            ..small()
+        };
+        let agent = Sac::new(4, 2, &cfg, 13).unwrap();
+        check_gradients_against_autograd(&agent, &batch_for(&agent, 12, 5), 1.0);
+        crate::host::TENSOR_OPS_ONLY.with(|f| f.set(false));
+    }
+
+    #[test]
+    fn two_threads_repeat_exactly_and_agree_with_one() {
+        // Two shards (of 3 and 4 rows) on two threads: the same seed repeats bit for bit, and
+        // the result is one thread's up to the grouping of the gradient sums.
+        let run = |threads| {
+            let mut agent = Sac::new(3, 2, &small(), 21).unwrap();
+            let stats: Vec<UpdateStats> = (0..4)
+                .map(|i| {
+                    let batch = batch_for(&agent, 7, i);
+                    agent.update_on(&batch, threads).unwrap()
+                })
+                .collect();
+            (stats, values(&agent.actor), values(&agent.critic))
+        };
+        let two = run(2);
+        assert_eq!(two, run(2));
+        let one = run(1);
+        for (a, b) in one.0.iter().zip(&two.0) {
+            assert!((a.critic_loss - b.critic_loss).abs() < 1e-5 * a.critic_loss.abs().max(1.0));
+            assert!((a.actor_loss - b.actor_loss).abs() < 1e-5 * a.actor_loss.abs().max(1.0));
+            assert!((a.log_prob - b.log_prob).abs() < 1e-5 * a.log_prob.abs().max(1.0));
+        }
+        for (x, y) in [(&one.1, &two.1), (&one.2, &two.2)] {
+            let worst = x
+                .iter()
+                .zip(y)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-5, "parameters differ by {worst:e}");
+        }
+        assert_ne!(one.1, values(&Sac::new(3, 2, &small(), 21).unwrap().actor));
     }
 
     #[test]
@@ -851,6 +846,7 @@ mod tests {
 #[cfg(test)]
 mod reference {
     use super::*;
+    use crate::shard::{LN_2, LOG_SQRT_2PI};
 
     /// Mean and clamped log standard deviation of the pre-squash Gaussian.
     pub(super) fn gaussian(agent: &Sac, actor: &Tensor, obs: &Tensor) -> (Tensor, Tensor) {
@@ -886,7 +882,7 @@ mod reference {
         tch::no_grad(|| {
             let (next_a, next_logp) = sample(agent, &agent.actor, &batch.next_obs, eps);
             let q_next = critics(agent, &agent.critic_target, &batch.next_obs, &next_a);
-            super::td_target(batch, &q_next, &next_logp, alpha)
+            crate::shard::td_target(batch, &q_next, &next_logp, alpha)
         })
     }
 

@@ -3,38 +3,57 @@
 
 use tch::{Kind, Tensor};
 
-/// Runs `f` on the elements of `tensors` as mutable slices, when every one is a contiguous `f32`
-/// tensor on the CPU and no two overlap in memory; returns `None` (running nothing) otherwise, so
-/// the caller falls back on tensor operations.
+#[cfg(test)]
+thread_local! {
+    /// Makes [`with_slices`] refuse on this thread, so tests can run the tensor-operation paths
+    /// that other devices take.
+    pub(crate) static TENSOR_OPS_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Whether [`with_slices`] would run on `tensors`: every one a contiguous `f32` tensor on the
+/// CPU, no two overlapping in memory.
+pub(crate) fn fits(tensors: &[&Tensor]) -> bool {
+    #[cfg(test)]
+    if TENSOR_OPS_ONLY.with(std::cell::Cell::get) {
+        return false;
+    }
+    let ranges: Option<Vec<(usize, usize)>> = tensors
+        .iter()
+        .map(|t| {
+            let ok = t.device() == tch::Device::Cpu && t.kind() == Kind::Float && t.is_contiguous();
+            ok.then(|| {
+                let start = t.data_ptr() as usize;
+                (start, start + t.numel() * std::mem::size_of::<f32>())
+            })
+        })
+        .collect();
+    let Some(ranges) = ranges else {
+        return false;
+    };
+    ranges.iter().enumerate().all(|(i, a)| {
+        ranges[i + 1..]
+            .iter()
+            .all(|b| a.0 >= a.1 || b.0 >= b.1 || a.1 <= b.0 || b.1 <= a.0)
+    })
+}
+
+/// Runs `f` on the elements of `tensors` as mutable slices, when they [`fits`]; returns `None`
+/// (running nothing) otherwise, so the caller falls back on tensor operations.
 pub(crate) fn with_slices<const N: usize, R>(
     tensors: [&Tensor; N],
     f: impl FnOnce([&mut [f32]; N]) -> R,
 ) -> Option<R> {
-    let ranges = tensors.map(|t| {
-        let ok = t.device() == tch::Device::Cpu && t.kind() == Kind::Float && t.is_contiguous();
-        ok.then(|| {
-            let start = t.data_ptr() as usize;
-            (start, start + t.numel() * std::mem::size_of::<f32>())
-        })
-    });
-    let ranges: Vec<(usize, usize)> = ranges.iter().copied().collect::<Option<_>>()?;
-    for (i, a) in ranges.iter().enumerate() {
-        if ranges[i + 1..]
-            .iter()
-            .any(|b| a.0 < b.1 && b.0 < a.1 && a.0 < a.1 && b.0 < b.1)
-        {
-            return None;
-        }
+    if !fits(&tensors) {
+        return None;
     }
     #[allow(unsafe_code)]
     // SAFETY: each tensor is a contiguous f32 CPU tensor, so its `numel` elements lie at
     // `data_ptr` and are initialised; the ranges are pairwise disjoint, so the slices alias
     // nothing among themselves; and the tensors are borrowed for the whole call, so no handle of
-    // ours can free or resize the storage meanwhile (tch runs no operation behind our back: every
-    // libtorch call is made by this thread).
-    let slices = tensors.map(|t| unsafe {
-        std::slice::from_raw_parts_mut(t.data_ptr().cast::<f32>(), t.numel())
-    });
+    // ours can free or resize the storage meanwhile. Another thread may hold handles to other
+    // parts of the same storage (the update's second shard), never to these ranges.
+    let slices = tensors
+        .map(|t| unsafe { std::slice::from_raw_parts_mut(t.data_ptr().cast::<f32>(), t.numel()) });
     Some(f(slices))
 }
 

@@ -8,12 +8,17 @@
 //!   written atomically.
 //! - [`SacConfig`]: the paper's Appendix C as defaults.
 //!
-//! The design decision a newcomer asks about: each network keeps all its parameters in one flat
-//! tensor, and this crate owns its Adam. One flat tensor makes Adam, the Polyak update and the
-//! checkpoint one operation per network, and owning Adam puts its moments in our checkpoint (tch's
-//! optimiser cannot save them). All randomness (initial weights, policy noise, replay sampling)
-//! comes from seeded Rust generators, never from libtorch's global generator, so one seed fixes a
-//! run and one thread repeats it bit for bit.
+//! The design decisions a newcomer asks about:
+//! - Each network keeps all its parameters in one flat tensor, and this crate owns its Adam. One
+//!   flat tensor makes Adam, the Polyak update and the checkpoint one operation per network, and
+//!   owning Adam puts its moments in our checkpoint (tch's optimiser cannot save them).
+//! - The update does not use autograd. The three small MLPs have a fixed structure, so their
+//!   backward passes are written out (`passes.rs`) on buffers allocated once, the weight
+//!   gradients landing in views of one flat gradient tensor; the tests check every gradient
+//!   against autograd. This halved the time libtorch spent outside the matrix products.
+//! - All randomness (initial weights, policy noise, replay sampling) comes from seeded Rust
+//!   generators, never from libtorch's global generator, so one seed fixes a run, and one thread
+//!   (or two, see [`set_threads`]) repeats it bit for bit.
 //!
 //! ```
 //! use sac::{ReplayBuffer, Sac, SacConfig};
@@ -43,6 +48,7 @@ mod config;
 mod flat;
 mod host;
 mod passes;
+mod shard;
 mod worker;
 
 pub use agent::{Sac, UpdateStats};

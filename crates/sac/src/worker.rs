@@ -1,21 +1,19 @@
-//! A second thread for the twin critics, so that on two cores each critic runs on its own.
+//! A second thread for the update, so that on two cores each half of the batch runs on its own.
 //!
-//! The critics are independent until their minimum is taken: the target, the critic step and the
-//! actor step's pass through them each split into one job per critic. On two threads, critic 0
-//! runs on the caller's thread and critic 1 on this worker, each with one libtorch (and MKL)
-//! thread. That keeps both cores busy through the small operations between the matrix products
-//! too, which libtorch's own intra-op threads leave to one core, and each critic's arithmetic is
-//! the same on either thread: two threads give the same numbers as one, bit for bit.
+//! On two threads the update splits the batch into two shards (`crate::shard`): the first runs
+//! on the caller's thread and the second on this worker, each with its own libtorch (and MKL)
+//! threads. That keeps both cores busy through the small operations between the matrix products
+//! too, which libtorch's intra-op threads would leave to one core.
 
 use std::any::Any;
-use std::sync::mpsc;
 use std::sync::atomic::AtomicUsize;
+use std::sync::mpsc;
 
-/// Threads for the update, as set by [`crate::set_threads`]: 1 runs the critics one after the
-/// other; 2 or more runs them on two threads, each with half the threads for libtorch.
+/// Threads for the update, as set by [`crate::set_threads`]: 1 runs the whole batch on the
+/// caller's thread; 2 or more split it between two threads, each with half of them for libtorch.
 pub(crate) static THREADS: AtomicUsize = AtomicUsize::new(1);
 
-/// libtorch threads per critic thread for a thread budget of `threads`.
+/// libtorch threads per update thread for a thread budget of `threads`.
 pub(crate) fn intra_op_threads(threads: usize) -> usize {
     if threads >= 2 {
         (threads / 2).max(1)
@@ -47,12 +45,14 @@ impl Worker {
     pub(crate) fn start(threads: usize) -> Self {
         let (jobs, inbox) = mpsc::channel::<Job>();
         let (outbox, results) = mpsc::channel();
-        let intra = intra_op_threads(threads);
+        // The caller's libtorch thread count (set by `set_threads`), which libtorch and MKL keep
+        // per thread; setting the same count on the worker leaves the global one unchanged.
+        let intra = tch::get_num_threads();
         std::thread::Builder::new()
-            .name("sac-critic".into())
+            .name("sac-update".into())
             .spawn(move || {
                 // libtorch's and MKL's thread counts are per thread: set this one's.
-                tch::set_num_threads(intra as i32);
+                tch::set_num_threads(intra);
                 let _no_grad = tch::no_grad_guard();
                 while let Some(job) = receive(&inbox) {
                     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
@@ -61,7 +61,7 @@ impl Worker {
                     }
                 }
             })
-            .expect("spawn the critic worker thread");
+            .expect("spawn the update worker thread");
         Self {
             jobs,
             results,
@@ -83,9 +83,9 @@ impl Worker {
     {
         self.jobs
             .send(Box::new(move || Box::new(f(there)) as Box<dyn Any + Send>))
-            .expect("the critic worker is running");
+            .expect("the update worker is running");
         let mine = f(here);
-        let theirs = match receive(&self.results).expect("the critic worker is running") {
+        let theirs = match receive(&self.results).expect("the update worker is running") {
             Ok(result) => *result.downcast::<R>().expect("the job's result type"),
             Err(panic) => std::panic::resume_unwind(panic),
         };
@@ -95,11 +95,11 @@ impl Worker {
 
 /// How long a thread waiting for the other spins before it blocks.
 ///
-/// Waking a blocked thread costs this VM about 0.2 ms (the idle virtual CPU is descheduled),
-/// and one update joins the two threads four times, about 1 ms apart; blocking there made two
-/// threads barely faster than one. Spinning through an update and the environment steps between
-/// updates keeps both threads awake; after 5 ms without work (evaluation, checkpoints) the worker
-/// blocks.
+/// Waking a blocked thread cost this VM about 0.2 ms (the idle virtual CPU is descheduled), and
+/// one update joins the two threads seven times (the two phases, the gradient sums, Adam, Polyak);
+/// when it blocked, two threads were barely faster than one. Spinning through an update and the
+/// environment steps between updates keeps both threads awake; after 5 ms without work
+/// (evaluation, checkpoints) the worker blocks.
 const SPIN: std::time::Duration = std::time::Duration::from_millis(5);
 
 /// The next message, spinning for up to [`SPIN`] before blocking; `None` once the sender is gone.
