@@ -75,7 +75,7 @@ impl Worker {
     }
 
     /// Runs `f(here)` on this thread and `f(there)` on the worker, and returns both results.
-    /// A panic in the worker's job is raised here.
+    /// A panic in either job is raised here, once both have finished.
     pub(crate) fn join<T, R>(&self, f: fn(T) -> R, here: T, there: T) -> (R, R)
     where
         T: Send + 'static,
@@ -84,12 +84,17 @@ impl Worker {
         self.jobs
             .send(Box::new(move || Box::new(f(there)) as Box<dyn Any + Send>))
             .expect("the update worker is running");
-        let mine = f(here);
-        let theirs = match receive(&self.results).expect("the update worker is running") {
-            Ok(result) => *result.downcast::<R>().expect("the job's result type"),
-            Err(panic) => std::panic::resume_unwind(panic),
-        };
-        (mine, theirs)
+        // Collect the worker's result even if this side panics, so that no stale result is
+        // left for the next join.
+        let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(here)));
+        let theirs = receive(&self.results).expect("the update worker is running");
+        match (mine, theirs) {
+            (Ok(mine), Ok(theirs)) => (
+                mine,
+                *theirs.downcast::<R>().expect("the job's result type"),
+            ),
+            (Err(panic), _) | (_, Err(panic)) => std::panic::resume_unwind(panic),
+        }
     }
 }
 
@@ -147,6 +152,19 @@ mod tests {
         }));
         assert!(caught.is_err());
         assert_eq!(w.join(|x: u32| x + 1, 1, 2), (2, 3), "the worker survives");
+        // A panic on this side leaves no stale result behind either.
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            w.join(
+                |x: u32| {
+                    assert!(x > 5, "job {x} failed");
+                    x
+                },
+                1,
+                7,
+            )
+        }));
+        assert!(caught.is_err());
+        assert_eq!(w.join(|x: u32| x * 3, 1, 2), (3, 6));
     }
 
     #[test]
