@@ -159,6 +159,68 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
 }
 
 #[test]
+fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
+    let base = scratch("interrupt");
+    let (straight, stopped) = (base.join("straight"), base.join("stopped"));
+    let train = |dir: &Path| {
+        let mut c = vts();
+        c.args([
+            "train",
+            "--algo",
+            "seac",
+            "--steps",
+            "1500",
+            "--seed",
+            "5",
+            "--run-dir",
+        ])
+        .arg(dir)
+        .args(TINY);
+        c
+    };
+    run_ok(&mut train(&straight));
+
+    let mut child = train(&stopped)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    // Interrupt it once it is training (the handler is installed) and short of the end.
+    loop {
+        let rows =
+            std::fs::read_to_string(stopped.join("metrics.csv")).map_or(0, |t| t.lines().count());
+        if rows >= 3 || start.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let exit = child.wait().unwrap();
+    assert!(exit.success(), "Ctrl-C is a clean stop: {exit:?}");
+    let status = std::fs::read_to_string(stopped.join("status")).unwrap();
+    assert!(
+        status.starts_with("stopped\ncontinue with: vts train --resume"),
+        "{status}"
+    );
+    assert!(
+        metrics_without_wall_time(&stopped).len() < metrics_without_wall_time(&straight).len(),
+        "the interrupt must land mid-run for this test to mean anything"
+    );
+
+    run_ok(vts().args(["train", "--resume"]).arg(&stopped));
+    assert_eq!(
+        metrics_without_wall_time(&straight),
+        metrics_without_wall_time(&stopped)
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
 fn bad_configuration_is_refused_before_any_work_naming_the_key() {
     let base = scratch("badcfg");
     let dir = base.join("run");
