@@ -195,8 +195,9 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+    // The shell's built-in kill: a minimal system may lack the kill binary.
+    let sent = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
         .status()
         .unwrap();
     assert!(sent.success());
