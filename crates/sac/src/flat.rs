@@ -20,8 +20,8 @@ struct Layer {
 
 /// A multilayer perceptron with ReLU between layers, its parameters in one flat tensor.
 ///
-/// With `ensemble = Some(k)` it is `k` independent networks evaluated together: weights are stacked
-/// to `[k, in, out]` and every layer is one batched matmul (the twin critics).
+/// With `ensemble = Some(k)` it is `k` independent networks (the twin critics) in one flat tensor:
+/// each layer's weights are stacked to `[k, in, out]`, and [`FlatMlp::net`] takes one member's.
 #[derive(Debug)]
 pub(crate) struct FlatMlp {
     sizes: Vec<usize>,
@@ -93,49 +93,44 @@ impl FlatMlp {
         out
     }
 
+    /// Each layer's weight and bias in `flat`, as views shaped `[in, out]` and `[out]` (or
+    /// `[k, in, out]` and `[k, 1, out]` for an ensemble).
+    fn layer_views(&self, flat: &Tensor) -> Vec<(Tensor, Tensor)> {
+        self.layers
+            .iter()
+            .map(|l| {
+                let w_len: i64 = l.weight_shape.iter().product();
+                let b_len: i64 = l.bias_shape.iter().product();
+                (
+                    flat.narrow(0, l.weight_offset, w_len)
+                        .view(l.weight_shape.as_slice()),
+                    flat.narrow(0, l.bias_offset, b_len)
+                        .view(l.bias_shape.as_slice()),
+                )
+            })
+            .collect()
+    }
+
     /// The layers of one network in `flat` (a parameter tensor or a gradient of this layout) as
     /// views made once: of member `m` for an ensemble, of the network otherwise.
     pub(crate) fn net(&self, flat: &Tensor, member: Option<i64>) -> crate::passes::Net {
         debug_assert_eq!(member.is_some(), self.ensemble.is_some());
         let layers = self
-            .layers
-            .iter()
-            .map(|l| {
-                let w_len: i64 = l.weight_shape.iter().product();
-                let b_len: i64 = l.bias_shape.iter().product();
-                let w = flat
-                    .narrow(0, l.weight_offset, w_len)
-                    .view(l.weight_shape.as_slice());
-                let b = flat
-                    .narrow(0, l.bias_offset, b_len)
-                    .view(l.bias_shape.as_slice());
-                match member {
-                    Some(m) => (w.get(m), b.get(m).view([-1])),
-                    None => (w, b),
-                }
+            .layer_views(flat)
+            .into_iter()
+            .map(|(w, b)| match member {
+                Some(m) => (w.get(m), b.get(m).view([-1])),
+                None => (w, b),
             })
             .collect();
         crate::passes::Net::new(layers)
     }
 
-    /// Views of each layer into `flat` (pass `flat.detach()` to stop gradients at the weights).
+    /// Views of each layer into `flat` (pass `flat.detach()` to stop gradients at the weights),
+    /// taken afresh for each autograd forward pass.
     #[cfg(test)]
     pub(crate) fn views(&self, flat: &Tensor) -> Views {
-        Views(
-            self.layers
-                .iter()
-                .map(|l| {
-                    let w_len: i64 = l.weight_shape.iter().product();
-                    let b_len: i64 = l.bias_shape.iter().product();
-                    (
-                        flat.narrow(0, l.weight_offset, w_len)
-                            .view(l.weight_shape.as_slice()),
-                        flat.narrow(0, l.bias_offset, b_len)
-                            .view(l.bias_shape.as_slice()),
-                    )
-                })
-                .collect(),
-        )
+        Views(self.layer_views(flat))
     }
 
     /// The forward pass through autograd, the tests' reference for `crate::passes`. Input
