@@ -222,6 +222,27 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
 }
 
 #[test]
+fn two_threads_repeat_a_run_bit_for_bit() {
+    let base = scratch("threads");
+    let train = |dir: &Path, threads: &str| {
+        run_ok(
+            vts()
+                .args(["train", "--algo", "moseac", "--steps", "800", "--seed", "4"])
+                .args(["--threads", threads, "--run-dir"])
+                .arg(dir)
+                .args(TINY),
+        );
+        metrics_without_wall_time(dir)
+    };
+    let first = train(&base.join("a"), "2");
+    assert_eq!(first.len(), 5, "header and 4 evaluations");
+    assert_eq!(first, train(&base.join("b"), "2"));
+    // One thread is a different grouping of the same sums: not the same bits.
+    assert_ne!(first, train(&base.join("c"), "1"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
 fn bad_configuration_is_refused_before_any_work_naming_the_key() {
     let base = scratch("badcfg");
     let dir = base.join("run");
