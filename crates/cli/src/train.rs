@@ -39,8 +39,8 @@ pub struct TrainArgs {
     /// The run directory (default runs/<env>__<algo>__<seed>__<timestamp>).
     #[arg(long)]
     run_dir: Option<PathBuf>,
-    /// Threads for the gradient updates: 1, or 2 to split each batch between two threads (both
-    /// repeat a run bit for bit, but give different numbers; resume with the count you started).
+    /// Threads for the gradient updates: 1 (repeats a run bit for bit), or 2 to split each batch
+    /// between two threads (faster; the numbers differ in the last bits).
     #[arg(long, default_value_t = 1)]
     threads: usize,
     /// cpu or cuda.

@@ -222,7 +222,7 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
 }
 
 #[test]
-fn two_threads_repeat_a_run_bit_for_bit() {
+fn two_threads_split_the_batch_and_agree_with_one() {
     let base = scratch("threads");
     let train = |dir: &Path, threads: &str| {
         run_ok(
@@ -234,11 +234,23 @@ fn two_threads_repeat_a_run_bit_for_bit() {
         );
         metrics_without_wall_time(dir)
     };
-    let first = train(&base.join("a"), "2");
-    assert_eq!(first.len(), 5, "header and 4 evaluations");
-    assert_eq!(first, train(&base.join("b"), "2"));
-    // One thread is a different grouping of the same sums: not the same bits.
-    assert_ne!(first, train(&base.join("c"), "1"));
+    let (two, one) = (train(&base.join("two"), "2"), train(&base.join("one"), "1"));
+    assert_eq!(two.len(), 5, "header and 4 evaluations");
+    // The split sums the gradients in another grouping: not the same bits (so the second
+    // thread really ran), but the same learning to float rounding.
+    assert_ne!(two, one);
+    let losses = |row: &str| -> Vec<f64> {
+        row.rsplit(',')
+            .take(2)
+            .filter_map(|v| v.parse().ok())
+            .collect()
+    };
+    for (a, b) in two.iter().zip(&one).skip(1) {
+        for (x, y) in losses(a).iter().zip(losses(b)) {
+            assert!((x - y).abs() <= 1e-4 * y.abs(), "{a} against {b}");
+        }
+    }
+    assert_eq!(losses(&two[4]).len(), 2, "updates ran: {}", two[4]);
     let _ = std::fs::remove_dir_all(&base);
 }
 

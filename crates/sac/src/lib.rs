@@ -18,7 +18,7 @@
 //!   against autograd. This halved the time libtorch spent outside the matrix products.
 //! - All randomness (initial weights, policy noise, replay sampling) comes from seeded Rust
 //!   generators, never from libtorch's global generator, so one seed fixes a run, and one thread
-//!   (or two, see [`set_threads`]) repeats it bit for bit.
+//!   repeats it bit for bit (two are faster, see [`set_threads`]).
 //!
 //! ```
 //! use sac::{ReplayBuffer, Sac, SacConfig};
@@ -80,10 +80,10 @@ pub enum SacError {
 }
 
 /// Sets the threads of [`Sac::update`] (call it once, before training, on the thread that
-/// trains). One thread runs everything in turn; two or more run the twin critics on two threads,
-/// each with half of `n` for libtorch's own operations. One and two threads give bit-identical
-/// runs for the same seed; with more, libtorch splits matrix products between threads and the
-/// floating-point sums may group differently.
+/// trains). One thread runs everything in turn and repeats a run bit for bit. Two or more split
+/// each batch between two threads, each with half of `n` for libtorch's own operations: faster,
+/// with numbers that differ from one thread's in the last bits, and not guaranteed to repeat bit
+/// for bit (see [`Sac::update`]).
 pub fn set_threads(n: usize) {
     let n = n.max(1);
     worker::THREADS.store(n, std::sync::atomic::Ordering::Relaxed);
