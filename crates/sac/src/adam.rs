@@ -43,7 +43,7 @@ impl Adam {
         let bc1 = 1.0 - self.beta1.powi(t);
         let bc2 = 1.0 - self.beta2.powi(t);
         let four = [&*param, grad, &self.m, &self.v];
-        if !crate::host::fits(&four) {
+        if !crate::host::fits(&[&*param, &self.m, &self.v], &[grad]) {
             self.tensor_step(param, grad, bc1, bc2);
             return;
         }
@@ -78,7 +78,7 @@ impl Adam {
 /// [`adam_loop`] over `[param, grad, m, v]` (CPU tensors that `crate::host::fits`).
 fn fused_step((t, c): ([Tensor; 4], [f32; 5])) {
     let [p, g, m, v] = &t;
-    let ran = crate::host::with_slices([p, g, m, v], |[p, g, m, v]| adam_loop(p, g, m, v, c));
+    let ran = crate::host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c));
     debug_assert!(ran.is_some(), "the caller checked that the tensors fit");
 }
 

@@ -10,51 +10,66 @@ thread_local! {
     pub(crate) static TENSOR_OPS_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Whether [`with_slices`] would run on `tensors`: every one a contiguous `f32` tensor on the
-/// CPU, no two overlapping in memory.
-pub(crate) fn fits(tensors: &[&Tensor]) -> bool {
+/// The byte range of a contiguous `f32` CPU tensor, or `None` for any other layout.
+fn range(t: &Tensor) -> Option<(usize, usize)> {
+    let ok = t.device() == tch::Device::Cpu && t.kind() == Kind::Float && t.is_contiguous();
+    ok.then(|| {
+        let start = t.data_ptr() as usize;
+        (start, start + t.numel() * std::mem::size_of::<f32>())
+    })
+}
+
+fn overlap(a: (usize, usize), b: (usize, usize)) -> bool {
+    a.0 < a.1 && b.0 < b.1 && a.0 < b.1 && b.0 < a.1
+}
+
+/// Whether [`with_slices`] would run on `write` and `read`: every one a contiguous `f32` tensor
+/// on the CPU, and no tensor written overlapping any other (the read ones may share memory).
+pub(crate) fn fits(write: &[&Tensor], read: &[&Tensor]) -> bool {
     #[cfg(test)]
     if TENSOR_OPS_ONLY.with(std::cell::Cell::get) {
         return false;
     }
-    let ranges: Option<Vec<(usize, usize)>> = tensors
-        .iter()
-        .map(|t| {
-            let ok = t.device() == tch::Device::Cpu && t.kind() == Kind::Float && t.is_contiguous();
-            ok.then(|| {
-                let start = t.data_ptr() as usize;
-                (start, start + t.numel() * std::mem::size_of::<f32>())
-            })
-        })
-        .collect();
-    let Some(ranges) = ranges else {
+    let (Some(w), Some(r)) = (
+        write.iter().map(|t| range(t)).collect::<Option<Vec<_>>>(),
+        read.iter().map(|t| range(t)).collect::<Option<Vec<_>>>(),
+    ) else {
         return false;
     };
-    ranges.iter().enumerate().all(|(i, a)| {
-        ranges[i + 1..]
-            .iter()
-            .all(|b| a.0 >= a.1 || b.0 >= b.1 || a.1 <= b.0 || b.1 <= a.0)
-    })
+    w.iter()
+        .enumerate()
+        .all(|(i, &a)| w[i + 1..].iter().chain(&r).all(|&b| !overlap(a, b)))
 }
 
-/// Runs `f` on the elements of `tensors` as mutable slices, when they [`fits`]; returns `None`
-/// (running nothing) otherwise, so the caller falls back on tensor operations.
-pub(crate) fn with_slices<const N: usize, R>(
-    tensors: [&Tensor; N],
-    f: impl FnOnce([&mut [f32]; N]) -> R,
+/// Runs `f` on the elements of `write` as mutable slices and of `read` as shared ones, when they
+/// [`fits`]; returns `None` (running nothing) otherwise, so the caller falls back on tensor
+/// operations.
+///
+/// The caller promises that no other thread writes `read`'s memory, nor touches `write`'s,
+/// during the call. The update keeps it: its two threads write only their own buffers and their
+/// own halves of the parameters, and read the parameters only while nobody writes them.
+pub(crate) fn with_slices<const N: usize, const M: usize, R>(
+    write: [&Tensor; N],
+    read: [&Tensor; M],
+    f: impl FnOnce([&mut [f32]; N], [&[f32]; M]) -> R,
 ) -> Option<R> {
-    if !fits(&tensors) {
+    if !fits(&write, &read) {
         return None;
     }
     #[allow(unsafe_code)]
     // SAFETY: each tensor is a contiguous f32 CPU tensor, so its `numel` elements lie at
-    // `data_ptr` and are initialised; the ranges are pairwise disjoint, so the slices alias
-    // nothing among themselves; and the tensors are borrowed for the whole call, so no handle of
-    // ours can free or resize the storage meanwhile. Another thread may hold handles to other
-    // parts of the same storage (the update's second shard), never to these ranges.
-    let slices = tensors
-        .map(|t| unsafe { std::slice::from_raw_parts_mut(t.data_ptr().cast::<f32>(), t.numel()) });
-    Some(f(slices))
+    // `data_ptr` and are initialised; no written range overlaps another range, so no `&mut`
+    // slice aliases any other slice (shared slices may alias each other, which is allowed); the
+    // tensors are borrowed for the whole call, so no handle of ours can free or resize the
+    // storage meanwhile; and by the caller's promise no other thread writes these ranges, or
+    // reads the written ones, while the slices live.
+    let (w, r) = unsafe {
+        (
+            write.map(|t| std::slice::from_raw_parts_mut(t.data_ptr().cast::<f32>(), t.numel())),
+            read.map(|t| std::slice::from_raw_parts(t.data_ptr().cast::<f32>(), t.numel())),
+        )
+    };
+    Some(f(w, r))
 }
 
 #[cfg(test)]
@@ -65,22 +80,27 @@ mod tests {
     fn slices_see_and_change_the_tensor() {
         let a = Tensor::from_slice(&[1.0f32, 2.0, 3.0]);
         let b = Tensor::from_slice(&[10.0f32, 20.0, 30.0]);
-        with_slices([&a, &b], |[x, y]| {
-            for (x, y) in x.iter_mut().zip(y.iter()) {
-                *x += *y;
+        with_slices([&a], [&b, &b], |[x], [y, z]| {
+            for ((x, y), z) in x.iter_mut().zip(y.iter()).zip(z.iter()) {
+                *x += *y + *z;
             }
         })
         .unwrap();
-        assert_eq!(Vec::<f32>::try_from(&a).unwrap(), [11.0, 22.0, 33.0]);
+        assert_eq!(Vec::<f32>::try_from(&a).unwrap(), [21.0, 42.0, 63.0]);
     }
 
     #[test]
     fn refuses_overlap_and_other_layouts() {
         let a = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 4.0]);
-        assert!(with_slices([&a, &a.narrow(0, 1, 2)], |_| ()).is_none());
-        assert!(with_slices([&a.view([2, 2]).tr()], |_| ()).is_none());
-        assert!(with_slices([&a.to_kind(Kind::Double)], |_| ()).is_none());
-        // Disjoint views of one tensor are fine.
-        assert!(with_slices([&a.narrow(0, 0, 2), &a.narrow(0, 2, 2)], |_| ()).is_some());
+        let none: [&Tensor; 0] = [];
+        // A written tensor may overlap nothing, written or read.
+        assert!(with_slices([&a, &a.narrow(0, 1, 2)], none, |_, _| ()).is_none());
+        assert!(with_slices([&a], [&a.narrow(0, 1, 2)], |_, _| ()).is_none());
+        assert!(with_slices([&a.view([2, 2]).tr()], none, |_, _| ()).is_none());
+        assert!(with_slices([&a.to_kind(Kind::Double)], none, |_, _| ()).is_none());
+        // Disjoint views of one tensor are fine, and read tensors may share memory.
+        let (lo, hi) = (a.narrow(0, 0, 2), a.narrow(0, 2, 2));
+        assert!(with_slices([&lo, &hi], none, |_, _| ()).is_some());
+        assert!(with_slices([&lo], [&hi, &hi], |_, _| ()).is_some());
     }
 }

@@ -143,7 +143,7 @@ pub(crate) fn backward(
 /// `h = relu(h + b)` over the rows of `h` (`[B, width]`), in one pass on the CPU.
 fn bias_relu(h: &mut Tensor, b: &Tensor) {
     let width = b.numel();
-    let fused = host::with_slices([&*h, b], |[h, b]| {
+    let fused = host::with_slices([&*h], [b], |[h], [b]| {
         for row in h.chunks_exact_mut(width) {
             for (x, &bias) in row.iter_mut().zip(b.iter()) {
                 let v = *x + bias;
@@ -163,10 +163,10 @@ fn bias_relu(h: &mut Tensor, b: &Tensor) {
 fn relu_backward(dh: &mut Tensor, h: &Tensor, db: Option<&Tensor>) {
     let width = h.size()[1] as usize;
     let fused = match db {
-        Some(db) => host::with_slices([&*dh, h, db], |[dh, h, db]| {
+        Some(db) => host::with_slices([&*dh, db], [h], |[dh, db], [h]| {
             mask_rows(dh, h, Some(db), width);
         }),
-        None => host::with_slices([&*dh, h], |[dh, h]| mask_rows(dh, h, None, width)),
+        None => host::with_slices([&*dh], [h], |[dh], [h]| mask_rows(dh, h, None, width)),
     };
     if fused.is_none() {
         let _ = h.threshold_backward_grad_input(dh, dh, 0.0);
