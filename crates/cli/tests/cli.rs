@@ -58,6 +58,23 @@ fn metrics_without_wall_time(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// Starts `cmd` (a `vts train` into `dir`) and returns once its `metrics.csv` has `rows` lines,
+/// or after two minutes.
+fn spawn_until_rows(cmd: &mut Command, dir: &Path, rows: usize) -> std::process::Child {
+    let child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while std::fs::read_to_string(dir.join("metrics.csv")).map_or(0, |t| t.lines().count()) < rows
+        && start.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
 #[test]
 fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
     let base = scratch("resume");
@@ -86,21 +103,8 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
         "finished"
     );
 
-    let mut child = train(&killed)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
     // Kill it once it has checkpointed at least once and is still short of the end.
-    loop {
-        let rows =
-            std::fs::read_to_string(killed.join("metrics.csv")).map_or(0, |t| t.lines().count());
-        if rows >= 5 || start.elapsed() > Duration::from_secs(120) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = spawn_until_rows(&mut train(&killed), &killed, 5);
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
     let status = std::fs::read_to_string(killed.join("status")).unwrap();
@@ -180,21 +184,8 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
     };
     run_ok(&mut train(&straight));
 
-    let mut child = train(&stopped)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
     // Interrupt it once it is training (the handler is installed) and short of the end.
-    loop {
-        let rows =
-            std::fs::read_to_string(stopped.join("metrics.csv")).map_or(0, |t| t.lines().count());
-        if rows >= 3 || start.elapsed() > Duration::from_secs(120) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = spawn_until_rows(&mut train(&stopped), &stopped, 3);
     // The shell's built-in kill: a minimal system may lack the kill binary.
     let sent = Command::new("sh")
         .args(["-c", &format!("kill -INT {}", child.id())])
