@@ -58,6 +58,16 @@ fn metrics_without_wall_time(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// `vts train` of `algo` for `steps` steps from `seed` into `dir`, at the [`TINY`] size.
+fn tiny_train(algo: &str, steps: u64, seed: u64, dir: &Path) -> Command {
+    let mut c = vts();
+    c.args(["train", "--algo", algo, "--steps", &steps.to_string()])
+        .args(["--seed", &seed.to_string(), "--run-dir"])
+        .arg(dir)
+        .args(TINY);
+    c
+}
+
 /// Starts `cmd` (a `vts train` into `dir`) and returns once its `metrics.csv` has `rows` lines,
 /// or after two minutes.
 fn spawn_until_rows(cmd: &mut Command, dir: &Path, rows: usize) -> std::process::Child {
@@ -79,22 +89,7 @@ fn spawn_until_rows(cmd: &mut Command, dir: &Path, rows: usize) -> std::process:
 fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
     let base = scratch("resume");
     let (straight, killed) = (base.join("straight"), base.join("killed"));
-    let train = |dir: &Path| {
-        let mut c = vts();
-        c.args([
-            "train",
-            "--algo",
-            "moseac",
-            "--steps",
-            "2000",
-            "--seed",
-            "3",
-            "--run-dir",
-        ])
-        .arg(dir)
-        .args(TINY);
-        c
-    };
+    let train = |dir: &Path| tiny_train("moseac", 2000, 3, dir);
     run_ok(&mut train(&straight));
     assert_eq!(
         std::fs::read_to_string(straight.join("status"))
@@ -166,22 +161,7 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
 fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
     let base = scratch("interrupt");
     let (straight, stopped) = (base.join("straight"), base.join("stopped"));
-    let train = |dir: &Path| {
-        let mut c = vts();
-        c.args([
-            "train",
-            "--algo",
-            "seac",
-            "--steps",
-            "1500",
-            "--seed",
-            "5",
-            "--run-dir",
-        ])
-        .arg(dir)
-        .args(TINY);
-        c
-    };
+    let train = |dir: &Path| tiny_train("seac", 1500, 5, dir);
     run_ok(&mut train(&straight));
 
     // Interrupt it once it is training (the handler is installed) and short of the end.
@@ -216,13 +196,7 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
 fn two_threads_split_the_batch_and_agree_with_one() {
     let base = scratch("threads");
     let train = |dir: &Path, threads: &str| {
-        run_ok(
-            vts()
-                .args(["train", "--algo", "moseac", "--steps", "800", "--seed", "4"])
-                .args(["--threads", threads, "--run-dir"])
-                .arg(dir)
-                .args(TINY),
-        );
+        run_ok(tiny_train("moseac", 800, 4, dir).args(["--threads", threads]));
         metrics_without_wall_time(dir)
     };
     let (two, one) = (train(&base.join("two"), "2"), train(&base.join("one"), "1"));

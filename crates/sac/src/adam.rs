@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
-use crate::worker::Worker;
+use crate::worker::{Worker, on_halves};
 
 /// Adam's moments and step count for one flat parameter tensor (Kingma and Ba, 2014, with
 /// PyTorch's formulation of the bias correction).
@@ -56,14 +56,8 @@ impl Adam {
             bc2.sqrt() as f32,
             self.eps as f32,
         ];
-        let n = param.numel() as i64;
-        match worker {
-            Some(worker) if n >= 2 => {
-                let half = |start, len| four.map(|t| t.narrow(0, start, len));
-                let _ = worker.join(fused_step, (half(0, n / 2), c), (half(n / 2, n - n / 2), c));
-            }
-            _ => fused_step((four.map(Tensor::shallow_clone), c)),
-        }
+        let part = |start, len| (four.map(|t| t.narrow(0, start, len)), c);
+        on_halves(worker, param.numel() as i64, part, fused_step);
     }
 
     /// The same step as tensor operations, for devices other than the CPU.

@@ -7,7 +7,7 @@ use tch::{Kind, Tensor};
 use crate::adam::{Adam, ScalarAdam};
 use crate::flat::{FlatMlp, flat};
 use crate::shard::{Head, Nets, Shard, Workspace, actor_shard, critic_shard, rows};
-use crate::worker::{THREADS, Worker};
+use crate::worker::{THREADS, Worker, on_halves};
 use crate::{Batch, Entropy, SacConfig, SacError};
 
 /// The losses and temperature of one gradient step, for logging.
@@ -432,14 +432,8 @@ impl Sac {
     /// `f((a, b, x))`, an in-place elementwise change of the flat tensor `a` from `b`, split in
     /// halves between this thread and the worker when there is one (no bit changes).
     fn elementwise(&self, f: fn((Tensor, Tensor, f64)), a: &Tensor, b: &Tensor, x: f64) {
-        let n = a.numel() as i64;
-        match &self.worker {
-            Some(worker) if n >= 2 => {
-                let half = |start, len| (a.narrow(0, start, len), b.narrow(0, start, len), x);
-                let _ = worker.join(f, half(0, n / 2), half(n / 2, n - n / 2));
-            }
-            _ => f((a.shallow_clone(), b.shallow_clone(), x)),
-        }
+        let part = |start, len| (a.narrow(0, start, len), b.narrow(0, start, len), x);
+        on_halves(self.worker.as_ref(), a.numel() as i64, part, f);
     }
 
     /// Runs `f` on each shard: the second on the worker thread.

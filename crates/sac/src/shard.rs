@@ -223,8 +223,7 @@ pub(crate) fn shard_target(s: &mut Shard) -> Tensor {
 /// over its rows, times `scale`).
 pub(crate) fn shard_critic_gradient(s: &mut Shard, y: &Tensor) -> Tensor {
     let _ = Tensor::cat_out(&s.work.critic_in, &[&s.batch.obs, &s.batch.action], 1);
-    let mut loss = None::<Tensor>;
-    for m in 0..2 {
+    let [l0, l1] = [0, 1].map(|m| {
         let (net, pass) = (&s.nets.critic[m], &mut s.work.critic[m]);
         forward(net, &s.work.critic_in, pass);
         let diff = pass.out.squeeze_dim(-1) - y;
@@ -238,12 +237,9 @@ pub(crate) fn shard_critic_gradient(s: &mut Shard, y: &Tensor) -> Tensor {
             &d_out,
             Some(&s.nets.critic_grad[m]),
         );
-        loss = Some(match loss {
-            None => sq,
-            Some(l) => l + sq,
-        });
-    }
-    loss.expect("two critics")
+        sq
+    });
+    l0 + l1
 }
 
 /// The critic phase of an update on one shard: target, then critic gradient. Returns the shard
@@ -270,16 +266,13 @@ pub(crate) fn actor_shard(mut s: Shard) -> (Tensor, Tensor) {
     // d loss / d q_k = -1/B for the smaller critic, split evenly on a tie (as autograd's amin).
     let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
     let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
-    let d_action = [0, 1]
-        .map(|m| {
-            let d_out = d_q.get(m as i64).unsqueeze(1);
-            let net = &s.nets.critic[m];
-            let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], &d_out, None);
-            d_first.mm(&s.nets.critic_action_rows_t[m])
-        })
-        .into_iter()
-        .reduce(|a, b| a + b)
-        .expect("two critics");
+    let [d0, d1] = [0, 1].map(|m| {
+        let d_out = d_q.get(m as i64).unsqueeze(1);
+        let net = &s.nets.critic[m];
+        let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], &d_out, None);
+        d_first.mm(&s.nets.critic_action_rows_t[m])
+    });
+    let d_action = d0 + d1;
 
     // Through a = tanh(u) and log pi: d a / d u = 1 - a^2, and d log pi / d u = 2 a (the
     // Jacobian term's derivative); u = mean + std eps, and log pi has -log std besides.

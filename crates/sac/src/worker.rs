@@ -15,10 +15,22 @@ pub(crate) static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// libtorch threads per update thread for a thread budget of `threads`.
 pub(crate) fn intra_op_threads(threads: usize) -> usize {
-    if threads >= 2 {
-        (threads / 2).max(1)
-    } else {
-        1
+    (threads / 2).max(1)
+}
+
+/// Runs elementwise work over `0..n` (the split changes no bit): `f(job(0, n))` here without a
+/// worker, else `f(job(0, n / 2))` here and `f(job(n / 2, n - n / 2))` on `worker`.
+pub(crate) fn on_halves<T: Send + 'static>(
+    worker: Option<&Worker>,
+    n: i64,
+    job: impl Fn(i64, i64) -> T,
+    f: fn(T),
+) {
+    match worker {
+        Some(worker) if n >= 2 => {
+            let _ = worker.join(f, job(0, n / 2), job(n / 2, n - n / 2));
+        }
+        _ => f(job(0, n)),
     }
 }
 
