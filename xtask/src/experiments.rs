@@ -44,6 +44,19 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 /// Environment steps per run in the `short` profile: a tenth of the paper's budget.
 const SHORT_STEPS: u64 = 300_000;
 
+/// Environment steps per run in the `converge` profile: where MOSEAC and SEAC reach their
+/// plateau on this reward (the published code's curves level off near +480 by 700k-1M steps;
+/// docs/experiments.md has the measurements). Two runs at a time take about 100 minutes on two
+/// cores.
+const CONVERGE_STEPS: u64 = 1_000_000;
+
+/// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
+/// most a minute or two.
+const CONVERGE_CHECKPOINT_EVERY: u64 = 10_000;
+
+/// Environment steps between the training evaluations of the `converge` profile.
+const CONVERGE_EVAL_EVERY: u64 = 5_000;
+
 /// Environment steps per run in the `paper` profile: the paper's Section 5 trains 3e6.
 pub const PAPER_STEPS: u64 = 3_000_000;
 
@@ -69,6 +82,9 @@ pub enum Profile {
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
+    /// MOSEAC and SEAC to convergence on two cores in one sitting (1e6 environment steps per
+    /// run); run it with `--algos moseac,seac`.
+    Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,
 }
@@ -78,6 +94,7 @@ impl fmt::Display for Profile {
         f.write_str(match self {
             Profile::Quick => "quick",
             Profile::Short => "short",
+            Profile::Converge => "converge",
             Profile::Paper => "paper",
         })
     }
@@ -106,6 +123,28 @@ pub struct Budget {
     pub eval_tasks: u32,
     /// The seed of the evaluation tasks (`vts eval --seed`).
     pub eval_seed: u64,
+    /// The configuration preset every run starts from (`vts train --preset`).
+    pub preset: Preset,
+}
+
+/// Where the runs' values come from, as `vts train --preset` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's tables and definitions as written (configs/<algo>.toml).
+    #[default]
+    Paper,
+    /// What the authors' published code ran (configs/published/<algo>.toml over it).
+    Published,
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Preset::Paper => "paper",
+            Preset::Published => "published",
+        })
+    }
 }
 
 impl Profile {
@@ -114,6 +153,7 @@ impl Profile {
         let steps = match self {
             Profile::Quick => QUICK_STEPS,
             Profile::Short => SHORT_STEPS,
+            Profile::Converge => CONVERGE_STEPS,
             Profile::Paper => PAPER_STEPS,
         };
         let overrides = match self {
@@ -122,6 +162,10 @@ impl Profile {
                 ("train.learning_starts", QUICK_LEARNING_STARTS),
                 ("train.eval_every", QUICK_EVAL_EVERY),
                 ("train.checkpoint_every", QUICK_CHECKPOINT_EVERY),
+            ],
+            Profile::Converge => vec![
+                ("train.eval_every", CONVERGE_EVAL_EVERY),
+                ("train.checkpoint_every", CONVERGE_CHECKPOINT_EVERY),
             ],
             Profile::Short | Profile::Paper => Vec::new(),
         };
@@ -133,6 +177,7 @@ impl Profile {
                 .collect(),
             eval_tasks: EVAL_TASKS,
             eval_seed: EVAL_SEED,
+            preset: Preset::Paper,
         }
     }
 
@@ -148,6 +193,9 @@ impl Profile {
                     100.0 * b.steps as f64 / PAPER_STEPS as f64
                 ),
                 Profile::Short => "environment steps per run, a tenth of the paper's".into(),
+                Profile::Converge => {
+                    "environment steps per run, where MOSEAC and SEAC converge".into()
+                }
                 Profile::Paper => "environment steps per run, the paper's budget".into(),
             },
         }];
@@ -264,6 +312,9 @@ pub struct Args {
     /// run) or paper (3e6 steps per run, the paper's).
     #[arg(long, value_enum, default_value_t = Profile::Quick)]
     pub profile: Profile,
+    /// Where every run's values come from: paper (as written) or published (the authors' code).
+    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    pub preset: Preset,
     /// The algorithms to train, comma-separated.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = Algo::ALL)]
     pub algos: Vec<Algo>,
@@ -290,6 +341,10 @@ pub struct Args {
 pub struct Manifest {
     /// The profile's name.
     pub profile: Profile,
+    /// The configuration preset every run started from (`vts train --preset`); absent in
+    /// manifests older than presets, which ran the paper's.
+    #[serde(default)]
+    pub preset: Preset,
     /// Every value the profile sets.
     pub settings: Vec<Setting>,
     /// The algorithms, as `vts` names them.
@@ -430,6 +485,8 @@ fn train_args(algo: Algo, seed: u32, dir: &Path, budget: &Budget) -> Vec<String>
         dir.display().to_string(),
         "--threads".into(),
         "1".into(),
+        "--preset".into(),
+        budget.preset.to_string(),
     ];
     for (k, v) in &budget.overrides {
         args.push("--set".into());
@@ -520,7 +577,10 @@ fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
 pub fn run(root: &Path, args: Args) -> Result<()> {
     let started = Instant::now();
     let profile = args.profile;
-    let budget = profile.budget();
+    let budget = Budget {
+        preset: args.preset,
+        ..profile.budget()
+    };
     let mut algos = args.algos.clone();
     algos.sort();
     algos.dedup();
@@ -535,7 +595,20 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         .with_context(|| format!("cannot create {}", out.display()))?;
     let out = std::fs::canonicalize(&out)?;
 
-    let settings = profile.settings();
+    let mut settings = profile.settings();
+    settings.insert(
+        0,
+        Setting {
+            key: "--preset".into(),
+            value: args.preset.to_string(),
+            note: match args.preset {
+                Preset::Paper => "the paper as written (configs/<algo>.toml)".into(),
+                Preset::Published => {
+                    "the authors' code as it ran (configs/published/<algo>.toml)".into()
+                }
+            },
+        },
+    );
     eprintln!(
         "experiments: profile {profile}, {} algorithm(s) x {} seed(s) = {} run(s), {jobs} at a \
          time, into {}",
@@ -558,6 +631,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
 
     let mut manifest = Manifest {
         profile,
+        preset: args.preset,
         settings,
         algos: algos.iter().map(|a| a.name().to_owned()).collect(),
         seeds: args.seeds,

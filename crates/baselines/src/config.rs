@@ -92,6 +92,130 @@ impl FromStr for Algo {
     }
 }
 
+/// Where a run's values come from: the paper as written, or the authors' published code as it
+/// ran. A preset is a set of config switches laid over `configs/<algo>.toml` (which is the
+/// `paper` preset); `docs/algorithms.md` lists every switch with both values and their sources.
+///
+/// ```
+/// use baselines::{Algo, Preset};
+/// let p: Preset = "published".parse().unwrap();
+/// let cfg = p.config(Algo::Moseac).unwrap();
+/// assert_eq!(cfg.sac.actor_lr, 2e-4);
+/// assert_eq!(Preset::Paper.config(Algo::Moseac).unwrap(), Algo::Moseac.preset());
+/// assert!("code".parse::<Preset>().unwrap_err().contains("published"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's tables and definitions as written (`configs/<algo>.toml`).
+    #[default]
+    Paper,
+    /// What the authors' code (github alpaficia/MOSEAC) ran, where it differs from the paper
+    /// (`configs/published/<algo>.toml` over the paper preset).
+    Published,
+}
+
+impl Preset {
+    /// Both presets, the default first.
+    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Published];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Published => "published",
+        }
+    }
+
+    /// The switches this preset lays over `configs/<algo>.toml`, as TOML (empty for `paper`).
+    pub fn overlay_toml(self, algo: Algo) -> &'static str {
+        match (self, algo) {
+            (Preset::Paper, _) => "",
+            (Preset::Published, Algo::Moseac) => {
+                include_str!("../../../configs/published/moseac.toml")
+            }
+            (Preset::Published, Algo::Seac) => include_str!("../../../configs/published/seac.toml"),
+            (Preset::Published, Algo::Ctco) => include_str!("../../../configs/published/ctco.toml"),
+            (Preset::Published, Algo::Sac20Hz) => {
+                include_str!("../../../configs/published/sac-20hz.toml")
+            }
+            (Preset::Published, Algo::Sac60Hz) => {
+                include_str!("../../../configs/published/sac-60hz.toml")
+            }
+        }
+    }
+
+    /// `algo`'s configuration under this preset, as a TOML table (for further layering).
+    pub fn table(self, algo: Algo) -> Result<toml::Table, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(algo.preset_toml()).expect("the shipped presets are valid TOML");
+        let over: toml::Table = toml::from_str(self.overlay_toml(algo))
+            .map_err(|e| ConfigError(format!("preset {self}: {e}")))?;
+        merge(&mut table, over, "").map_err(|e| ConfigError(format!("preset {self}: {}", e.0)))?;
+        Ok(table)
+    }
+
+    /// `algo`'s full configuration under this preset.
+    pub fn config(self, algo: Algo) -> Result<RunConfig, ConfigError> {
+        let table = self.table(algo)?;
+        RunConfig::from_toml(&toml::to_string(&table).expect("a TOML table serialises"))
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown preset {s:?}; valid: paper, published"))
+    }
+}
+
+/// Merges the TOML table `over` into `base`, key by key; `path` is the dotted path of `base`
+/// (empty at the top). A section whose `kind` changes (switching `[reward]` from `moseac` to
+/// `task`, say) is replaced whole, since the old kind's keys would not belong to the new one. A key
+/// `base` does not have is an error naming it and the valid keys.
+pub fn merge(base: &mut toml::Table, over: toml::Table, path: &str) -> Result<(), ConfigError> {
+    use toml::Value;
+    for (key, value) in over {
+        let full = if path.is_empty() {
+            key.clone()
+        } else {
+            format!("{path}.{key}")
+        };
+        match (base.get_mut(&key), value) {
+            (Some(Value::Table(b)), Value::Table(o)) => {
+                if o.get("kind").is_some_and(|k| Some(k) != b.get("kind")) {
+                    *b = o;
+                } else {
+                    merge(b, o, &full)?;
+                }
+            }
+            (Some(slot), value) => *slot = value,
+            (None, _) => {
+                let known: Vec<&str> = base.keys().map(String::as_str).collect();
+                let section = if path.is_empty() {
+                    "the top level".to_owned()
+                } else {
+                    format!("[{path}]")
+                };
+                return Err(ConfigError(format!(
+                    "unknown key `{full}` (valid keys in {section}: {})",
+                    known.join(", ")
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// How the policy's output becomes an action.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
@@ -111,7 +235,49 @@ pub enum ActionConfig {
         n_basis: usize,
         /// The base step, in seconds (the env's t_min).
         dt: f64,
+        /// How the option's base-step rewards add up.
+        #[serde(default)]
+        option_reward: OptionReward,
     },
+}
+
+/// How a CTCO option's reward is made from the rewards r_i of its base steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OptionReward {
+    /// `sum_i gamma^i r_i`: the discrete-time return of the option.
+    #[default]
+    Sum,
+    /// `sum_i dt gamma^i r_i`: the CTCO authors' continuous-time integral of the reward over the
+    /// option, in reward-seconds (Karimi et al., 2023).
+    Integral,
+}
+
+/// What a time-limit cut stores in the replay buffer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Truncation {
+    /// Not terminal: the target bootstraps from the next state (only reaching the goal or the
+    /// obstacle ends the world).
+    #[default]
+    Bootstrap,
+    /// Terminal, as the published code stores it (`main.py`: `dead = terminated or truncated`).
+    Terminal,
+}
+
+/// How the random actions of the warm-up (`train.random_steps`) are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Warmup {
+    /// Every policy output uniform in [-1, 1]: durations uniform over [t_min, t_max], forces over
+    /// [-max_force, max_force].
+    #[default]
+    Uniform,
+    /// As the published code draws them from its environment's action space, Box(-6, 6)
+    /// (`main.py`, `t < start_steps`): forces uniform in [-6, 6] N, and a duration of
+    /// max(t_min, |U(-6, 6)| / 100) seconds, so in [0.01, 0.06] s (a sixth of them exactly
+    /// t_min). The first output is the duration when the action has one.
+    Published,
 }
 
 /// The reward the learner trains on.
@@ -151,6 +317,10 @@ pub struct LoopConfig {
     /// Train on these explicit tasks, drawn uniformly at each reset; empty means a fresh random
     /// task every episode (the paper's setting).
     pub tasks: Vec<vts_env::Task>,
+    /// What a time-limit cut stores: `bootstrap` or `terminal`.
+    pub truncation: Truncation,
+    /// How the warm-up's random actions are drawn: `uniform` or `published`.
+    pub warmup: Warmup,
 }
 
 impl Default for LoopConfig {
@@ -166,6 +336,8 @@ impl Default for LoopConfig {
             eval_seed: 1_000_003,
             checkpoint_every: 10_000,
             tasks: Vec::new(),
+            truncation: Truncation::Bootstrap,
+            warmup: Warmup::Uniform,
         }
     }
 }
@@ -264,7 +436,7 @@ impl RunConfig {
                     ));
                 }
             }
-            ActionConfig::Ctco { n_basis, dt } => {
+            ActionConfig::Ctco { n_basis, dt, .. } => {
                 if n_basis == 0 {
                     return err("action.n_basis must be >= 1, got 0".into());
                 }

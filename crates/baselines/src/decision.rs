@@ -4,7 +4,7 @@
 use vts_core::{Action, Event, RewardScheme, StepError, VtsEnv};
 use vts_env::KinematicsEnv;
 
-use crate::ActionConfig;
+use crate::{ActionConfig, OptionReward};
 
 /// What one decision did.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,7 +101,11 @@ pub fn execute(
         ActionConfig::Fixed { duration } => {
             single(env, Action::new(duration, vec![force(u[0]), force(u[1])]))
         }
-        ActionConfig::Ctco { n_basis, dt } => {
+        ActionConfig::Ctco {
+            n_basis,
+            dt,
+            option_reward,
+        } => {
             let d = range.from_unit(u[0] as f64);
             let k = base_steps(d, dt);
             let (wx, wy) = u[1..].split_at(n_basis);
@@ -124,8 +128,13 @@ pub fn execute(
                     vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)],
                 );
                 let s = env.step(&a)?;
-                // The option's reward: sum_i gamma^i r_i over its base steps.
-                out.reward += out.discount * reward.reward(&s.parts);
+                // The option's reward: sum_i gamma^i r_i over its base steps, each weighted by its
+                // duration under the authors' continuous-time integral.
+                let weight = match option_reward {
+                    OptionReward::Sum => 1.0,
+                    OptionReward::Integral => dt,
+                };
+                out.reward += weight * out.discount * reward.reward(&s.parts);
                 out.discount *= gamma;
                 out.task_reward += s.parts.task_reward;
                 out.elapsed += s.parts.elapsed;

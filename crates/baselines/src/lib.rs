@@ -32,7 +32,10 @@ mod decision;
 mod reward;
 mod trainer;
 
-pub use config::{ActionConfig, Algo, ConfigError, LoopConfig, RewardConfig, RunConfig};
+pub use config::{
+    ActionConfig, Algo, ConfigError, LoopConfig, OptionReward, Preset, RewardConfig, RunConfig,
+    Truncation, Warmup, merge,
+};
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use reward::{Reward, SeacConfig};
 pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer};

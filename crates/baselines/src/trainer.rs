@@ -9,7 +9,7 @@ use vts_core::{EpisodeStats, Event, RewardScheme, Transition, UpdateTick, VtsEnv
 use vts_env::{KinematicsEnv, Task};
 
 use crate::decision::{Outcome, execute};
-use crate::{ActionConfig, Reward, RewardConfig, RunConfig};
+use crate::{ActionConfig, Reward, RewardConfig, RunConfig, Truncation, Warmup};
 
 /// What can stop training.
 #[derive(Debug, thiserror::Error)]
@@ -122,6 +122,33 @@ pub struct StepReport {
     pub updated: bool,
     /// Whether the reward scheme changed itself at this step.
     pub reward_changed: bool,
+}
+
+/// One random action of the warm-up, in the policy's normalised units, drawn as
+/// [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
+fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
+    let dim = cfg.action_dim();
+    match cfg.train.warmup {
+        Warmup::Uniform => (0..dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect(),
+        Warmup::Published => {
+            // The published environment's action space is Box(-6, 6): forces in newtons, and
+            // |a| / 100 seconds for the duration, floored at t_min.
+            let has_duration = !matches!(cfg.action, ActionConfig::Fixed { .. });
+            let range = vts_core::DurationRange::new(cfg.env.t_min, cfg.env.t_max)
+                .expect("a validated config has 0 < t_min <= t_max");
+            (0..dim)
+                .map(|i| {
+                    let a = rng.random_range(-6.0f64..=6.0);
+                    let u = if has_duration && i == 0 {
+                        range.to_unit((a.abs() / 100.0).max(cfg.env.t_min))
+                    } else {
+                        a / cfg.env.max_force
+                    };
+                    u as f32
+                })
+                .collect()
+        }
+    }
 }
 
 fn env_for(config: &RunConfig) -> Result<KinematicsEnv, crate::ConfigError> {
@@ -276,9 +303,7 @@ impl Trainer {
         let train = &cfg.train;
         let obs = self.policy_input(&self.state.obs);
         let u: Vec<f32> = if self.state.env_steps < train.random_steps {
-            (0..cfg.action_dim())
-                .map(|_| self.state.rng.random_range(-1.0f32..=1.0))
-                .collect()
+            warmup_action(cfg, &mut self.state.rng)
         } else {
             self.agent.act(&obs, false)
         };
@@ -303,12 +328,16 @@ impl Trainer {
         let truncated =
             !out.terminated && (out.truncated || ep.steps >= u64::from(cfg.env.max_steps));
         let next = self.policy_input(&out.obs);
+        let stored_terminal = match train.truncation {
+            Truncation::Bootstrap => out.terminated,
+            Truncation::Terminal => out.terminated || truncated,
+        };
         self.buffer.push(&Transition {
             obs: &obs,
             action: &u,
             reward: out.reward as f32,
             next_obs: &next,
-            terminated: out.terminated,
+            terminated: stored_terminal,
             truncated,
             discount: out.discount as f32,
         });

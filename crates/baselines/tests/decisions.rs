@@ -48,7 +48,11 @@ fn a_ctco_option_runs_k_base_steps_with_the_basis_forces_and_discounts() {
     let mut by_option = env();
     let out = execute(
         &mut by_option,
-        &ActionConfig::Ctco { n_basis: 3, dt },
+        &ActionConfig::Ctco {
+            n_basis: 3,
+            dt,
+            option_reward: baselines::OptionReward::Sum,
+        },
         &u,
         &TaskReward,
         gamma,
@@ -117,5 +121,77 @@ fn seac_reward_is_linear_in_task_reward_energy_and_time() {
             out.reward
         );
         assert_eq!(out.discount, 0.99);
+    }
+}
+
+#[test]
+fn a_ctco_integral_weights_each_base_step_by_dt() {
+    let u = [unit_duration(0.05), 0.9, -0.2, 0.4, 0.3, 0.7, -1.0];
+    let run = |option_reward| {
+        execute(
+            &mut env(),
+            &ActionConfig::Ctco {
+                n_basis: 3,
+                dt: 0.01,
+                option_reward,
+            },
+            &u,
+            &TaskReward,
+            0.99,
+        )
+        .unwrap()
+    };
+    let (sum, integral) = (
+        run(baselines::OptionReward::Sum),
+        run(baselines::OptionReward::Integral),
+    );
+    assert_eq!(sum.base_steps, 5);
+    assert!(sum.reward.abs() > 1e-3, "a reward to scale: {}", sum.reward);
+    assert!((integral.reward - 0.01 * sum.reward).abs() < 1e-15);
+    assert_eq!(integral.task_reward, sum.task_reward);
+}
+
+proptest::proptest! {
+    /// The task reward R_t an algorithm's decision reports does not depend on the reward scheme
+    /// that shapes it: the same actions from the same task give the same R_t, bit for bit, under
+    /// MOSEAC (either preset's form), SEAC and the task reward alone.
+    #[test]
+    fn the_task_reward_is_the_same_under_every_reward_scheme(
+        agent in (-0.9..0.9f64, -0.9..0.9f64),
+        actions in proptest::collection::vec(
+            (-1.0..=1.0f32, -1.0..=1.0f32, -1.0..=1.0f32), 1..60),
+    ) {
+        use moseac_sched::{MoseacConfig, MoseacScheduler, RewardForm};
+        let task = Task { agent: [agent.0, agent.1], ..TASK };
+        let paper = MoseacScheduler::new(MoseacConfig::default()).unwrap();
+        let code = MoseacScheduler::new(MoseacConfig {
+            psi: 0.1,
+            form: RewardForm::GainOnPenalty,
+            ..MoseacConfig::default()
+        })
+        .unwrap();
+        let schemes: [&dyn RewardScheme; 4] = [&TaskReward, &paper, &code, &SeacConfig::default()];
+        let mut envs: Vec<KinematicsEnv> = schemes.iter().map(|_| {
+            let mut e = env();
+            e.reset_to(task);
+            e
+        }).collect();
+        let origin = ((task.agent[0] - task.goal[0]).powi(2) + (task.agent[1] - task.goal[1]).powi(2)).sqrt();
+        for (d, fx, fy) in actions {
+            let outs: Vec<_> = envs.iter_mut().zip(schemes).map(|(e, r)| {
+                execute(e, &ActionConfig::Variable {}, &[d, fx, fy], r, 0.99).unwrap()
+            }).collect();
+            for o in &outs[1..] {
+                proptest::prop_assert_eq!(o.task_reward.to_bits(), outs[0].task_reward.to_bits());
+            }
+            if !outs[0].terminated {
+                let [x, y] = envs[0].position();
+                let goal = (x - task.goal[0]).hypot(y - task.goal[1]);
+                proptest::prop_assert!((outs[0].task_reward - (origin - goal)).abs() < 1e-12);
+            }
+            if outs[0].terminated || outs[0].truncated {
+                break;
+            }
+        }
     }
 }

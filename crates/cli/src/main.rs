@@ -103,6 +103,11 @@ fn parse_algo(s: &str) -> Result<Algo, String> {
     s.parse()
 }
 
+/// Parses `--preset`, naming the valid presets on a bad one.
+fn parse_preset(s: &str) -> Result<baselines::Preset, String> {
+    s.parse()
+}
+
 /// The default directory for runs.
 fn runs_dir() -> PathBuf {
     PathBuf::from("runs")

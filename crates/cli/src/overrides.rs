@@ -1,4 +1,5 @@
-//! Building a run's configuration: the algorithm's preset, then a file, then `--set key=value`.
+//! Building a run's configuration: the algorithm's config under a preset (`paper` or
+//! `published`), then a file, then `--set key=value`.
 //!
 //! Everything is checked before any work starts or any directory is made: an unknown key, a
 //! value of the wrong type or out of range is an error naming the key.
@@ -6,42 +7,12 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use baselines::{Algo, RunConfig};
+use baselines::{Algo, Preset, RunConfig};
 use toml::{Table, Value};
 
-/// Merges `over` into `base`. A section whose `kind` changes (switching `[reward]` from `moseac`
-/// to `task`, say) is replaced whole, since the old kind's keys would not belong to the new one.
+/// Merges `over` into `base` ([`baselines::merge`]), as an `anyhow` error.
 fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
-    for (key, value) in over {
-        let full = if path.is_empty() {
-            key.clone()
-        } else {
-            format!("{path}.{key}")
-        };
-        match (base.get_mut(&key), value) {
-            (Some(Value::Table(b)), Value::Table(o)) => {
-                if o.get("kind").is_some_and(|k| Some(k) != b.get("kind")) {
-                    *b = o;
-                } else {
-                    merge(b, o, &full)?;
-                }
-            }
-            (Some(slot), value) => *slot = value,
-            (None, _) => {
-                let known: Vec<&str> = base.keys().map(String::as_str).collect();
-                let section = if path.is_empty() {
-                    "the top level".to_owned()
-                } else {
-                    format!("[{path}]")
-                };
-                bail!(
-                    "unknown key `{full}` (valid keys in {section}: {})",
-                    known.join(", ")
-                );
-            }
-        }
-    }
-    Ok(())
+    baselines::merge(base, over, path).map_err(|e| anyhow::anyhow!(e.0))
 }
 
 /// Parses the value of `--set key=value` as TOML, or as a bare string (`surface=ice`).
@@ -74,11 +45,12 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
 /// The resolved configuration of a new run.
 pub fn resolve(
     algo: Algo,
+    preset: Preset,
     file: Option<&Path>,
     sets: &[String],
     extra: &[(&str, Value)],
 ) -> Result<RunConfig> {
-    let mut table: Table = toml::from_str(algo.preset_toml()).expect("the presets are valid TOML");
+    let mut table = preset.table(algo).map_err(|e| anyhow::anyhow!(e.0))?;
     if let Some(file) = file {
         let text = std::fs::read_to_string(file)
             .with_context(|| format!("reading --config {}", file.display()))?;
@@ -119,6 +91,7 @@ mod tests {
     fn overrides_apply_in_order_and_name_bad_keys() {
         let cfg = resolve(
             Algo::Moseac,
+            Preset::Paper,
             None,
             &sets(&["sac.hidden=[64, 64]", "env.surface=sunny", "reward.psi=0.1"]),
             &[],
@@ -127,23 +100,51 @@ mod tests {
         assert_eq!(cfg.sac.hidden, vec![64, 64]);
         assert_eq!(cfg.env.surface, vts_env::Surface::Sunny);
 
-        let err = resolve(Algo::Moseac, None, &sets(&["sac.learning_rate=1"]), &[]).unwrap_err();
+        let err = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["sac.learning_rate=1"]),
+            &[],
+        )
+        .unwrap_err();
         let msg = format!("{err:#}");
         assert!(
             msg.contains("sac.learning_rate") && msg.contains("actor_lr"),
             "{msg}"
         );
 
-        let err = resolve(Algo::Seac, None, &sets(&["sac.batch_size=\"big\""]), &[]).unwrap_err();
+        let err = resolve(
+            Algo::Seac,
+            Preset::Paper,
+            None,
+            &sets(&["sac.batch_size=\"big\""]),
+            &[],
+        )
+        .unwrap_err();
         assert!(format!("{err:#}").contains("batch_size"), "{err:#}");
 
-        let err = resolve(Algo::Seac, None, &sets(&["env.t_min=0"]), &[]).unwrap_err();
+        let err = resolve(
+            Algo::Seac,
+            Preset::Paper,
+            None,
+            &sets(&["env.t_min=0"]),
+            &[],
+        )
+        .unwrap_err();
         assert!(format!("{err:#}").contains("t_min"), "{err:#}");
     }
 
     #[test]
     fn a_changed_kind_replaces_the_section() {
-        let cfg = resolve(Algo::Moseac, None, &sets(&["reward={kind=\"task\"}"]), &[]).unwrap();
+        let cfg = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["reward={kind=\"task\"}"]),
+            &[],
+        )
+        .unwrap();
         assert_eq!(cfg.reward, baselines::RewardConfig::Task {});
     }
 }

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use baselines::{Algo, EvalSummary, Trainer};
+use baselines::{Algo, EvalSummary, Preset, Trainer};
 use clap::Args;
 use toml::Value;
 use tracing::{info, info_span, warn};
@@ -24,7 +24,11 @@ pub struct TrainArgs {
     /// The algorithm: moseac, seac, ctco, sac-20hz or sac-60hz.
     #[arg(long, value_parser = crate::parse_algo, required_unless_present = "resume")]
     algo: Option<Algo>,
-    /// A TOML file overriding the algorithm's configs/<algo>.toml.
+    /// Where the values come from: paper (the paper as written, configs/<algo>.toml) or
+    /// published (the authors' code as it ran, configs/published/<algo>.toml laid over it).
+    #[arg(long, value_parser = crate::parse_preset, default_value = "paper")]
+    preset: Preset,
+    /// A TOML file overriding the preset's values.
     #[arg(long)]
     config: Option<PathBuf>,
     /// Override one key, as a dotted path: --set sac.actor_lr=2e-4 (repeatable, applied last).
@@ -53,7 +57,7 @@ pub struct TrainArgs {
     #[arg(long)]
     checkpoint_every: Option<u64>,
     /// Continue the run in this directory from its last checkpoint.
-    #[arg(long, conflicts_with_all = ["algo", "config", "sets", "seed", "run_dir", "device"])]
+    #[arg(long, conflicts_with_all = ["algo", "preset", "config", "sets", "seed", "run_dir", "device"])]
     resume: Option<PathBuf>,
 }
 
@@ -221,8 +225,14 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 .map_err(|e| Failure::input(anyhow!("--device: {e}")))?;
             extra.push(("sac.device", Value::String(d.clone())));
         }
-        let cfg = overrides::resolve(algo, args.config.as_deref(), &args.sets, &extra)
-            .map_err(Failure::input)?;
+        let cfg = overrides::resolve(
+            algo,
+            args.preset,
+            args.config.as_deref(),
+            &args.sets,
+            &extra,
+        )
+        .map_err(Failure::input)?;
         let trainer = Trainer::new(cfg).map_err(Failure::input)?;
         let dir = args.run_dir.clone().unwrap_or_else(|| {
             crate::runs_dir().join(format!(

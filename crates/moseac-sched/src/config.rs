@@ -28,6 +28,56 @@ impl Default for CheckEvery {
     }
 }
 
+/// How a non-terminal step's reward combines the gain, the task and time rewards and the penalty.
+///
+/// ```
+/// use moseac_sched::RewardForm;
+/// assert_eq!(RewardForm::default(), RewardForm::Definition1);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardForm {
+    /// `alpha_m * R_t * R_tau - alpha_eps`: the paper's Definition 1 as written.
+    #[default]
+    Definition1,
+    /// `alpha_m * (R_t * R_tau - alpha_eps)`: the gain multiplies the penalty too, as the
+    /// published code computes it (`envs/dynamic_world.py`, `step`).
+    GainOnPenalty,
+}
+
+/// What one episode contributes to the trend check: its summed shaped reward divided by what.
+///
+/// In TOML: `episode_average = "per_action"` or `episode_average = { per_slots = 500 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeAverage {
+    /// The mean reward per action of the episode (Algorithm 1's average reward).
+    #[default]
+    PerAction,
+    /// The sum divided by a fixed number of slots whatever the episode's length, as the
+    /// published code averages a zero-padded buffer of `max_steps` = 500 rewards (`main.py`,
+    /// `reward_buffer`, `QueueUpdater.to_numpy`).
+    PerSlots(u64),
+}
+
+/// Which episode averages the slope of Definition 4 regresses over.
+///
+/// In TOML: `slope = "collected"` or `slope = { padded = 50 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlopeOver {
+    /// Exactly the averages collected since the last check, indexed 1..n (Definition 4); fewer
+    /// than two skip the check and are kept for the next one.
+    #[default]
+    Collected,
+    /// A buffer of this many slots, the averages since the last check first and zeros after,
+    /// the most recent ones kept when more arrive; every check regresses over all the slots and
+    /// empties the buffer, as the published code does (`main.py`, `reward_average_buffer`,
+    /// `is_downtrend` with `scipy.stats.linregress`). The padding biases the sign: one positive
+    /// average followed by zeros is a falling trend.
+    Padded(u64),
+}
+
 /// The settings of MOSEAC's adaptive reward (Definitions 1 to 5 of the paper), with the paper's
 /// defaults (Appendix C).
 ///
@@ -62,6 +112,12 @@ pub struct MoseacConfig {
     pub t_min: f64,
     /// How often the trend is checked, in env steps or in episodes (the paper's k_update).
     pub check_every: CheckEvery,
+    /// How a non-terminal reward is formed: Definition 1, or the published code's variant.
+    pub form: RewardForm,
+    /// What one episode contributes to the trend check.
+    pub episode_average: EpisodeAverage,
+    /// Which averages the slope regresses over.
+    pub slope: SlopeOver,
 }
 
 impl Default for MoseacConfig {
@@ -74,6 +130,9 @@ impl Default for MoseacConfig {
             t_min: 0.01,
             // The published code's `update_every = 50` env steps.
             check_every: CheckEvery::default(),
+            form: RewardForm::Definition1,
+            episode_average: EpisodeAverage::PerAction,
+            slope: SlopeOver::Collected,
         }
     }
 }
@@ -119,6 +178,20 @@ impl MoseacConfig {
                 "t_min",
                 "a finite number of seconds > 0",
                 self.t_min,
+            ));
+        }
+        if let EpisodeAverage::PerSlots(0) = self.episode_average {
+            return Err(ConfigError::new(
+                "episode_average.per_slots",
+                "an integer >= 1",
+                0,
+            ));
+        }
+        if let SlopeOver::Padded(n @ (0 | 1)) = self.slope {
+            return Err(ConfigError::new(
+                "slope.padded",
+                "an integer >= 2 (a slope needs two points)",
+                n,
             ));
         }
         match self.check_every {

@@ -10,13 +10,15 @@
 //!   ([`CheckEvery`]), with the paper's defaults and [`MoseacConfig::validate`].
 //! - [`slope`] is Definition 4 on its own.
 //!
-//! The design decision a newcomer asks about: the slope is taken over exactly the episode averages
-//! collected since the last check, indexed 1..n. The authors' published code regressed over a
-//! buffer zero-padded to 50 entries, so the padding, not the rewards, set the sign of the slope
-//! (a single negative average followed by 49 zeros "rises"); that bias is not repeated here. Terminal
-//! rewards (+500 goal, -500 crash) pass through unscaled, as in the published code, so that the
-//! outcome of a task weighs the same however far alpha_m has climbed. `docs/moseac-sched.md` lists
-//! every difference from the published code and why.
+//! The design decision a newcomer asks about: by default the slope is taken over exactly the
+//! episode averages collected since the last check, indexed 1..n (Definition 4). The authors'
+//! published code regressed over a buffer zero-padded to 50 entries, so the padding, not the
+//! rewards, set the sign of the slope (a single positive average followed by 49 zeros "falls");
+//! that, its per-500-slot episode average and its `alpha_m (R_t R_tau - alpha_eps)` form are
+//! switches ([`SlopeOver`], [`EpisodeAverage`], [`RewardForm`]) for reproducing it, off by
+//! default. Terminal rewards (+500 goal, -500 crash) pass through unscaled, as in the published
+//! code, so that the outcome of a task weighs the same however far alpha_m has climbed.
+//! `docs/moseac-sched.md` lists every difference from the published code and why.
 //!
 //! ```
 //! use moseac_sched::{MoseacConfig, MoseacScheduler};
@@ -35,7 +37,7 @@ mod config;
 mod schedule;
 mod scheduler;
 
-pub use config::{CheckEvery, ConfigError, MoseacConfig};
+pub use config::{CheckEvery, ConfigError, EpisodeAverage, MoseacConfig, RewardForm, SlopeOver};
 pub use schedule::{alpha_eps_for, slope};
 pub use scheduler::MoseacScheduler;
 

@@ -1,7 +1,10 @@
 use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
-use crate::{CheckEvery, ConfigError, MoseacConfig, alpha_eps_for, slope};
+use crate::{
+    CheckEvery, ConfigError, EpisodeAverage, MoseacConfig, RewardForm, SlopeOver, alpha_eps_for,
+    slope,
+};
 
 /// MOSEAC's adaptive reward: shapes each step's reward (Definitions 1 and 2) and raises alpha_m
 /// by psi whenever the episode-average rewards collected since the last check trend downwards
@@ -154,9 +157,19 @@ impl MoseacScheduler {
         self.env_steps_at_check = tick.env_steps;
         self.episodes_at_check = self.episodes;
         let n = self.averages.len();
-        // Definition 4; `None` with fewer than two averages: nothing changes and they are kept
-        // for the next check rather than thrown away (see docs/moseac-sched.md).
-        let Some(k_r) = slope(&self.averages) else {
+        let k_r = match self.config.slope {
+            // Definition 4; `None` with fewer than two averages.
+            SlopeOver::Collected => slope(&self.averages),
+            // The published code: the slots after the collected averages are zeros.
+            SlopeOver::Padded(slots) => {
+                let mut padded = std::mem::take(&mut self.averages);
+                padded.resize(slots as usize, 0.0);
+                slope(&padded)
+            }
+        };
+        // With fewer than two averages nothing changes, and they are kept for the next check
+        // rather than thrown away (see docs/moseac-sched.md).
+        let Some(k_r) = k_r else {
             tracing::debug!(
                 target: "moseac_sched",
                 n,
@@ -201,7 +214,8 @@ impl MoseacScheduler {
 
 impl RewardScheme for MoseacScheduler {
     /// Definition 1 with Definition 2's R_tau on a non-terminal step,
-    /// `alpha_m * R_t * (t_min / t) - alpha_eps` with t the commanded duration; the task reward
+    /// `alpha_m * R_t * (t_min / t) - alpha_eps` with t the commanded duration (or the published
+    /// code's `alpha_m * (R_t * (t_min / t) - alpha_eps)`, [`RewardForm`]); the task reward
     /// unscaled on a terminal step, as the published code does, so that the +500 / -500 of a
     /// goal or crash keep their size whatever alpha_m has grown to. A duration below t_min (or
     /// NaN) counts as t_min, so R_tau never exceeds 1.
@@ -212,13 +226,29 @@ impl RewardScheme for MoseacScheduler {
         // Definition 2; `f64::max` also maps a NaN duration to t_min.
         let t = parts.duration.max(self.config.t_min);
         let r_tau = self.config.t_min / t;
-        // Definition 1.
-        self.alpha_m * parts.task_reward * r_tau - self.alpha_eps
+        match self.config.form {
+            // Definition 1.
+            RewardForm::Definition1 => self.alpha_m * parts.task_reward * r_tau - self.alpha_eps,
+            RewardForm::GainOnPenalty => {
+                self.alpha_m * (parts.task_reward * r_tau - self.alpha_eps)
+            }
+        }
     }
 
-    /// Collects the episode's average shaped reward per action (Algorithm 1's β_r entry).
+    /// Collects the episode's average shaped reward (Algorithm 1's β_r entry): per action, or
+    /// over a fixed number of slots ([`MoseacConfig::episode_average`]).
     fn on_episode_end(&mut self, episode: &EpisodeStats) {
-        self.averages.push(episode.average_reward());
+        let average = match self.config.episode_average {
+            EpisodeAverage::PerAction => episode.average_reward(),
+            EpisodeAverage::PerSlots(slots) => episode.shaped_return / slots as f64,
+        };
+        if let SlopeOver::Padded(slots) = self.config.slope
+            && self.averages.len() as u64 >= slots
+        {
+            // A full buffer keeps the most recent averages.
+            self.averages.remove(0);
+        }
+        self.averages.push(average);
         self.episodes += 1;
     }
 

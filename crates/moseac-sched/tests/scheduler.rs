@@ -2,7 +2,9 @@
 
 use std::sync::{Arc, Mutex};
 
-use moseac_sched::{CheckEvery, MoseacConfig, MoseacScheduler, alpha_eps_for};
+use moseac_sched::{
+    CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, SlopeOver, alpha_eps_for,
+};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
 fn episode(average: f64) -> EpisodeStats {
@@ -348,4 +350,158 @@ fn every_change_of_alpha_m_is_an_info_event() {
             assert!(fields.iter().any(|f| f == name), "no {name} in {fields:?}");
         }
     }
+}
+
+// The published code's switches: each changes what it claims, and the paper's defaults stay.
+
+fn published(psi: f64) -> MoseacScheduler {
+    MoseacScheduler::new(MoseacConfig {
+        psi,
+        form: RewardForm::GainOnPenalty,
+        episode_average: EpisodeAverage::PerSlots(500),
+        slope: SlopeOver::Padded(50),
+        ..MoseacConfig::default()
+    })
+    .unwrap()
+}
+
+#[test]
+fn the_padded_slope_falls_after_one_positive_average_where_definition_4_skips() {
+    // One positive average and 49 zeros: the padded regression falls, so alpha_m rises, and
+    // the buffer is emptied. Definition 4 has one point: no slope, nothing changes, kept.
+    let mut p = published(0.1);
+    let mut d = sched(0.1, CheckEvery::EnvSteps(50));
+    for s in [&mut p, &mut d] {
+        s.on_episode_end(&episode(0.3));
+    }
+    assert!(p.on_update_tick(&tick(50)));
+    assert!((p.alpha_m() - 1.1).abs() < 1e-12);
+    assert!(p.pending_averages().is_empty());
+    assert!(!d.on_update_tick(&tick(50)));
+    assert_eq!(d.alpha_m(), 1.0);
+    assert_eq!(d.pending_averages().len(), 1);
+}
+
+#[test]
+fn the_padded_slope_of_rising_averages_can_fall() {
+    // 1, 2, 3 rise, so Definition 4 does not raise; padded with 47 zeros they fall.
+    let mut p = published(0.1);
+    let mut d = sched(0.1, CheckEvery::EnvSteps(50));
+    for s in [&mut p, &mut d] {
+        for total in [500.0, 1000.0, 1500.0] {
+            s.on_episode_end(&EpisodeStats {
+                shaped_return: total,
+                task_return: 0.0,
+                steps: 500,
+                elapsed: 1.0,
+            });
+        }
+    }
+    assert!(!d.on_update_tick(&tick(50)));
+    assert!(p.on_update_tick(&tick(50)));
+    // Negative averages padded with zeros rise: nothing changes, and the buffer is emptied anyway.
+    p.on_episode_end(&episode(-2.0));
+    assert!(!p.on_update_tick(&tick(100)));
+    assert!(p.pending_averages().is_empty());
+    assert_eq!(p.raises(), 1);
+}
+
+#[test]
+fn the_padded_buffer_keeps_the_most_recent_averages() {
+    let mut p = MoseacScheduler::new(MoseacConfig {
+        slope: SlopeOver::Padded(3),
+        ..MoseacConfig::default()
+    })
+    .unwrap();
+    for a in [1.0, 2.0, 3.0, 4.0] {
+        p.on_episode_end(&episode(a));
+    }
+    assert_eq!(p.pending_averages(), &[2.0, 3.0, 4.0]);
+}
+
+#[test]
+fn per_slots_divides_the_return_by_the_slots_not_the_actions() {
+    let mut p = published(0.1);
+    let mut d = sched(0.1, CheckEvery::EnvSteps(50));
+    let ep = EpisodeStats {
+        shaped_return: 40.0,
+        task_return: 0.0,
+        steps: 8,
+        elapsed: 1.0,
+    };
+    p.on_episode_end(&ep);
+    d.on_episode_end(&ep);
+    assert_eq!(p.pending_averages(), &[40.0 / 500.0]);
+    assert_eq!(d.pending_averages(), &[5.0]);
+}
+
+#[test]
+fn gain_on_penalty_multiplies_the_penalty_by_alpha_m() {
+    let cfg = MoseacConfig {
+        alpha_m_init: 3.0,
+        ..MoseacConfig::default()
+    };
+    let def1 = MoseacScheduler::new(cfg).unwrap();
+    let code = MoseacScheduler::new(MoseacConfig {
+        form: RewardForm::GainOnPenalty,
+        ..cfg
+    })
+    .unwrap();
+    let eps = alpha_eps_for(3.0);
+    let step = RewardParts {
+        task_reward: 0.8,
+        duration: 0.2,
+        elapsed: 0.2,
+        terminal: false,
+    };
+    let r_tau = 0.01 / 0.2;
+    assert!((def1.reward(&step) - (3.0 * 0.8 * r_tau - eps)).abs() < 1e-12);
+    assert!((code.reward(&step) - 3.0 * (0.8 * r_tau - eps)).abs() < 1e-12);
+    // Terminal rewards pass through unscaled under both.
+    let goal = RewardParts {
+        terminal: true,
+        task_reward: 500.0,
+        ..step
+    };
+    assert_eq!((def1.reward(&goal), code.reward(&goal)), (500.0, 500.0));
+}
+
+#[test]
+fn the_switches_reject_what_cannot_work_and_round_trip_through_toml() {
+    let bad = MoseacConfig {
+        slope: SlopeOver::Padded(1),
+        ..MoseacConfig::default()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("slope.padded")
+    );
+    let bad = MoseacConfig {
+        episode_average: EpisodeAverage::PerSlots(0),
+        ..MoseacConfig::default()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("episode_average.per_slots")
+    );
+    let cfg: MoseacConfig = toml::from_str(
+        "form = \"gain_on_penalty\"\nepisode_average = { per_slots = 500 }\nslope = { padded = 50 }",
+    )
+    .unwrap();
+    assert_eq!(cfg, *published(1e-4).config());
+    let text = toml::to_string(&cfg).unwrap();
+    assert_eq!(toml::from_str::<MoseacConfig>(&text).unwrap(), cfg);
+    let default: MoseacConfig = toml::from_str("").unwrap();
+    assert_eq!(
+        (default.form, default.episode_average, default.slope),
+        (
+            RewardForm::Definition1,
+            EpisodeAverage::PerAction,
+            SlopeOver::Collected
+        )
+    );
 }

@@ -50,8 +50,9 @@ pub struct KinematicsEnv {
     vel: V2,
     last_duration: f64,
     last_force: V2,
-    /// The distance from the agent to the goal, in metres: the next step's D_origin.
-    goal_distance: f64,
+    /// D_origin: the distance from the episode's start position to the goal, in metres, fixed at
+    /// reset for the whole episode (spec, step 7; the published code's `original_dis`).
+    origin_distance: f64,
     steps: u32,
     elapsed: f64,
     done: bool,
@@ -80,7 +81,7 @@ impl KinematicsEnv {
             vel: V2::ZERO,
             last_duration: 0.0,
             last_force: V2::ZERO,
-            goal_distance: 0.0,
+            origin_distance: 0.0,
             steps: 0,
             elapsed: 0.0,
             done: false,
@@ -107,7 +108,7 @@ impl KinematicsEnv {
         self.vel = V2::ZERO;
         self.last_duration = 0.0;
         self.last_force = V2::ZERO;
-        self.goal_distance = (self.pos - self.goal).length();
+        self.origin_distance = (self.pos - self.goal).length();
         self.steps = 0;
         self.elapsed = 0.0;
         self.done = false;
@@ -289,15 +290,14 @@ impl VtsEnv for KinematicsEnv {
 
         // Step 7: task reward (paper, Appendix B, reward settings table).
         let terminated = matches!(event, Event::Goal | Event::Obstacle);
-        // R_t = D_origin - D_goal; D_origin is the distance kept from the previous step.
-        let goal_distance = (pos - self.goal).length();
+        // R_t = D_origin - D_goal: D_origin is the start-to-goal distance fixed at reset, so R_t is
+        // the progress since the episode began, not over the last step.
         let task_reward = match event {
             Event::Goal => GOAL_REWARD,
             Event::Obstacle => CRASH_REWARD,
-            Event::None | Event::Wall => self.goal_distance - goal_distance,
+            Event::None | Event::Wall => self.origin_distance - (pos - self.goal).length(),
         };
 
-        self.goal_distance = goal_distance;
         self.pos = pos;
         self.vel = vel;
         self.last_duration = t;

@@ -242,6 +242,68 @@ proptest! {
         }
     }
 
+    /// R_t is measured from the episode's start (spec, step 7): at every non-terminal step it is
+    /// the start-to-goal distance at reset minus the distance after the step, so it is the
+    /// progress since the episode began, not over the last step; terminal steps give +-500.
+    #[test]
+    fn task_reward_is_progress_since_the_episode_began(
+        cfg in config(),
+        seed in any::<u64>(),
+        actions in prop::collection::vec(action(), 1..150),
+    ) {
+        let mut env = KinematicsEnv::new(cfg).unwrap();
+        env.reset(seed);
+        let mut origin = dist(env.task().agent, env.task().goal);
+        for (k, a) in actions.iter().enumerate() {
+            if env.is_done() {
+                env.reset(seed.wrapping_add(k as u64));
+                origin = dist(env.task().agent, env.task().goal);
+            }
+            let s = env.step(a).unwrap();
+            match s.event {
+                Event::Goal => prop_assert_eq!(s.parts.task_reward, 500.0),
+                Event::Obstacle => prop_assert_eq!(s.parts.task_reward, -500.0),
+                Event::None | Event::Wall => {
+                    let expect = origin - dist(env.position(), env.task().goal);
+                    prop_assert!(
+                        (s.parts.task_reward - expect).abs() <= 1e-12,
+                        "step {}: R_t {} vs D_origin - D_goal {}", env.steps(), s.parts.task_reward, expect
+                    );
+                }
+            }
+        }
+    }
+
+    /// A copy of the environment taken mid-episode through serde (as a checkpoint takes it) keeps
+    /// D_origin: it gives the same R_t as the original for every later step.
+    #[test]
+    fn restored_mid_episode_keeps_the_origin_distance(
+        seed in any::<u64>(),
+        before in prop::collection::vec(action(), 1..30),
+        after in prop::collection::vec(action(), 1..30),
+    ) {
+        let mut env = KinematicsEnv::new(EnvConfig::default()).unwrap();
+        env.reset(seed);
+        for a in &before {
+            if env.is_done() {
+                break;
+            }
+            env.step(a).unwrap();
+        }
+        let mut back: KinematicsEnv = toml::from_str(&toml::to_string(&env).unwrap()).unwrap();
+        let origin = dist(env.task().agent, env.task().goal);
+        for a in &after {
+            if env.is_done() {
+                break;
+            }
+            let (s, t) = (env.step(a).unwrap(), back.step(a).unwrap());
+            prop_assert_eq!(s.parts.task_reward.to_bits(), t.parts.task_reward.to_bits());
+            if !s.terminated {
+                prop_assert!((t.parts.task_reward - (origin - dist(back.position(), back.task().goal))).abs() <= 1e-12);
+            }
+        }
+    }
+
     /// Under `swept`, a terminal step ends at the first contact: the agent is r from what it hit,
     /// and no earlier sampled point of the path was within r of the goal or the obstacle.
     #[test]
