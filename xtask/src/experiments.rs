@@ -44,11 +44,11 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 /// Environment steps per run in the `short` profile: a tenth of the paper's budget.
 const SHORT_STEPS: u64 = 300_000;
 
-/// Environment steps per run in the `converge` profile: where MOSEAC and SEAC reach their
-/// plateau on this reward (the published code's curves level off near +480 by 700k-1M steps;
-/// docs/experiments.md has the measurements). Two runs at a time take about 100 minutes on two
-/// cores.
-const CONVERGE_STEPS: u64 = 1_000_000;
+/// Environment steps per run in the `converge` profile: the published code's curves reach an
+/// average return near +480 by 700k steps. Two runs at a time train at about 100 environment
+/// steps per second each on two cores, so the profile takes about two hours; a run can be
+/// extended later with `vts train --resume DIR --steps N` (docs/experiments.md).
+const CONVERGE_STEPS: u64 = 700_000;
 
 /// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
 /// most a minute or two.
@@ -56,6 +56,10 @@ const CONVERGE_CHECKPOINT_EVERY: u64 = 10_000;
 
 /// Environment steps between the training evaluations of the `converge` profile.
 const CONVERGE_EVAL_EVERY: u64 = 5_000;
+
+/// The actor, critic and temperature learning rate of the `converge` profile: the published
+/// code's 2e-4 (`main.py`, `--a_lr`, `--c_lr`), not the paper's table's 3e-5.
+const CONVERGE_LR: &str = "2e-4";
 
 /// Environment steps per run in the `paper` profile: the paper's Section 5 trains 3e6.
 pub const PAPER_STEPS: u64 = 3_000_000;
@@ -82,8 +86,8 @@ pub enum Profile {
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
-    /// MOSEAC and SEAC to convergence on two cores in one sitting (1e6 environment steps per
-    /// run); run it with `--algos moseac,seac`.
+    /// MOSEAC and SEAC to convergence on two cores in one sitting (7e5 environment steps per
+    /// run, about two hours); run it with `--algos moseac,seac`.
     Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,
@@ -157,15 +161,25 @@ impl Profile {
             Profile::Paper => PAPER_STEPS,
         };
         let overrides = match self {
-            Profile::Quick => vec![
+            Profile::Quick => [
                 ("train.random_steps", QUICK_LEARNING_STARTS),
                 ("train.learning_starts", QUICK_LEARNING_STARTS),
                 ("train.eval_every", QUICK_EVAL_EVERY),
                 ("train.checkpoint_every", QUICK_CHECKPOINT_EVERY),
-            ],
+            ]
+            .map(|(k, v)| (k, v.to_string()))
+            .to_vec(),
             Profile::Converge => vec![
-                ("train.eval_every", CONVERGE_EVAL_EVERY),
-                ("train.checkpoint_every", CONVERGE_CHECKPOINT_EVERY),
+                ("train.eval_every", CONVERGE_EVAL_EVERY.to_string()),
+                (
+                    "train.checkpoint_every",
+                    CONVERGE_CHECKPOINT_EVERY.to_string(),
+                ),
+                // The published code's learning rates, with which MOSEAC and SEAC converged in
+                // earlier long runs (docs/experiments.md, "converge").
+                ("sac.actor_lr", CONVERGE_LR.into()),
+                ("sac.critic_lr", CONVERGE_LR.into()),
+                ("sac.entropy.auto.lr", CONVERGE_LR.into()),
             ],
             Profile::Short | Profile::Paper => Vec::new(),
         };
@@ -173,7 +187,7 @@ impl Profile {
             steps,
             overrides: overrides
                 .into_iter()
-                .map(|(k, v)| (k.to_owned(), v.to_string()))
+                .map(|(k, v)| (k.to_owned(), v))
                 .collect(),
             eval_tasks: EVAL_TASKS,
             eval_seed: EVAL_SEED,
@@ -205,6 +219,9 @@ impl Profile {
                 "train.learning_starts" => "environment steps before the first update",
                 "train.eval_every" => "environment steps between training evaluations",
                 "train.checkpoint_every" => "environment steps between checkpoints",
+                "sac.actor_lr" | "sac.critic_lr" | "sac.entropy.auto.lr" => {
+                    "the published code's learning rate (main.py); the paper's 3e-5 learns slower per step"
+                }
                 _ => "",
             };
             out.push(Setting {
@@ -217,13 +234,13 @@ impl Profile {
             out.push(Setting {
                 key: "--set".into(),
                 value: "(none)".into(),
-                note: "every other value as in configs/<algo>.toml".into(),
+                note: "every other value as the preset sets it".into(),
             });
         } else {
             out.push(Setting {
                 key: "other values".into(),
-                value: "configs/<algo>.toml".into(),
-                note: "the paper's networks, learning rates and rewards".into(),
+                value: "the preset's".into(),
+                note: "configs/<algo>.toml, and configs/published/<algo>.toml over it under --preset published".into(),
             });
         }
         out.push(Setting {

@@ -5,6 +5,11 @@
 //! statistics of MOSEAC against SEAC with [`crate::stats::paired`] (the paper's Tables 3-5), and
 //! writes `DIR/report.md` and the headline numbers in `DIR/summary.json`.
 //!
+//! The paired statistics are run twice: over every evaluation task ([`Basis::AllTasks`], failed
+//! tasks at their full cost) and over the tasks both algorithms solved ([`Basis::SolvedByBoth`],
+//! the basis of the paper's means: 3.12 actions with SD 0.42 leaves no room for a single
+//! 500-action timeout). The verdict rests on the first; why is argued at [`verdict`].
+//!
 //! Nothing missing stops the report: a figure that cannot be drawn, an algorithm that did not
 //! finish, or statistics that are undefined (all differences zero) is said so in the report.
 
@@ -75,6 +80,11 @@ const PAPER: [PaperRow; 2] = [
 
 /// The significance level of the one-sided test for "MOSEAC lower".
 const ALPHA: f64 = 0.05;
+
+/// The success rate on the evaluation tasks (pooled over seeds) from which both MOSEAC and SEAC
+/// count as trained to the task, so that a budget below the paper's is reported as a plain note
+/// rather than a warning that the run is no evidence.
+const SOLVED_RATE: f64 = 0.95;
 
 /// One run folder as loaded.
 struct Run {
@@ -230,8 +240,34 @@ impl Comparison {
     }
 }
 
-/// Pairs MOSEAC's and SEAC's per-task means (over seeds) of one column and tests them.
-fn compare(groups: &[(String, Vec<&Run>)], value: fn(&EvalRow) -> f64) -> Comparison {
+/// The tasks every evaluated run of `runs` solved: with several seeds, a task counts as solved
+/// by an algorithm only if each of its seeds reached the goal on it.
+fn solved_tasks(runs: &[&Run]) -> BTreeSet<u64> {
+    let evals: Vec<&Vec<EvalRow>> = runs.iter().filter_map(|r| r.eval.as_ref()).collect();
+    let mut solved: BTreeMap<u64, usize> = BTreeMap::new();
+    for row in evals.iter().flat_map(|e| e.iter()).filter(|r| r.success) {
+        *solved.entry(row.task_id).or_insert(0) += 1;
+    }
+    solved
+        .into_iter()
+        .filter(|&(_, n)| !evals.is_empty() && n == evals.len())
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// The tasks a paired comparison of MOSEAC against SEAC runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Basis {
+    /// Every task both were evaluated on, crashed and timed-out ones at their full cost.
+    AllTasks,
+    /// The tasks every seed of MOSEAC and every seed of SEAC solved: the paper's basis.
+    SolvedByBoth,
+}
+
+/// MOSEAC's and SEAC's finished and evaluated runs, or why one of them has none.
+fn moseac_and_seac<'a>(
+    groups: &[(String, Vec<&'a Run>)],
+) -> std::result::Result<(Vec<&'a Run>, Vec<&'a Run>), String> {
     let find = |name: &str| {
         groups
             .iter()
@@ -245,12 +281,43 @@ fn compare(groups: &[(String, Vec<&Run>)], value: fn(&EvalRow) -> f64) -> Compar
             .into_iter()
             .filter_map(|(n, e)| e.then_some(n))
             .collect();
-        return Comparison::Missing {
-            missing: format!("no finished and evaluated run of {}", which.join(" or ")),
-        };
+        return Err(format!(
+            "no finished and evaluated run of {}",
+            which.join(" or ")
+        ));
     }
+    Ok((m, s))
+}
+
+/// The number of tasks every seed of MOSEAC and every seed of SEAC solved, if both were
+/// evaluated.
+fn solved_by_both(groups: &[(String, Vec<&Run>)]) -> Option<usize> {
+    let (m, s) = moseac_and_seac(groups).ok()?;
+    Some(solved_tasks(&m).intersection(&solved_tasks(&s)).count())
+}
+
+/// Pairs MOSEAC's and SEAC's per-task means (over seeds) of one column on the tasks of `basis`
+/// and tests them.
+fn compare(groups: &[(String, Vec<&Run>)], value: fn(&EvalRow) -> f64, basis: Basis) -> Comparison {
+    let (m, s) = match moseac_and_seac(groups) {
+        Ok(pair) => pair,
+        Err(missing) => return Comparison::Missing { missing },
+    };
+    let keep: Option<BTreeSet<u64>> = match basis {
+        Basis::AllTasks => None,
+        Basis::SolvedByBoth => Some(
+            solved_tasks(&m)
+                .intersection(&solved_tasks(&s))
+                .copied()
+                .collect(),
+        ),
+    };
     let (mm, sm) = (per_task_means(&m, value), per_task_means(&s, value));
-    let shared: Vec<u64> = mm.keys().filter(|k| sm.contains_key(k)).copied().collect();
+    let shared: Vec<u64> = mm
+        .keys()
+        .filter(|k| sm.contains_key(k) && keep.as_ref().is_none_or(|t| t.contains(k)))
+        .copied()
+        .collect();
     let a: Vec<f64> = shared.iter().map(|k| mm[k]).collect();
     let b: Vec<f64> = shared.iter().map(|k| sm[k]).collect();
     match stats::paired(&a, &b) {
@@ -504,6 +571,21 @@ struct Summary {
     moseac_vs_seac_time: Comparison,
     supports_paper_energy: Option<bool>,
     supports_paper_time: Option<bool>,
+    /// MOSEAC's share of (seed, task) evaluation episodes that reached the goal.
+    moseac_success_rate: Option<f64>,
+    /// SEAC's share of (seed, task) evaluation episodes that reached the goal.
+    seac_success_rate: Option<f64>,
+    /// The tasks every seed of MOSEAC and every seed of SEAC solved.
+    tasks_solved_by_both: Option<usize>,
+    /// Energy over the tasks both solved (the paper's basis, not the verdict's).
+    moseac_vs_seac_energy_solved: Comparison,
+    /// Time over the tasks both solved (the paper's basis, not the verdict's).
+    moseac_vs_seac_time_solved: Comparison,
+    /// The comparison `supports_paper_*` rest on: always `all_tasks` (see [`verdict`]).
+    verdict_basis: &'static str,
+    /// Whether the budget was below the paper's and the policies do not both solve
+    /// [`SOLVED_RATE`] of the tasks, so the report warns that the run is no evidence.
+    budget_warning: bool,
 }
 
 /// One run's line in `summary.json`.
@@ -519,12 +601,15 @@ struct RunSummary {
     evaluated_tasks: Option<usize>,
 }
 
-/// One algorithm's evaluation over the tasks, pooled over seeds.
+/// One algorithm's evaluation over the tasks, pooled over seeds: `success_rate` is the share of
+/// (seed, task) episodes that reached the goal.
 #[derive(Serialize)]
 struct EvalSummary {
     seeds: usize,
     tasks: usize,
     success_rate: f64,
+    /// The tasks every seed solved.
+    tasks_solved: usize,
     crash_rate: f64,
     energy_mean: f64,
     energy_sd: f64,
@@ -556,6 +641,7 @@ fn eval_summary(runs: &[&Run]) -> Option<EvalSummary> {
             .collect::<BTreeSet<_>>()
             .len(),
         success_rate: frac(|r| r.success),
+        tasks_solved: solved_tasks(runs).len(),
         crash_rate: frac(|r| r.crash),
         energy_mean,
         energy_sd,
@@ -564,6 +650,59 @@ fn eval_summary(runs: &[&Run]) -> Option<EvalSummary> {
         return_mean: mean_sd(&col(|r| r.episode_return)).0,
         task_return_mean: mean_sd(&col(|r| r.task_return)).0,
     })
+}
+
+/// The report's verdict on the paper's two claims, from the all-task comparisons.
+///
+/// The verdict always rests on [`Basis::AllTasks`], never on [`Basis::SolvedByBoth`], and the
+/// rule does not switch with the run's success rates. Keeping only the tasks both solved selects
+/// tasks by the policies' own outcome: a policy that times out on the hard tasks has exactly
+/// those dropped, and a 500-action timeout is the largest energy cost there is. Over all tasks
+/// each failure counts at the cost it had, no task is chosen after the fact, and when both
+/// policies solve every task the two comparisons are the same. The solved-pairs comparison is
+/// what to hold beside the paper's means, which are over solved tasks, so the report gives it in
+/// the headline and beside the paper's numbers, not as the verdict.
+fn verdict(energy: &Comparison, time: &Comparison) -> &'static str {
+    match (energy.verdict(), time.verdict()) {
+        (Some((true, true)), Some((true, true))) => {
+            "This run supports both of the paper's claims: MOSEAC uses significantly less energy and time than SEAC."
+        }
+        (Some((true, true)), _) => "This run supports the paper's claim on energy but not on time.",
+        (_, Some((true, true))) => "This run supports the paper's claim on time but not on energy.",
+        (None, None) => {
+            "This run cannot test the paper's claims: MOSEAC and SEAC were not both trained and evaluated."
+        }
+        _ => "This run does not support the paper's claims on energy or time.",
+    }
+}
+
+/// A success rate as a percentage, or `not evaluated`.
+fn rate(x: Option<f64>) -> String {
+    x.map_or("not evaluated".to_owned(), |r| format!("{:.1}%", 100.0 * r))
+}
+
+/// One sentence on the comparisons over the tasks both solved, for the headline.
+fn solved_sentence(energy: &Comparison, time: &Comparison) -> String {
+    let part = |c: &Comparison, unit: &str| match c {
+        Comparison::Done { stats, .. } => format!(
+            "MOSEAC {}{unit} against SEAC {}{unit} (one-sided p = {})",
+            f3(stats.descriptives.a.mean),
+            f3(stats.descriptives.b.mean),
+            pval(stats.wilcoxon.p_less)
+        ),
+        Comparison::Missing { missing } => format!("no statistics ({missing})"),
+    };
+    let tasks = match (energy, time) {
+        (Comparison::Done { tasks, .. }, _) | (_, Comparison::Done { tasks, .. }) => {
+            format!("the {tasks} tasks both solved")
+        }
+        _ => "the tasks both solved".to_owned(),
+    };
+    format!(
+        "Over {tasks} (the paper's basis), energy is {} and time {}.",
+        part(energy, " actions"),
+        part(time, " s")
+    )
 }
 
 /// The plain sentence on one claim.
@@ -616,8 +755,20 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
     std::fs::create_dir_all(&fig_dir)
         .with_context(|| format!("cannot create {}", fig_dir.display()))?;
     let figs = draw_figures(&groups, &fig_dir, vts);
-    let energy = compare(&groups, |r| r.energy);
-    let time = compare(&groups, |r| r.time_s);
+    let energy = compare(&groups, |r| r.energy, Basis::AllTasks);
+    let time = compare(&groups, |r| r.time_s, Basis::AllTasks);
+    let energy_solved = compare(&groups, |r| r.energy, Basis::SolvedByBoth);
+    let time_solved = compare(&groups, |r| r.time_s, Basis::SolvedByBoth);
+    let both_solved = solved_by_both(&groups);
+    let evaluation: BTreeMap<String, EvalSummary> = groups
+        .iter()
+        .filter_map(|(algo, rs)| Some((algo.clone(), eval_summary(rs)?)))
+        .collect();
+    let success = |algo: &str| evaluation.get(algo).map(|e| e.success_rate);
+    let (moseac_rate, seac_rate) = (success("moseac"), success("seac"));
+    let both_solve = [moseac_rate, seac_rate]
+        .iter()
+        .all(|r| r.is_some_and(|r| r >= SOLVED_RATE));
 
     let (commit, machine, when) = match &manifest {
         Some(m) => (
@@ -634,29 +785,68 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
 
     let ve = energy.verdict();
     let vt = time.verdict();
-    let overall = match (ve, vt) {
-        (Some((true, true)), Some((true, true))) => {
-            "This run supports both of the paper's claims: MOSEAC uses significantly less energy and time than SEAC."
-        }
-        (Some((true, true)), _) => "This run supports the paper's claim on energy but not on time.",
-        (_, Some((true, true))) => "This run supports the paper's claim on time but not on energy.",
-        (None, None) => {
-            "This run cannot test the paper's claims: MOSEAC and SEAC were not both trained and evaluated."
-        }
-        _ => "This run does not support the paper's claims on energy or time.",
+    let all_tasks = match &energy {
+        Comparison::Done { tasks, .. } => format!("all {tasks} tasks"),
+        Comparison::Missing { .. } => "all tasks".to_owned(),
     };
+    // Without both algorithms there is no comparison to rest on, nor any tasks both solved.
+    let comparable = moseac_and_seac(&groups).is_ok();
+    let overall = if comparable {
+        format!(
+            "{} The verdict rests on the comparison over {all_tasks}, crashed and timed-out \
+             ones included, not on the tasks both solved.",
+            verdict(&energy, &time)
+        )
+    } else {
+        verdict(&energy, &time).to_owned()
+    };
+
     let budgets: BTreeSet<i64> = runs.iter().filter_map(Run::total_steps).collect();
     let max_budget = budgets.iter().max().copied();
-    // On less than the paper's budget the policies are barely trained: say so in the headline
-    // itself, not only further down, so that nobody quotes it as a replication.
-    let overall = match max_budget.filter(|&b| b < PAPER_STEPS as i64) {
-        Some(b) => format!(
-            "{overall} But these policies trained for {b} steps ({:.1}% of the paper's budget), \
-             so this checks the pipeline; it is no evidence for or against the paper.",
-            100.0 * b as f64 / PAPER_STEPS as f64
-        ),
-        None => overall.to_owned(),
+    let short_budget = max_budget.filter(|&b| b < PAPER_STEPS as i64);
+    let budget_fraction = |b: i64| 100.0 * b as f64 / PAPER_STEPS as f64;
+    let rates = format!("MOSEAC {}, SEAC {}", rate(moseac_rate), rate(seac_rate));
+    // On less than the paper's budget the policies may be barely trained: say so in the headline
+    // itself, not only further down, so that nobody quotes it as a replication. Once both solve
+    // at least SOLVED_RATE of the tasks they are trained to the task, and the budget is a fact
+    // to state, not a reason to dismiss the comparison.
+    let warn_budget = short_budget.is_some() && !both_solve;
+    let budget_sentence = match short_budget {
+        Some(b) if both_solve => Some(format!(
+            "These policies trained for {b} steps ({:.1}% of the paper's budget), and both \
+             solve at least {:.0}% of the evaluation tasks.",
+            budget_fraction(b),
+            100.0 * SOLVED_RATE
+        )),
+        Some(b) => Some(format!(
+            "But these policies trained for {b} steps ({:.1}% of the paper's budget) and \
+             do not both solve {:.0}% of the evaluation tasks ({rates}), so this checks the \
+             pipeline; it is no evidence for or against the paper.",
+            budget_fraction(b),
+            100.0 * SOLVED_RATE
+        )),
+        None => None,
     };
+    let success_of = |algo: &str| match evaluation.get(algo) {
+        Some(e) => format!("{} of {}", rate(Some(e.success_rate)), e.tasks),
+        None => "not evaluated".to_owned(),
+    };
+    let mut headline = vec![
+        format!(
+            "Success on the evaluation tasks (pooled over seeds): MOSEAC {}, SEAC {}{}.",
+            success_of("moseac"),
+            success_of("seac"),
+            both_solved.map_or(String::new(), |k| format!(
+                "; both solved {k} tasks on every seed"
+            )),
+        ),
+        overall.clone(),
+    ];
+    if comparable {
+        headline.push(solved_sentence(&energy_solved, &time_solved));
+    }
+    headline.extend(budget_sentence);
+    let headline = headline.join(" ");
     let mut md = String::new();
     let w = &mut md;
     let _ = writeln!(w, "# MOSEAC reproduction report\n");
@@ -667,20 +857,35 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
          tasks (Appendix D). Rebuild this file with `cargo xtask report {}`.\n",
         dir.display()
     );
-    if let Some(b) = max_budget.filter(|&b| b < PAPER_STEPS as i64) {
-        let _ = writeln!(
-            w,
-            "> **Budget warning.** These runs trained for at most {b} environment steps each, \
-             {:.1}% of the paper's {PAPER_STEPS}. A budget this small cannot reproduce the \
-             paper's numbers: the policies are barely trained, so the figures and tests below \
-             check the pipeline end to end, not the paper's claims.\n",
-            100.0 * b as f64 / PAPER_STEPS as f64
-        );
+    match short_budget {
+        Some(b) if both_solve => {
+            let _ = writeln!(
+                w,
+                "> **Budget.** These runs trained for at most {b} environment steps each, \
+                 {:.1}% of the paper's {PAPER_STEPS}. Both policies solve at least {:.0}% of \
+                 the evaluation tasks ({rates}, pooled over seeds).\n",
+                budget_fraction(b),
+                100.0 * SOLVED_RATE
+            );
+        }
+        Some(b) => {
+            let _ = writeln!(
+                w,
+                "> **Budget warning.** These runs trained for at most {b} environment steps each, \
+                 {:.1}% of the paper's {PAPER_STEPS}, and their success rates on the evaluation \
+                 tasks are {rates} (pooled over seeds), not both at least {:.0}%. A budget this small cannot \
+                 reproduce the paper's numbers: the policies are barely trained, so the figures \
+                 and tests below check the pipeline end to end, not the paper's claims.\n",
+                budget_fraction(b),
+                100.0 * SOLVED_RATE
+            );
+        }
+        None => {}
     }
 
     let _ = writeln!(
         w,
-        "**Result:** {overall} See [the paper beside this run](#the-paper-beside-this-run).\n"
+        "**Result:** {headline} See [the paper beside this run](#the-paper-beside-this-run).\n"
     );
 
     // What ran.
@@ -689,6 +894,8 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
     match &manifest {
         Some(m) => {
             let _ = writeln!(w, "| profile | `{}` |", m.profile);
+            // Manifests written before presets existed read as the paper's (serde default).
+            let _ = writeln!(w, "| preset | `{}` |", m.preset);
             let _ = writeln!(w, "| algorithms | {} |", m.algos.join(", "));
             let _ = writeln!(w, "| seeds per algorithm | {} |", m.seeds);
             let _ = writeln!(w, "| runs at a time | {} |", m.jobs);
@@ -841,28 +1048,30 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
 
     // Evaluation.
     let _ = writeln!(w, "## Evaluation on the {EVAL_TASKS} tasks\n");
-    let mut evaluation = BTreeMap::new();
     let _ = writeln!(
         w,
         "Pooled over seeds. Energy is the number of actions per task, time the episode's duration; \
-         every task counts, crashed and timed-out ones included.\n"
+         every task counts, crashed and timed-out ones included. Success is the share of \
+         (seed, task) episodes that reached the goal; a task counts as solved only if every seed \
+         solved it.\n"
     );
     let _ = writeln!(
         w,
-        "| Algorithm | Seeds | Tasks | Success | Crash | Energy mean (SD) | Time mean (SD), s | Return | Task return |"
+        "| Algorithm | Seeds | Tasks | Success | Solved by every seed | Crash | Energy mean (SD) | Time mean (SD), s | Return | Task return |"
     );
     let _ = writeln!(
         w,
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
     );
-    for (algo, rs) in &groups {
-        if let Some(e) = eval_summary(rs) {
+    for (algo, _) in &groups {
+        if let Some(e) = evaluation.get(algo) {
             let _ = writeln!(
                 w,
-                "| {algo} | {} | {} | {} | {} | {} ({}) | {} ({}) | {} | {} |",
+                "| {algo} | {} | {} | {} | {} | {} | {} ({}) | {} ({}) | {} | {} |",
                 e.seeds,
                 e.tasks,
                 f3(e.success_rate),
+                e.tasks_solved,
                 f3(e.crash_rate),
                 f3(e.energy_mean),
                 f3(e.energy_sd),
@@ -871,41 +1080,65 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
                 f3(e.return_mean),
                 f3(e.task_return_mean)
             );
-            evaluation.insert(algo.clone(), e);
         } else {
-            let _ = writeln!(w, "| {algo} | not evaluated | | | | | | | |");
+            let _ = writeln!(w, "| {algo} | not evaluated | | | | | | | | |");
         }
     }
     let _ = writeln!(w);
 
     // Statistics.
-    let _ = writeln!(w, "## MOSEAC against SEAC (the paper's Tables 3-5)\n");
     let seeds_note = if groups.iter().any(|(_, rs)| rs.len() > 1) {
         "per-task means over seeds"
     } else {
         "one seed each"
     };
-    let _ = writeln!(
-        w,
-        "Paired by task ({seeds_note}); differences are MOSEAC - SEAC, so a negative z and a small \
-         one-sided p favour MOSEAC.\n"
-    );
-    for (quantity, c) in [
-        ("Energy (actions per task)", &energy),
-        ("Time (s per task)", &time),
+    let solved_tasks_note = match both_solved {
+        Some(k) => format!("the {k} tasks both solved"),
+        None => "the tasks both solved".to_owned(),
+    };
+    for (basis, title, intro, e, t) in [
+        (
+            Basis::AllTasks,
+            format!("MOSEAC against SEAC on {all_tasks} (the paper's Tables 3-5)"),
+            "Every task both were evaluated on, crashed and timed-out ones at their full cost. \
+             **The verdict rests on this comparison.**",
+            &energy,
+            &time,
+        ),
+        (
+            Basis::SolvedByBoth,
+            format!("MOSEAC against SEAC on {solved_tasks_note} (the paper's basis)"),
+            "Only the tasks that every seed of MOSEAC and every seed of SEAC solved: the basis of \
+             the paper's means. These tables are beside the verdict, not its basis: keeping the \
+             solved tasks drops the ones a policy failed, which are its most expensive.",
+            &energy_solved,
+            &time_solved,
+        ),
     ] {
-        let _ = writeln!(w, "### {quantity}\n");
-        match c {
-            Comparison::Done { stats: s, .. } => {
-                // The tables' own headings are one level down.
-                let _ = writeln!(
-                    w,
-                    "{}",
-                    stats::markdown(s, "MOSEAC", "SEAC").replace("### ", "#### ")
-                );
-            }
-            Comparison::Missing { missing } => {
-                let _ = writeln!(w, "No statistics: {missing}.\n");
+        let _ = writeln!(w, "## {title}\n");
+        let _ = writeln!(
+            w,
+            "{intro} Paired by task ({seeds_note}); differences are MOSEAC - SEAC, so a negative \
+             z and a small one-sided p favour MOSEAC.\n"
+        );
+        let on = match basis {
+            Basis::AllTasks => "all tasks",
+            Basis::SolvedByBoth => "tasks both solved",
+        };
+        for (quantity, c) in [("Energy (actions per task)", e), ("Time (s per task)", t)] {
+            let _ = writeln!(w, "### {quantity}, {on}\n");
+            match c {
+                Comparison::Done { stats: s, .. } => {
+                    // The tables' own headings are one level down.
+                    let _ = writeln!(
+                        w,
+                        "{}",
+                        stats::markdown(s, "MOSEAC", "SEAC").replace("### ", "#### ")
+                    );
+                }
+                Comparison::Missing { missing } => {
+                    let _ = writeln!(w, "No statistics: {missing}.\n");
+                }
             }
         }
     }
@@ -916,7 +1149,12 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         w,
         "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: |"
     );
-    for (row, c) in PAPER.iter().zip([&energy, &time]) {
+    let solved_label = format!("this run, {solved_tasks_note}");
+    let all_label = format!("this run, {all_tasks}");
+    for (row, solved, all) in [
+        (&PAPER[0], &energy_solved, &energy),
+        (&PAPER[1], &time_solved, &time),
+    ] {
         let _ = writeln!(
             w,
             "| {} | paper | {} ({}) | {} ({}) | {} | {} |",
@@ -928,39 +1166,61 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
             f3(row.z),
             f3(row.p)
         );
-        match c {
-            Comparison::Done { stats: s, .. } => {
-                let (a, b) = (&s.descriptives.a, &s.descriptives.b);
-                let _ = writeln!(
-                    w,
-                    "| | this run | {} ({}) | {} ({}) | {} | {} |",
-                    f3(a.mean),
-                    f3(a.sd),
-                    f3(b.mean),
-                    f3(b.sd),
-                    f3(s.wilcoxon.z),
-                    pval(s.wilcoxon.p_less)
-                );
-            }
-            Comparison::Missing { .. } => {
-                let _ = writeln!(w, "| | this run | n/a | n/a | n/a | n/a |");
+        for (label, c) in [(&solved_label, solved), (&all_label, all)] {
+            match c {
+                Comparison::Done { stats: s, .. } => {
+                    let (a, b) = (&s.descriptives.a, &s.descriptives.b);
+                    let _ = writeln!(
+                        w,
+                        "| | {label} | {} ({}) | {} ({}) | {} | {} |",
+                        f3(a.mean),
+                        f3(a.sd),
+                        f3(b.mean),
+                        f3(b.sd),
+                        f3(s.wilcoxon.z),
+                        pval(s.wilcoxon.p_less)
+                    );
+                }
+                Comparison::Missing { .. } => {
+                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a |");
+                }
             }
         }
     }
     let _ = writeln!(
         w,
-        "\nThe paper's p-values are one-sided, quoted as published (for energy, the normal \
-         approximation of its z = -1.823 would give 0.034); ours are the one-sided p of the \
-         Wilcoxon test above, SciPy's method.\n"
+        "\nThe paper's means are over the tasks its policies solved (3.12 actions with SD 0.42 \
+         cannot include a single 500-action timeout), so the row to hold beside them is this \
+         run's tasks both solved; the all-task row counts every failure at its full cost, and the \
+         verdict below rests on it. The paper's p-values are one-sided, quoted as published (for \
+         energy, the normal approximation of its z = -1.823 would give 0.034); ours are the \
+         one-sided p of the Wilcoxon test above, SciPy's method.\n"
     );
     let _ = writeln!(w, "**{overall}**\n");
     let _ = writeln!(w, "- {}", claim_sentence("energy", &energy));
     let _ = writeln!(w, "- {}", claim_sentence("time", &time));
-    if max_budget.is_some_and(|b| b < PAPER_STEPS as i64) {
-        let _ = writeln!(
-            w,
-            "- The budget was smaller than the paper's, so neither outcome says much about the paper itself."
-        );
+    if comparable {
+        let _ = writeln!(w, "- {}", solved_sentence(&energy_solved, &time_solved));
+    }
+    match short_budget {
+        Some(b) if both_solve => {
+            let _ = writeln!(
+                w,
+                "- The budget was {:.1}% of the paper's; both policies solve at least {:.0}% of the \
+                 tasks ({rates}).",
+                budget_fraction(b),
+                100.0 * SOLVED_RATE
+            );
+        }
+        Some(_) => {
+            let _ = writeln!(
+                w,
+                "- The budget was smaller than the paper's and the policies do not both solve \
+                 {:.0}% of the tasks ({rates}), so neither outcome says much about the paper itself.",
+                100.0 * SOLVED_RATE
+            );
+        }
+        None => {}
     }
     let _ = writeln!(w);
 
@@ -984,6 +1244,13 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         supports_paper_time: vt.map(|(l, s)| l && s),
         moseac_vs_seac_energy: energy,
         moseac_vs_seac_time: time,
+        moseac_success_rate: moseac_rate,
+        seac_success_rate: seac_rate,
+        tasks_solved_by_both: both_solved,
+        moseac_vs_seac_energy_solved: energy_solved,
+        moseac_vs_seac_time_solved: time_solved,
+        verdict_basis: "all_tasks",
+        budget_warning: warn_budget,
     };
     let path = dir.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")

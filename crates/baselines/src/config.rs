@@ -265,6 +265,24 @@ pub enum Truncation {
     Terminal,
 }
 
+impl Truncation {
+    /// Whether the replay buffer stores a transition as terminal (no bootstrap), given whether
+    /// the episode `terminated` (goal or obstacle) or was `truncated` (the time limit).
+    ///
+    /// ```
+    /// use baselines::Truncation;
+    /// assert!(!Truncation::Bootstrap.stored_terminal(false, true));
+    /// assert!(Truncation::Terminal.stored_terminal(false, true));
+    /// assert!(Truncation::Bootstrap.stored_terminal(true, false));
+    /// ```
+    pub fn stored_terminal(self, terminated: bool, truncated: bool) -> bool {
+        match self {
+            Truncation::Bootstrap => terminated,
+            Truncation::Terminal => terminated || truncated,
+        }
+    }
+}
+
 /// How the random actions of the warm-up (`train.random_steps`) are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

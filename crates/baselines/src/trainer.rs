@@ -9,7 +9,7 @@ use vts_core::{EpisodeStats, Event, RewardScheme, Transition, UpdateTick, VtsEnv
 use vts_env::{KinematicsEnv, Task};
 
 use crate::decision::{Outcome, execute};
-use crate::{ActionConfig, Reward, RewardConfig, RunConfig, Truncation, Warmup};
+use crate::{ActionConfig, Reward, RewardConfig, RunConfig, Warmup};
 
 /// What can stop training.
 #[derive(Debug, thiserror::Error)]
@@ -124,9 +124,9 @@ pub struct StepReport {
     pub reward_changed: bool,
 }
 
-/// One random action of the warm-up, in the policy's normalised units, drawn as
-/// [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
-fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
+/// One random action of the warm-up, in the policy's normalised units (each in [-1, 1]), drawn
+/// as [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
+pub fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
     let dim = cfg.action_dim();
     match cfg.train.warmup {
         Warmup::Uniform => (0..dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect(),
@@ -328,10 +328,7 @@ impl Trainer {
         let truncated =
             !out.terminated && (out.truncated || ep.steps >= u64::from(cfg.env.max_steps));
         let next = self.policy_input(&out.obs);
-        let stored_terminal = match train.truncation {
-            Truncation::Bootstrap => out.terminated,
-            Truncation::Terminal => out.terminated || truncated,
-        };
+        let stored_terminal = train.truncation.stored_terminal(out.terminated, truncated);
         self.buffer.push(&Transition {
             obs: &obs,
             action: &u,

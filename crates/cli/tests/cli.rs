@@ -250,6 +250,45 @@ fn bad_configuration_is_refused_before_any_work_naming_the_key() {
 }
 
 #[test]
+fn preset_published_writes_the_published_switches_and_set_still_wins() {
+    let base = scratch("preset");
+    let dir = base.join("run");
+    run_ok(tiny_train("moseac", 400, 0, &dir).args([
+        "--preset",
+        "published",
+        "--set",
+        "reward.psi=0.01",
+    ]));
+    let cfg = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    for line in [
+        "collision = \"endpoint\"",
+        "actor_lr = 0.0002",
+        "truncation = \"terminal\"",
+        "warmup = \"published\"",
+        "form = \"gain_on_penalty\"",
+        "psi = 0.01",
+        "padded = 50",
+        "per_slots = 500",
+    ] {
+        assert!(cfg.contains(line), "{line} missing from\n{cfg}");
+    }
+    // The default preset is the paper's.
+    let paper = base.join("paper");
+    run_ok(&mut tiny_train("moseac", 1, 0, &paper));
+    let cfg = std::fs::read_to_string(paper.join("config.toml")).unwrap();
+    assert!(cfg.contains("collision = \"swept\"") && cfg.contains("form = \"definition1\""));
+
+    let out = vts()
+        .args(["train", "--algo", "moseac", "--preset", "code"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("paper") && err.contains("published"), "{err}");
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
 fn a_corrupt_checkpoint_is_refused_with_a_clear_error() {
     let base = scratch("corrupt");
     let dir = base.join("run");

@@ -148,6 +148,9 @@ fn toml_round_trips() {
             alpha_max: Some(3.0),
             t_min: 0.02,
             check_every: CheckEvery::Episodes(7),
+            form: moseac_sched::RewardForm::GainOnPenalty,
+            episode_average: moseac_sched::EpisodeAverage::PerSlots(500),
+            slope: moseac_sched::SlopeOver::Padded(50),
         },
     ] {
         let text = toml::to_string(&c).unwrap();
@@ -164,6 +167,9 @@ fn toml_rejects_unknown_keys_and_cadences() {
         "check_every = { gradient_steps = 50 }",
         "check_every = 50",
         "psi = \"1e-4\"",
+        "form = \"published\"",
+        "slope = \"padded\"",
+        "episode_average = { per_slots = -1 }",
     ] {
         assert!(
             toml::from_str::<MoseacConfig>(text).is_err(),

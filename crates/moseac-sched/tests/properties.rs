@@ -1,6 +1,9 @@
 //! Property tests of the schedule's invariants (the list).
 
-use moseac_sched::{CheckEvery, MoseacConfig, MoseacScheduler, alpha_eps_for, slope};
+use moseac_sched::{
+    CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, SlopeOver,
+    alpha_eps_for, slope,
+};
 use proptest::prelude::*;
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
@@ -30,6 +33,8 @@ fn op() -> impl Strategy<Value = Op> {
     ]
 }
 
+/// Any valid configuration, the published code's switches included, so that every invariant
+/// holds under both presets.
 fn config() -> impl Strategy<Value = MoseacConfig> {
     (
         0.0..0.5_f64,
@@ -39,14 +44,33 @@ fn config() -> impl Strategy<Value = MoseacConfig> {
             (1..100_u64).prop_map(CheckEvery::EnvSteps),
             (1..5_u64).prop_map(CheckEvery::Episodes)
         ],
+        prop_oneof![
+            Just(RewardForm::Definition1),
+            Just(RewardForm::GainOnPenalty)
+        ],
+        prop_oneof![
+            Just(EpisodeAverage::PerAction),
+            (1..600_u64).prop_map(EpisodeAverage::PerSlots)
+        ],
+        prop_oneof![
+            Just(SlopeOver::Collected),
+            (2..60_u64).prop_map(SlopeOver::Padded)
+        ],
     )
-        .prop_map(|(psi, alpha_m_init, headroom, check_every)| MoseacConfig {
-            psi,
-            alpha_m_init,
-            alpha_max: headroom.map(|h| alpha_m_init + h),
-            t_min: 0.01,
-            check_every,
-        })
+        .prop_map(
+            |(psi, alpha_m_init, headroom, check_every, form, episode_average, slope)| {
+                MoseacConfig {
+                    psi,
+                    alpha_m_init,
+                    alpha_max: headroom.map(|h| alpha_m_init + h),
+                    t_min: 0.01,
+                    check_every,
+                    form,
+                    episode_average,
+                    slope,
+                }
+            },
+        )
 }
 
 /// Definition 4 exactly as the paper writes it, for comparison.
@@ -161,7 +185,10 @@ proptest! {
             CheckEvery::EnvSteps(_) => CheckEvery::EnvSteps(50),
             CheckEvery::Episodes(_) => CheckEvery::Episodes(n),
         };
-        let mut s = MoseacScheduler::new(MoseacConfig { check_every, ..config }).unwrap();
+        // Definition 4's slope (the padded one of the published code can fall on rising
+        // averages: tests/scheduler.rs, `the_padded_slope_of_rising_averages_can_fall`).
+        let slope = SlopeOver::Collected;
+        let mut s = MoseacScheduler::new(MoseacConfig { check_every, slope, ..config }).unwrap();
         let mut average = start;
         s.on_episode_end(&episode(average));
         for step in &steps {
@@ -207,16 +234,19 @@ proptest! {
         t in 0.01..1.0_f64,
         a in -600.0..600.0_f64,
         b in -600.0..600.0_f64,
+        published_form in any::<bool>(),
     ) {
-        let s = MoseacScheduler::new(MoseacConfig { alpha_m_init, ..MoseacConfig::default() }).unwrap();
+        let form = if published_form { RewardForm::GainOnPenalty } else { RewardForm::Definition1 };
+        let s = MoseacScheduler::new(MoseacConfig { alpha_m_init, form, ..MoseacConfig::default() }).unwrap();
         let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
         let r = |task_reward| s.reward(&RewardParts { task_reward, duration: t, elapsed: t, terminal: false });
         prop_assert!(r(lo) <= r(hi), "R({}) = {} > R({}) = {}", lo, r(lo), hi, r(hi));
         if alpha_m_init > 1e-3 && hi - lo > 1e-3 {
             prop_assert!(r(lo) < r(hi));
         }
-        // Definition 2: R_tau = t_min / t in (0, 1].
-        let expected = s.alpha_m() * hi * (0.01 / t) - s.alpha_eps();
+        // Definition 2: R_tau = t_min / t in (0, 1]; the penalty inside or outside the gain.
+        let penalty = if published_form { s.alpha_m() * s.alpha_eps() } else { s.alpha_eps() };
+        let expected = s.alpha_m() * hi * (0.01 / t) - penalty;
         prop_assert!((r(hi) - expected).abs() <= 1e-12 * (1.0 + expected.abs()));
     }
 
