@@ -45,9 +45,9 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 const SHORT_STEPS: u64 = 300_000;
 
 /// Environment steps per run in the `converge` profile: the published code's curves reach an
-/// average return near +480 by 700k steps. Two runs at a time train at about 100 environment
-/// steps per second each on two cores, so the profile takes about two hours; a run can be
-/// extended later with `vts train --resume DIR --steps N` (docs/experiments.md).
+/// average return near +480 by 700k steps. Two runs at a time train at about 150 environment
+/// steps per second each on two otherwise idle cores, so the profile takes 80-100 minutes; a
+/// run can be extended later with `vts train --resume DIR --steps N` (docs/experiments.md).
 const CONVERGE_STEPS: u64 = 700_000;
 
 /// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
@@ -86,8 +86,9 @@ pub enum Profile {
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
-    /// MOSEAC and SEAC to convergence on two cores in one sitting (7e5 environment steps per
-    /// run, about two hours); run it with `--algos moseac,seac`.
+    /// MOSEAC and SEAC towards convergence on two cores in one sitting (7e5 environment steps
+    /// per run, 80-100 minutes, the published learning rates); run it with
+    /// `--algos moseac,seac`.
     Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,
@@ -175,8 +176,8 @@ impl Profile {
                     "train.checkpoint_every",
                     CONVERGE_CHECKPOINT_EVERY.to_string(),
                 ),
-                // The published code's learning rates, with which MOSEAC and SEAC converged in
-                // earlier long runs (docs/experiments.md, "converge").
+                // The published code's learning rates: with the paper's 3e-5, learning is slower
+                // per step (docs/experiments.md, "converge").
                 ("sac.actor_lr", CONVERGE_LR.into()),
                 ("sac.critic_lr", CONVERGE_LR.into()),
                 ("sac.entropy.auto.lr", CONVERGE_LR.into()),
@@ -611,6 +612,20 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     std::fs::create_dir_all(out.join("runs"))
         .with_context(|| format!("cannot create {}", out.display()))?;
     let out = std::fs::canonicalize(&out)?;
+    // The folder's runs resume or are kept on their own config, so another preset would mix the
+    // two under one report.
+    if let Some(old) = Manifest::load(&out)?
+        && old.preset != args.preset
+        && std::fs::read_dir(out.join("runs"))?.next().is_some()
+    {
+        bail!(
+            "{} holds runs of --preset {}, not {}: use another --out, or the same preset to \
+             continue them",
+            out.display(),
+            old.preset,
+            args.preset
+        );
+    }
 
     let mut settings = profile.settings();
     settings.insert(

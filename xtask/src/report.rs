@@ -895,7 +895,21 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
         Some(m) => {
             let _ = writeln!(w, "| profile | `{}` |", m.profile);
             // Manifests written before presets existed read as the paper's (serde default).
-            let _ = writeln!(w, "| preset | `{}` |", m.preset);
+            // A profile may override some of the preset's values: say so where the preset is.
+            let overridden = m
+                .settings
+                .iter()
+                .any(|s| s.key.starts_with("--set ") && !s.key.starts_with("--set train."));
+            let _ = writeln!(
+                w,
+                "| preset | `{}`{} |",
+                m.preset,
+                if overridden {
+                    ", with the profile's `--set` overrides below"
+                } else {
+                    ""
+                }
+            );
             let _ = writeln!(w, "| algorithms | {} |", m.algos.join(", "));
             let _ = writeln!(w, "| seeds per algorithm | {} |", m.seeds);
             let _ = writeln!(w, "| runs at a time | {} |", m.jobs);
@@ -929,6 +943,23 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
             );
         }
         let _ = writeln!(w);
+    }
+    if let Some(m) = &manifest {
+        let left_out: Vec<&str> = experiments::Algo::ALL
+            .iter()
+            .map(|a| a.name())
+            .filter(|a| !m.algos.iter().any(|x| x == a))
+            .collect();
+        if !left_out.is_empty() {
+            let _ = writeln!(
+                w,
+                "**Not run in this matrix:** {}. The paper trains every algorithm for \
+                 {PAPER_STEPS} steps, and the published code's curves of CTCO and the fixed-rate \
+                 SAC baselines need about that many to level off; this matrix says nothing about \
+                 them.\n",
+                left_out.join(", ")
+            );
+        }
     }
     let _ = writeln!(w, "### Runs\n");
     let _ = writeln!(

@@ -477,6 +477,11 @@ fn what_ran_names_the_preset_and_old_manifests_read_as_the_papers() {
         let (md, _) = report(&dir);
         let row = format!("| preset | `{shown}` |");
         assert!(md.contains(&row), "report.md lacks {row:?}:\n{md}");
+        // Only MOSEAC was in the matrix: the report names the four it left out.
+        assert!(
+            md.contains("**Not run in this matrix:** seac, ctco, sac-20hz, sac-60hz."),
+            "{md}"
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -174,7 +174,10 @@ impl FromStr for Preset {
         Preset::ALL
             .into_iter()
             .find(|p| p.name() == s)
-            .ok_or_else(|| format!("unknown preset {s:?}; valid: paper, published"))
+            .ok_or_else(|| {
+                let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+                format!("unknown preset {s:?}; valid: {}", names.join(", "))
+            })
     }
 }
 
@@ -248,8 +251,9 @@ pub enum OptionReward {
     /// `sum_i gamma^i r_i`: the discrete-time return of the option.
     #[default]
     Sum,
-    /// `sum_i dt gamma^i r_i`: the CTCO authors' continuous-time integral of the reward over the
-    /// option, in reward-seconds (Karimi et al., 2023).
+    /// `sum_i dt_i gamma^i r_i`, dt_i the time base step i lasted (dt, or less when a contact
+    /// ends it): the CTCO authors' continuous-time integral of the reward over the option, in
+    /// reward-seconds (Karimi et al., 2023). The +-500 of a goal or crash shrink with it.
     Integral,
 }
 

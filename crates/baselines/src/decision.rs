@@ -128,11 +128,12 @@ pub fn execute(
                     vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)],
                 );
                 let s = env.step(&a)?;
-                // The option's reward: sum_i gamma^i r_i over its base steps, each weighted by its
-                // duration under the authors' continuous-time integral.
+                // The option's reward: sum_i gamma^i r_i over its base steps, each weighted by the
+                // time it lasted under the authors' continuous-time integral (dt, or less on the
+                // step that ends the episode at a contact).
                 let weight = match option_reward {
                     OptionReward::Sum => 1.0,
-                    OptionReward::Integral => dt,
+                    OptionReward::Integral => s.parts.elapsed,
                 };
                 out.reward += weight * out.discount * reward.reward(&s.parts);
                 out.discount *= gamma;

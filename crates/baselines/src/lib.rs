@@ -38,4 +38,4 @@ pub use config::{
 };
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use reward::{Reward, SeacConfig};
-pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer, warmup_action};
+pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer};

@@ -126,7 +126,7 @@ pub struct StepReport {
 
 /// One random action of the warm-up, in the policy's normalised units (each in [-1, 1]), drawn
 /// as [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
-pub fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
+pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
     let dim = cfg.action_dim();
     match cfg.train.warmup {
         Warmup::Uniform => (0..dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect(),
@@ -142,7 +142,8 @@ pub fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
                     let u = if has_duration && i == 0 {
                         range.to_unit((a.abs() / 100.0).max(cfg.env.t_min))
                     } else {
-                        a / cfg.env.max_force
+                        // Within [-1, 1] even where max_force is below the code's 6 N.
+                        (a / cfg.env.max_force).clamp(-1.0, 1.0)
                     };
                     u as f32
                 })
@@ -212,7 +213,17 @@ impl Trainer {
         let config: RunConfig =
             serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
         config.validate()?;
-        let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
+        let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(|e| {
+            // The environment's state gained D_origin when R_t became progress since the
+            // episode's start; an older checkpoint trained on another reward.
+            let hint = if e.to_string().contains("origin_distance") {
+                " (the checkpoint predates R_t measured from the episode's start, so it trained \
+                 on another reward; start the run afresh)"
+            } else {
+                ""
+            };
+            TrainError::State(format!("{}: {e}{hint}", path.display()))
+        })?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval_env = env_for(&config)?;
         Ok(Self {
@@ -462,5 +473,64 @@ impl RunConfig {
     /// The observation length of the environment (11).
     pub fn env_obs_dim(&self) -> usize {
         11
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Draws `n` warm-up actions of `algo` under `preset`.
+    fn draws(algo: crate::Algo, preset: crate::Preset, n: usize) -> Vec<Vec<f32>> {
+        let cfg = preset.config(algo).unwrap();
+        let mut rng = Pcg64::seed_from_u64(7);
+        (0..n).map(|_| warmup_action(&cfg, &mut rng)).collect()
+    }
+
+    #[test]
+    fn published_warmup_draws_from_the_codes_box_of_six() {
+        let range = vts_core::DurationRange::new(0.01, 1.0).unwrap();
+        let actions = draws(crate::Algo::Moseac, crate::Preset::Published, 6000);
+        let durations: Vec<f64> = actions
+            .iter()
+            .map(|a| range.from_unit(a[0] as f64))
+            .collect();
+        // Durations max(0.01, |U(-6, 6)| / 100): in [0.01, 0.06] s, a sixth of them at 0.01 exactly.
+        assert!(
+            durations
+                .iter()
+                .all(|&d| (0.01 - 1e-6..=0.06 + 1e-6).contains(&d)),
+            "{:?}",
+            durations.iter().copied().fold(f64::NAN, f64::max)
+        );
+        let at_min = durations.iter().filter(|&&d| d < 0.01 + 1e-6).count() as f64 / 6000.0;
+        assert!(
+            (at_min - 1.0 / 6.0).abs() < 0.03,
+            "share at t_min: {at_min}"
+        );
+        // Forces U(-6, 6) N, i.e. within 0.06 of the normalised range, both signs.
+        for axis in 1..3 {
+            let f: Vec<f32> = actions.iter().map(|a| a[axis]).collect();
+            assert!(f.iter().all(|x| x.abs() <= 0.06 + 1e-7));
+            assert!(f.iter().any(|&x| x > 0.05) && f.iter().any(|&x| x < -0.05));
+        }
+        // Fixed-rate agents have no duration output: every output is a force.
+        for a in draws(crate::Algo::Sac20Hz, crate::Preset::Published, 500) {
+            assert_eq!(a.len(), 2);
+            assert!(a.iter().all(|x| x.abs() <= 0.06 + 1e-7));
+        }
+    }
+
+    #[test]
+    fn uniform_warmup_covers_the_whole_action_range() {
+        let actions = draws(crate::Algo::Moseac, crate::Preset::Paper, 2000);
+        for axis in 0..3 {
+            let v: Vec<f32> = actions.iter().map(|a| a[axis]).collect();
+            assert!(v.iter().all(|x| x.abs() <= 1.0));
+            assert!(
+                v.iter().any(|&x| x > 0.9) && v.iter().any(|&x| x < -0.9),
+                "axis {axis}"
+            );
+        }
     }
 }

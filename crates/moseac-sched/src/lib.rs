@@ -26,7 +26,7 @@
 //!
 //! let sched = MoseacScheduler::new(MoseacConfig::default()).unwrap();
 //! assert_eq!(sched.alpha_eps(), 0.1); // Definition 3 at alpha_m = 1
-//! // 2 cm of progress in a 0.1 s step: R_tau = 0.01 / 0.1.
+//! // 2 cm closer to the goal than at the start, after a 0.1 s step: R_tau = 0.01 / 0.1.
 //! let step = RewardParts { task_reward: 0.02, duration: 0.1, elapsed: 0.1, terminal: false };
 //! assert!((sched.reward(&step) - (0.02 * 0.1 - 0.1)).abs() < 1e-15);
 //! let goal = RewardParts { task_reward: 500.0, duration: 0.1, elapsed: 0.05, terminal: true };

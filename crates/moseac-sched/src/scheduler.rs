@@ -78,6 +78,15 @@ impl TryFrom<State> for MoseacScheduler {
                 got: s.alpha_m.to_string(),
             });
         }
+        if let SlopeOver::Padded(slots) = s.config.slope
+            && s.averages.len() as u64 > slots
+        {
+            return Err(ConfigError {
+                key: "averages",
+                expected: format!("at most slope.padded = {slots} pending averages"),
+                got: s.averages.len().to_string(),
+            });
+        }
         Ok(Self {
             config: s.config,
             alpha_m: s.alpha_m,

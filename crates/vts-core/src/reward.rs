@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardParts {
-    /// The environment's task reward R_t (for the kinematics env: progress towards the goal in
-    /// metres, or +500 / -500 on a terminal step).
+    /// The environment's task reward R_t (for the kinematics env: metres of progress towards the
+    /// goal since the episode's start, D_origin - D_goal, or +500 / -500 on a terminal step).
     pub task_reward: f64,
     /// The duration the agent commanded, in seconds, after clamping to the env's range.
     pub duration: f64,

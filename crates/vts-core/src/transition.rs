@@ -3,7 +3,8 @@
 ///
 /// `discount` is the factor that multiplies the bootstrap term of the target: gamma for most
 /// algorithms, gamma^k for an option that ran k base steps (CTCO). Only `terminated` masks the
-/// bootstrap; a truncated transition bootstraps.
+/// bootstrap; a truncated transition bootstraps unless the training loop chooses to store it as
+/// terminated (baselines' `train.truncation = "terminal"`, as the published code does).
 ///
 /// ```
 /// use vts_core::Transition;
