@@ -209,7 +209,7 @@ impl Profile {
                 ),
                 Profile::Short => "environment steps per run, a tenth of the paper's".into(),
                 Profile::Converge => {
-                    "environment steps per run, where MOSEAC and SEAC converge".into()
+                    "environment steps per run: the published curves reach +480 by 700k".into()
                 }
                 Profile::Paper => "environment steps per run, the paper's budget".into(),
             },

@@ -873,8 +873,8 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
                 w,
                 "> **Budget warning.** These runs trained for at most {b} environment steps each, \
                  {:.1}% of the paper's {PAPER_STEPS}, and their success rates on the evaluation \
-                 tasks are {rates} (pooled over seeds), not both at least {:.0}%. A budget this small cannot \
-                 reproduce the paper's numbers: the policies are barely trained, so the figures \
+                 tasks are {rates} (pooled over seeds), not both at least {:.0}%. Policies that do not \
+                 both solve the task reliably cannot reproduce the paper's numbers, so the figures \
                  and tests below check the pipeline end to end, not the paper's claims.\n",
                 budget_fraction(b),
                 100.0 * SOLVED_RATE
