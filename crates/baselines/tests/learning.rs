@@ -6,9 +6,11 @@
 //! the critic can fit), seed 1: about 20 s on one core. Before training the policy stays put (on
 //! ice a small force does not overcome static friction) and reaches no goal.
 //!
-//! What this budget reaches is one of the two goals (success rate 0.5), in under ten 20 Hz
-//! actions; over seeds 1 to 4, three reach one goal and none reaches both. The run is
-//! deterministic on one thread, so the test pins that behaviour down and fails if learning breaks.
+//! When R_t was still the progress over the last step, this budget reached one of the two goals
+//! (success rate 0.5) in under ten 20 Hz actions, and over seeds 1 to 4 three reached one goal
+//! and none both. With R_t the progress since the episode's start the test passes with the same
+//! thresholds; the seed survey was not repeated. The run is deterministic on one thread, so the
+//! test pins that behaviour down and fails if learning breaks.
 
 use baselines::{Algo, EvalSummary, RewardConfig, SeacConfig, Trainer};
 use vts_env::Task;
