@@ -2,7 +2,9 @@
 //! 20 Hz and 60 Hz, SEAC and CTCO.
 //!
 //! - [`Algo`]: the registry; [`Algo::preset`] loads `configs/<name>.toml`, which holds every
-//!   value of a [`RunConfig`].
+//!   value of a [`RunConfig`] as the paper gives it.
+//! - [`Preset`]: `paper` (that file) or `published` (the authors' code as it ran, laid over it
+//!   with [`merge`]); [`Preset::config`] gives an algorithm's configuration under either.
 //! - [`Trainer`]: Algorithm 1 of the paper (act, step, store, update every `k_update` steps with
 //!   as many gradient steps, scheduler check), checkpoints that resume bit for bit, evaluation.
 //! - [`ActionConfig`], [`RewardConfig`]: what separates the algorithms. MOSEAC is the variable
