@@ -209,11 +209,7 @@ impl Trainer {
     /// Resumes a run from a checkpoint written by [`Trainer::save`].
     pub fn load(path: &Path) -> Result<Self, TrainError> {
         let ckpt = sac::load_checkpoint(path)?;
-        let bad = |e: serde_json::Error| TrainError::State(format!("{}: {e}", path.display()));
-        let config: RunConfig =
-            serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
-        config.validate()?;
-        let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(|e| {
+        let bad = |e: serde_json::Error| {
             // The environment's state gained D_origin when R_t became progress since the
             // episode's start; an older checkpoint trained on another reward.
             let hint = if e.to_string().contains("origin_distance") {
@@ -223,7 +219,11 @@ impl Trainer {
                 ""
             };
             TrainError::State(format!("{}: {e}{hint}", path.display()))
-        })?;
+        };
+        let config: RunConfig =
+            serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
+        config.validate()?;
+        let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval_env = env_for(&config)?;
         Ok(Self {
