@@ -22,6 +22,10 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+pub use vts_run::Algo;
+// `vts eval` writes to EVAL_PARTIAL first, renamed to EVAL once complete, so that an
+// interrupted evaluation is never taken for a finished one.
+use vts_run::files::{self, EVAL_PARTIAL};
 
 /// Environment steps per run in the `quick` profile: with five runs on two cores at roughly
 /// 90-100 environment steps per second each (one gradient step per environment step), the
@@ -263,59 +267,6 @@ impl Profile {
     }
 }
 
-/// The algorithms of the paper's Section 5, as `vts train --algo` names them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, clap::ValueEnum)]
-pub enum Algo {
-    /// MOSEAC: the duration is an action, the reward coefficients adapt.
-    #[value(name = "moseac")]
-    Moseac,
-    /// SEAC: the duration is an action, a fixed linear reward.
-    #[value(name = "seac")]
-    Seac,
-    /// CTCO: options of a duration and radial-basis force profiles.
-    #[value(name = "ctco")]
-    Ctco,
-    /// SAC at a fixed 20 Hz.
-    #[value(name = "sac-20hz")]
-    Sac20hz,
-    /// SAC at a fixed 60 Hz.
-    #[value(name = "sac-60hz")]
-    Sac60hz,
-}
-
-impl Algo {
-    /// Every algorithm, in the paper's order.
-    pub const ALL: [Algo; 5] = [
-        Algo::Moseac,
-        Algo::Seac,
-        Algo::Ctco,
-        Algo::Sac20hz,
-        Algo::Sac60hz,
-    ];
-
-    /// The name `vts train --algo` takes.
-    pub fn name(self) -> &'static str {
-        match self {
-            Algo::Moseac => "moseac",
-            Algo::Seac => "seac",
-            Algo::Ctco => "ctco",
-            Algo::Sac20hz => "sac-20hz",
-            Algo::Sac60hz => "sac-60hz",
-        }
-    }
-
-    /// The algorithm of a `vts` name, if it is one of the paper's.
-    pub fn from_name(name: &str) -> Option<Algo> {
-        Algo::ALL.into_iter().find(|a| a.name() == name)
-    }
-}
-
-impl fmt::Display for Algo {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
 /// What `--emit` writes instead of running the matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Emit {
@@ -333,25 +284,60 @@ pub struct Args {
     /// Where every run's values come from: paper (as written) or published (the authors' code).
     #[arg(long, value_enum, default_value_t = Preset::Paper)]
     pub preset: Preset,
-    /// The algorithms to train, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = Algo::ALL)]
+    /// The algorithms to train, comma-separated, at least one (a name twice counts once): moseac,
+    /// seac, ctco, sac-20hz, sac-60hz.
+    #[arg(long, value_delimiter = ',', default_values_t = Algo::ALL, value_parser = str::parse::<Algo>)]
     pub algos: Vec<Algo>,
     /// Seeds per algorithm (0..K); with K > 1 the curves show the mean and a 95% band and the
     /// statistics use per-task means over seeds.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub seeds: u32,
-    /// Runs at a time, each on one libtorch thread [default: the number of cores].
+    /// Runs at a time, each on one libtorch thread, at least 1 [default: the number of cores].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub jobs: Option<u64>,
-    /// The output folder [default: results/<profile>/ in the workspace].
+    /// The output folder, made if missing [default: results/<profile>/ in the workspace].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write a job script for a cluster's scheduler instead of running anything.
     #[arg(long, value_enum)]
     pub emit: Option<Emit>,
-    /// Use this vts binary instead of building `cargo build --release -p cli`.
+    /// Use this vts binary instead of building `cargo build --release -p cli`; it must exist,
+    /// except with `--emit`, whose script runs it on another machine.
     #[arg(long)]
     pub vts: Option<PathBuf>,
+}
+
+impl Args {
+    /// Checks what clap cannot: the values that refer to files, and that some algorithm is left.
+    /// The error names the flag and what it accepts.
+    pub fn validate(&self) -> Result<()> {
+        if self.algos.is_empty() {
+            bail!(
+                "--algos: name at least one of {}",
+                Algo::ALL.map(Algo::name).join(", ")
+            );
+        }
+        if let Some(out) = &self.out
+            && out.exists()
+            && !out.is_dir()
+        {
+            bail!(
+                "--out {}: must be a folder (or a path to make one at), but it is a file",
+                out.display()
+            );
+        }
+        if let Some(vts) = &self.vts
+            && self.emit.is_none()
+            && !vts.is_file()
+        {
+            bail!(
+                "--vts {}: must be an existing vts binary (build one with `cargo build --release \
+                 -p cli`, or leave --vts out)",
+                vts.display()
+            );
+        }
+        Ok(())
+    }
 }
 
 /// What `experiments` ran, saved as `<out>/experiments.json` for the report.
@@ -405,56 +391,7 @@ impl Manifest {
     }
 }
 
-/// The state a run's `status` file records.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum RunStatus {
-    /// There is no `status` file.
-    Missing,
-    /// `running`: training is under way, or was interrupted.
-    Running,
-    /// `finished`: training completed.
-    Finished,
-    /// `stopped`: training was interrupted and can be resumed from its checkpoint.
-    Stopped,
-    /// `failed`, with the error that follows it.
-    Failed(String),
-    /// Any other first line.
-    Unknown(String),
-}
-
-impl RunStatus {
-    /// Reads `<run>/status`.
-    pub fn read(run: &Path) -> RunStatus {
-        let Ok(text) = std::fs::read_to_string(run.join("status")) else {
-            return RunStatus::Missing;
-        };
-        let mut lines = text.lines();
-        match lines.next().map(str::trim) {
-            Some("running") => RunStatus::Running,
-            Some("finished") => RunStatus::Finished,
-            Some("stopped") => RunStatus::Stopped,
-            Some("failed") => {
-                let rest: Vec<&str> = lines.map(str::trim).filter(|l| !l.is_empty()).collect();
-                RunStatus::Failed(rest.join(" "))
-            }
-            Some(other) => RunStatus::Unknown(other.to_owned()),
-            None => RunStatus::Unknown(String::new()),
-        }
-    }
-
-    /// The word the report shows.
-    pub fn label(&self) -> String {
-        match self {
-            RunStatus::Missing => "not started".into(),
-            RunStatus::Running => "running or interrupted".into(),
-            RunStatus::Finished => "finished".into(),
-            RunStatus::Stopped => "stopped".into(),
-            RunStatus::Failed(e) if e.is_empty() => "failed".into(),
-            RunStatus::Failed(e) => format!("failed: {e}"),
-            RunStatus::Unknown(s) => format!("unknown status {s:?}"),
-        }
-    }
-}
+pub use vts_run::Status as RunStatus;
 
 /// The run folder name of one algorithm and seed.
 pub fn run_name(algo: Algo, seed: u32) -> String {
@@ -524,10 +461,6 @@ fn resume_args(dir: &Path) -> Vec<String> {
     ]
 }
 
-/// The file `vts eval` writes to first; it is renamed to `eval.csv` once complete, so that an
-/// interrupted evaluation is never taken for a finished one.
-const EVAL_PARTIAL: &str = "eval.partial.csv";
-
 /// The `vts eval` arguments of a trained run.
 fn eval_args(dir: &Path, budget: &Budget) -> Vec<String> {
     vec![
@@ -550,9 +483,16 @@ fn plan(runs_dir: &Path, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
         for seed in 0..seeds {
             let dir = runs_dir.join(run_name(algo, seed));
             let start = match RunStatus::read(&dir) {
-                RunStatus::Finished if dir.join("eval.csv").exists() => Start::Done,
+                RunStatus::Finished if dir.join(files::EVAL).exists() => Start::Done,
                 RunStatus::Finished => Start::EvalOnly,
-                _ if dir.join("checkpoint.ckpt").exists() => Start::Resume,
+                // `vts train` keeps the checkpoint before the newest beside it, and resumes
+                // from that one if the newest is damaged or (after a crash between the renames
+                // of a write) missing.
+                _ if dir.join(files::CHECKPOINT).exists()
+                    || dir.join(files::PREVIOUS_CHECKPOINT).exists() =>
+                {
+                    Start::Resume
+                }
                 _ => Start::Fresh,
             };
             out.push(PlannedRun {
@@ -573,7 +513,7 @@ fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
         .iter()
         .filter(|r| matches!(r.start, Start::Done | Start::EvalOnly))
     {
-        let steps = std::fs::read_to_string(r.dir.join("config.toml"))
+        let steps = std::fs::read_to_string(r.dir.join(files::CONFIG))
             .ok()
             .and_then(|t| t.parse::<toml::Table>().ok())
             .and_then(|t| t.get("total_steps").and_then(toml::Value::as_integer));
@@ -593,6 +533,7 @@ fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
 
 /// Runs `cargo xtask experiments`.
 pub fn run(root: &Path, args: Args) -> Result<()> {
+    args.validate()?;
     let started = Instant::now();
     let profile = args.profile;
     let budget = Budget {
@@ -837,12 +778,60 @@ mod tests {
         }
     }
 
-    #[test]
-    fn algo_names_round_trip() {
-        for a in Algo::ALL {
-            assert_eq!(Algo::from_name(a.name()), Some(a));
+    /// `cargo xtask experiments ARGS`, parsed and validated as the command does.
+    fn parse(args: &[&str]) -> Result<Args, String> {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            args: Args,
         }
-        assert_eq!(Algo::from_name("sac"), None);
+        use clap::Parser as _;
+        let cli = Cli::try_parse_from(std::iter::once("experiments").chain(args.iter().copied()))
+            .map_err(|e| e.to_string())?;
+        cli.args.validate().map_err(|e| format!("{e:#}"))?;
+        Ok(cli.args)
+    }
+
+    #[test]
+    fn out_of_range_flags_are_refused_naming_the_flag_and_range() {
+        let scratch = std::env::temp_dir().join(format!("xtask-flags-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        let file = scratch.join("a-file");
+        std::fs::write(&file, "").unwrap();
+        let file_arg = file.display().to_string();
+        let missing = scratch.join("no-vts").display().to_string();
+        let cases: [(&[&str], &[&str]); 10] = [
+            (&["--seeds", "0"], &["--seeds", "not in 1.."]),
+            (&["--seeds=-1"], &["--seeds"]),
+            (&["--jobs", "0"], &["--jobs", "not in 1.."]),
+            (&["--algos", ""], &["--algos", "moseac"]),
+            (&["--algos", "moseac,"], &["--algos", "moseac"]),
+            (&["--algos", "sac"], &["--algos", "sac-20hz"]),
+            (&["--algos"], &["--algos"]),
+            (&["--profile", "huge"], &["--profile", "quick"]),
+            (&["--out", &file_arg], &["--out", "must be a folder"]),
+            (
+                &["--vts", &missing],
+                &["--vts", "must be an existing vts binary"],
+            ),
+        ];
+        for (args, says) in cases {
+            let err = parse(args).expect_err(&format!("{args:?} was accepted"));
+            for s in says {
+                assert!(
+                    err.contains(s),
+                    "{args:?}: the error should say {s:?}: {err}"
+                );
+            }
+        }
+        // In range, and a --vts for another machine's script.
+        let ok = parse(&["--seeds", "3", "--jobs", "1", "--algos", "seac,moseac,seac"]).unwrap();
+        assert_eq!((ok.seeds, ok.jobs), (3, Some(1)));
+        assert_eq!(ok.algos, [Algo::Seac, Algo::Moseac, Algo::Seac]);
+        parse(&["--emit", "slurm", "--vts", &missing]).unwrap();
+        parse(&["--vts", &file_arg]).unwrap();
+        assert_eq!(parse(&[]).unwrap().algos, Algo::ALL);
+        std::fs::remove_dir_all(&scratch).ok();
     }
 
     #[test]

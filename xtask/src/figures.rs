@@ -14,11 +14,10 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use serde::{Deserialize, Deserializer};
 
 /// The font every figure is set in: DejaVu Sans, shipped with the repository.
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
@@ -43,151 +42,21 @@ fn ensure_font() -> Result<()> {
 // Input files
 // ---------------------------------------------------------------------------------------------
 
-/// One row of a run's `metrics.csv`, logged periodically during training.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct MetricsRow {
-    /// The number of environment steps taken so far.
-    pub step: u64,
-    /// The wall-clock time since the start of training, in seconds.
-    pub wall_time_s: f64,
-    /// The average episode return, including the energy and time penalties.
-    pub avg_return: f64,
-    /// The average episode return of the task reward alone.
-    pub avg_task_return: f64,
-    /// The average number of actions per episode (the paper's energy).
-    pub avg_energy: f64,
-    /// The average episode duration in seconds.
-    pub avg_time_s: f64,
-    /// The fraction of episodes that reached the goal.
-    pub success_rate: f64,
-    /// The fraction of episodes that hit the obstacle.
-    pub crash_rate: f64,
-    /// MOSEAC's task-reward coefficient, or `None` for runs of other algorithms.
-    pub alpha_m: Option<f64>,
-    /// MOSEAC's energy-penalty coefficient, or `None` for runs of other algorithms.
-    pub alpha_eps: Option<f64>,
-    /// The SAC entropy temperature.
-    pub temperature: f64,
-    /// The critic loss, or `None` before training has started.
-    pub critic_loss: Option<f64>,
-    /// The actor loss, or `None` before training has started.
-    pub actor_loss: Option<f64>,
-}
+pub use vts_run::{EvalRow, MetricsRow};
 
-/// One row of a run's `eval.csv`: the outcome of one evaluation task.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct EvalRow {
-    /// The index of the evaluation task.
-    pub task_id: u64,
-    /// Whether the agent reached the goal (written as 0 or 1).
-    #[serde(deserialize_with = "flag")]
-    pub success: bool,
-    /// Whether the agent hit the obstacle (written as 0 or 1).
-    #[serde(deserialize_with = "flag")]
-    pub crash: bool,
-    /// The number of actions taken in the episode (the paper's energy).
-    pub energy: f64,
-    /// The episode duration in seconds.
-    pub time_s: f64,
-    /// The episode return, including the energy and time penalties (the CSV's `return`).
-    #[serde(rename = "return")]
-    pub episode_return: f64,
-    /// The episode return of the task reward alone.
-    pub task_return: f64,
-}
-
-/// Reads a 0/1 (or true/false) cell as a flag.
-fn flag<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<bool, D::Error> {
-    let s = String::deserialize(d)?;
-    match s.trim() {
-        "1" | "1.0" | "true" | "True" | "TRUE" => Ok(true),
-        "0" | "0.0" | "false" | "False" | "FALSE" => Ok(false),
-        other => Err(serde::de::Error::custom(format!(
-            "expected 0 or 1 for a flag, found {other:?}"
-        ))),
-    }
-}
-
-/// Reads every row of a CSV file with a header, naming the file and line in any error.
-fn load_csv<T: for<'de> Deserialize<'de>>(path: &Path, columns: &[&str]) -> Result<Vec<T>> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot open {}", path.display()))?;
-    let header = reader
-        .headers()
-        .map_err(|e| anyhow!("{}: line 1: cannot read the header: {e}", path.display()))?
-        .clone();
-    let missing: Vec<&str> = columns
-        .iter()
-        .copied()
-        .filter(|c| !header.iter().any(|h| h == *c))
-        .collect();
-    if !missing.is_empty() {
-        bail!(
-            "{}: line 1: the header lacks column(s) {}; expected {}",
-            path.display(),
-            missing.join(", "),
-            columns.join(",")
-        );
-    }
-    let mut rows = Vec::new();
-    for record in reader.deserialize::<T>() {
-        match record {
-            Ok(row) => rows.push(row),
-            Err(e) => {
-                let line = e
-                    .position()
-                    .map(|p| p.line().to_string())
-                    .unwrap_or_else(|| "?".to_owned());
-                bail!("{}: line {line}: {e}", path.display());
-            }
-        }
-    }
-    Ok(rows)
-}
-
-/// The columns of `metrics.csv`, in the order the project writes them.
-const METRICS_COLUMNS: [&str; 13] = [
-    "step",
-    "wall_time_s",
-    "avg_return",
-    "avg_task_return",
-    "avg_energy",
-    "avg_time_s",
-    "success_rate",
-    "crash_rate",
-    "alpha_m",
-    "alpha_eps",
-    "temperature",
-    "critic_loss",
-    "actor_loss",
-];
-
-/// The columns of `eval.csv`, in the order the project writes them.
-const EVAL_COLUMNS: [&str; 7] = [
-    "task_id",
-    "success",
-    "crash",
-    "energy",
-    "time_s",
-    "return",
-    "task_return",
-];
-
-/// Loads a run's `metrics.csv`; empty `alpha_m`, `alpha_eps`, `critic_loss` and `actor_loss`
-/// cells become `None`.
+/// Loads a run's `metrics.csv` (`vts_run::read_metrics`); empty `alpha_m`, `alpha_eps`,
+/// `critic_loss` and `actor_loss` cells become `None`.
 ///
 /// The error names the file and the line of the first row that cannot be read.
 pub fn load_metrics(path: &Path) -> Result<Vec<MetricsRow>> {
-    load_csv(path, &METRICS_COLUMNS)
+    Ok(vts_run::read_metrics(path)?)
 }
 
-/// Loads a run's `eval.csv`, one row per evaluation task.
+/// Loads a run's `eval.csv` (`vts_run::read_eval`), one row per evaluation task.
 ///
 /// The error names the file and the line of the first row that cannot be read.
 pub fn load_eval(path: &Path) -> Result<Vec<EvalRow>> {
-    load_csv(path, &EVAL_COLUMNS)
+    Ok(vts_run::read_eval(path)?)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -6,8 +6,10 @@
 mod bench;
 mod experiments;
 mod figures;
+mod repeat;
 mod report;
 mod setup;
+mod slurm_check;
 mod stats;
 
 use std::path::{Path, PathBuf};
@@ -29,7 +31,12 @@ enum Task {
     /// Make libtorch 2.15 available to the build (idempotent; downloads torch from PyPI if needed).
     Setup,
     /// Set up, then run every test, clippy with -D warnings and rustfmt --check.
-    Test,
+    Test {
+        /// Run the tests this many times (1 to 1000) and name every test that ever failed;
+        /// clippy and rustfmt still run once, after.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        repeat: u32,
+    },
     /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.
     Stats {
         /// The CSV file (header row).
@@ -50,6 +57,9 @@ enum Task {
     Report(report::Args),
     /// Print the speed figures: SAC update (1 and 2 threads) against sgemm, action, env step, training.
     Bench(bench::Args),
+    /// Run the `--emit slurm` script under a local one-node Slurm: a two-run matrix, one task
+    /// stopped as at the time limit and one killed, resubmitted, compared and reported.
+    SlurmCheck(slurm_check::Args),
 }
 
 fn main() {
@@ -69,7 +79,7 @@ fn run(task: Task) -> Result<()> {
     let root = workspace_root();
     match task {
         Task::Setup => setup::run(&root).map(|_| ()),
-        Task::Test => test(&root),
+        Task::Test { repeat } => test(&root, repeat),
         Task::Stats { file, a, b, json } => {
             print!("{}", stats::run(&file, &a, &b, json)?);
             Ok(())
@@ -77,6 +87,7 @@ fn run(task: Task) -> Result<()> {
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Report(args) => report::run(&root, args),
         Task::Bench(args) => bench::run(&root, args),
+        Task::SlurmCheck(args) => slurm_check::run(&root, args),
     }
 }
 
@@ -88,9 +99,13 @@ fn workspace_root() -> PathBuf {
         .to_owned()
 }
 
-fn test(root: &Path) -> Result<()> {
+fn test(root: &Path, repeat: u32) -> Result<()> {
     setup::run(root)?;
-    cargo(root, &["test", "--workspace"])?;
+    if repeat == 1 {
+        cargo(root, &["test", "--workspace"])?;
+    } else {
+        repeat::run(root, repeat)?;
+    }
     cargo(
         root,
         &[

@@ -34,13 +34,35 @@ pub struct Args {
     /// The results folder, as `cargo xtask experiments --out` wrote it (holding `runs/`).
     pub dir: PathBuf,
     /// The vts binary that draws the example trajectories [default: target/release/vts when it
-    /// exists; without one the trajectories are left out].
+    /// exists; without one, or when this path does not run, the trajectories are left out and the
+    /// report says so].
     #[arg(long)]
     pub vts: Option<PathBuf>,
 }
 
+impl Args {
+    /// Checks that `DIR` is a results folder; the error names the argument and what it accepts.
+    pub fn validate(&self) -> Result<()> {
+        let dir = self.dir.display();
+        if !self.dir.is_dir() {
+            anyhow::bail!(
+                "DIR {dir}: must be a results folder (the --out of `cargo xtask experiments`), \
+                 but there is no folder there"
+            );
+        }
+        if !self.dir.join("runs").is_dir() {
+            anyhow::bail!(
+                "DIR {dir}: must be a results folder holding runs/ (the --out of `cargo xtask \
+                 experiments`), but it has no runs/"
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Runs `cargo xtask report DIR`.
 pub fn run(root: &Path, args: Args) -> Result<()> {
+    args.validate()?;
     let vts = args.vts.or_else(|| {
         let v = experiments::default_vts(root);
         v.exists().then_some(v)
@@ -114,7 +136,10 @@ impl Run {
 
 /// The sort key of an algorithm name: the paper's order, then others by name.
 fn algo_rank(name: &str) -> (usize, String) {
-    let rank = Algo::from_name(name).map_or(Algo::ALL.len(), |a| a as usize);
+    let rank = name
+        .parse::<Algo>()
+        .ok()
+        .map_or(Algo::ALL.len(), |a| a as usize);
     (rank, name.to_owned())
 }
 
@@ -132,7 +157,7 @@ fn load_runs(runs_dir: &Path, notes: &mut Vec<String>) -> Result<Vec<Run>> {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let config = match std::fs::read_to_string(dir.join("config.toml")) {
+        let config = match std::fs::read_to_string(dir.join(vts_run::files::CONFIG)) {
             Ok(text) => match text.parse::<toml::Table>() {
                 Ok(t) => Some(t),
                 Err(e) => {
@@ -154,7 +179,7 @@ fn load_runs(runs_dir: &Path, notes: &mut Vec<String>) -> Result<Vec<Run>> {
             .as_ref()
             .and_then(|c| c.get("seed")?.as_integer())
             .or(dir_seed);
-        let metrics_path = dir.join("metrics.csv");
+        let metrics_path = dir.join(vts_run::files::METRICS);
         let metrics = if metrics_path.exists() {
             figures::load_metrics(&metrics_path).unwrap_or_else(|e| {
                 notes.push(format!("{name}: {e:#}"));
@@ -163,7 +188,7 @@ fn load_runs(runs_dir: &Path, notes: &mut Vec<String>) -> Result<Vec<Run>> {
         } else {
             Vec::new()
         };
-        let eval_path = dir.join("eval.csv");
+        let eval_path = dir.join(vts_run::files::EVAL);
         let eval = if eval_path.exists() {
             figures::load_eval(&eval_path)
                 .map_err(|e| notes.push(format!("{name}: {e:#}")))
@@ -1292,6 +1317,27 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dir_must_be_a_results_folder() {
+        let scratch = std::env::temp_dir().join(format!("xtask-report-dir-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        let args = |dir: PathBuf| Args { dir, vts: None };
+        let err = |dir: PathBuf| format!("{:#}", args(dir).validate().unwrap_err());
+        let missing = err(scratch.join("nowhere"));
+        assert!(
+            missing.starts_with("DIR ") && missing.contains("no folder there"),
+            "{missing}"
+        );
+        let no_runs = err(scratch.clone());
+        assert!(
+            no_runs.starts_with("DIR ") && no_runs.contains("has no runs/"),
+            "{no_runs}"
+        );
+        std::fs::create_dir_all(scratch.join("runs")).unwrap();
+        args(scratch.clone()).validate().unwrap();
+        std::fs::remove_dir_all(&scratch).ok();
+    }
 
     #[test]
     fn flattening_gives_dotted_keys() {

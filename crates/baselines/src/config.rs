@@ -4,92 +4,31 @@ use std::str::FromStr;
 use moseac_sched::MoseacConfig;
 use serde::{Deserialize, Serialize};
 use vts_env::EnvConfig;
+pub use vts_run::Algo;
 
 use crate::reward::SeacConfig;
 
-/// The five algorithms of the paper's Section 5, each a preset of [`RunConfig`].
+/// `configs/<algo>.toml`: the `paper` preset of `algo`, every key written out.
+pub fn paper_toml(algo: Algo) -> &'static str {
+    match algo {
+        Algo::Moseac => include_str!("../../../configs/moseac.toml"),
+        Algo::Seac => include_str!("../../../configs/seac.toml"),
+        Algo::Ctco => include_str!("../../../configs/ctco.toml"),
+        Algo::Sac20Hz => include_str!("../../../configs/sac-20hz.toml"),
+        Algo::Sac60Hz => include_str!("../../../configs/sac-60hz.toml"),
+    }
+}
+
+/// The `paper` preset of `algo` as a configuration: [`Preset::Paper`]`.config(algo)`, which
+/// cannot fail for the shipped files.
 ///
 /// ```
-/// use baselines::Algo;
-/// let a: Algo = "sac-20hz".parse().unwrap();
-/// assert_eq!(a, Algo::Sac20Hz);
-/// assert_eq!(a.to_string(), "sac-20hz");
-/// assert!("sac".parse::<Algo>().unwrap_err().contains("moseac"));
+/// use baselines::{Algo, paper_config};
+/// let cfg = paper_config(Algo::Moseac);
+/// assert_eq!((cfg.algo, cfg.sac.actor_lr), (Algo::Moseac, 3e-5));
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Algo {
-    /// MOSEAC: duration as an action dimension, the adaptive reward of `moseac-sched`.
-    #[serde(rename = "moseac")]
-    Moseac,
-    /// SEAC: duration as an action dimension, a fixed linear reward.
-    #[serde(rename = "seac")]
-    Seac,
-    /// CTCO: options of a duration and radial-basis force profiles.
-    #[serde(rename = "ctco")]
-    Ctco,
-    /// SAC at a fixed 20 Hz.
-    #[serde(rename = "sac-20hz")]
-    Sac20Hz,
-    /// SAC at a fixed 60 Hz.
-    #[serde(rename = "sac-60hz")]
-    Sac60Hz,
-}
-
-impl Algo {
-    /// Every algorithm, in the paper's order.
-    pub const ALL: [Algo; 5] = [
-        Algo::Moseac,
-        Algo::Seac,
-        Algo::Ctco,
-        Algo::Sac20Hz,
-        Algo::Sac60Hz,
-    ];
-
-    /// The command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Algo::Moseac => "moseac",
-            Algo::Seac => "seac",
-            Algo::Ctco => "ctco",
-            Algo::Sac20Hz => "sac-20hz",
-            Algo::Sac60Hz => "sac-60hz",
-        }
-    }
-
-    /// The text of `configs/<name>.toml`, the preset with every value.
-    pub fn preset_toml(self) -> &'static str {
-        match self {
-            Algo::Moseac => include_str!("../../../configs/moseac.toml"),
-            Algo::Seac => include_str!("../../../configs/seac.toml"),
-            Algo::Ctco => include_str!("../../../configs/ctco.toml"),
-            Algo::Sac20Hz => include_str!("../../../configs/sac-20hz.toml"),
-            Algo::Sac60Hz => include_str!("../../../configs/sac-60hz.toml"),
-        }
-    }
-
-    /// The preset as a configuration.
-    pub fn preset(self) -> RunConfig {
-        RunConfig::from_toml(self.preset_toml()).expect("the shipped presets are valid")
-    }
-}
-
-impl fmt::Display for Algo {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Algo {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Algo::ALL
-            .into_iter()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Algo::ALL.iter().map(|a| a.name()).collect();
-                format!("unknown algorithm {s:?}; valid: {}", names.join(", "))
-            })
-    }
+pub fn paper_config(algo: Algo) -> RunConfig {
+    RunConfig::from_toml(paper_toml(algo)).expect("the shipped presets are valid")
 }
 
 /// Where a run's values come from: the paper as written, or the authors' published code as it
@@ -101,7 +40,7 @@ impl FromStr for Algo {
 /// let p: Preset = "published".parse().unwrap();
 /// let cfg = p.config(Algo::Moseac).unwrap();
 /// assert_eq!(cfg.sac.actor_lr, 2e-4);
-/// assert_eq!(Preset::Paper.config(Algo::Moseac).unwrap(), Algo::Moseac.preset());
+/// assert_eq!(Preset::Paper.config(Algo::Moseac).unwrap(), baselines::paper_config(Algo::Moseac));
 /// assert!("code".parse::<Preset>().unwrap_err().contains("published"));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -148,7 +87,7 @@ impl Preset {
     /// `algo`'s configuration under this preset, as a TOML table (for further layering).
     pub fn table(self, algo: Algo) -> Result<toml::Table, ConfigError> {
         let mut table: toml::Table =
-            toml::from_str(algo.preset_toml()).expect("the shipped presets are valid TOML");
+            toml::from_str(paper_toml(algo)).expect("the shipped presets are valid TOML");
         let over: toml::Table = toml::from_str(self.overlay_toml(algo))
             .map_err(|e| ConfigError(format!("preset {self}: {e}")))?;
         merge(&mut table, over, "").map_err(|e| ConfigError(format!("preset {self}: {}", e.0)))?;
@@ -228,15 +167,16 @@ pub enum ActionConfig {
     Variable {},
     /// Force only, held for a fixed duration (fixed-rate SAC).
     Fixed {
-        /// The duration of every action, in seconds (1/20 or 1/60).
+        /// The duration of every action, in seconds (1/20 or 1/60), within
+        /// [env.t_min, env.t_max].
         duration: f64,
     },
     /// A CTCO option: a duration and `n_basis` radial-basis weights per force axis, executed as
     /// base steps of `dt` seconds.
     Ctco {
-        /// Radial basis functions per force axis.
+        /// Radial basis functions per force axis, at least 1.
         n_basis: usize,
-        /// The base step, in seconds (the env's t_min).
+        /// The base step, in seconds (the env's t_min), within [env.t_min, env.t_max].
         dt: f64,
         /// How the option's base-step rewards add up.
         #[serde(default)]
@@ -319,25 +259,30 @@ pub enum RewardConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct LoopConfig {
     /// Environment steps (decisions) of uniformly random actions at the start (5 * max_steps).
+    /// Any count: 0 acts on the policy from the first step, and a count past `total_steps` acts
+    /// at random throughout.
     pub random_steps: u64,
-    /// Environment steps before the first gradient step (5 * max_steps).
+    /// Environment steps before the first gradient step (5 * max_steps). Any count: the first
+    /// update comes after at least one stored transition (sampling is with replacement), and a
+    /// count past `total_steps` trains nothing, as a short smoke run may want.
     pub learning_starts: u64,
-    /// Environment steps between update blocks (k_update).
+    /// Environment steps between update blocks (k_update), at least 1.
     pub update_every: u64,
-    /// Gradient steps per update block (update_every of them: one per environment step).
+    /// Gradient steps per update block (update_every of them: one per environment step), at
+    /// least 1: with none the policy never learns.
     pub gradient_steps: u64,
     /// Divide the observation's last-force components by max_force, so every input is O(1).
     pub normalize_obs: bool,
-    /// Environment steps between evaluations.
+    /// Environment steps between evaluations, at least 1.
     pub eval_every: u64,
-    /// Episodes per evaluation (deterministic policy, fixed tasks).
+    /// Episodes per evaluation (deterministic policy, fixed tasks), at least 1.
     pub eval_episodes: usize,
     /// Seed of the tasks evaluations run on.
     pub eval_seed: u64,
-    /// Environment steps between checkpoints.
+    /// Environment steps between checkpoints, at least 1.
     pub checkpoint_every: u64,
     /// Train on these explicit tasks, drawn uniformly at each reset; empty means a fresh random
-    /// task every episode (the paper's setting).
+    /// task every episode (the paper's setting). Every point finite and inside the world.
     pub tasks: Vec<vts_env::Task>,
     /// What a time-limit cut stores: `bootstrap` or `terminal`.
     pub truncation: Truncation,
@@ -364,6 +309,79 @@ impl Default for LoopConfig {
     }
 }
 
+impl LoopConfig {
+    /// Checks the schedule's counts; the error names the key relative to `[train]`. The explicit
+    /// `tasks` need the environment, so [`RunConfig::validate`] checks them.
+    pub fn validate(&self) -> Result<(), vts_core::ConfigError> {
+        for (key, v) in [
+            ("update_every", self.update_every),
+            ("gradient_steps", self.gradient_steps),
+            ("eval_every", self.eval_every),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(vts_core::ConfigError::new(key, "an integer >= 1", 0));
+            }
+        }
+        if self.eval_episodes == 0 {
+            return Err(vts_core::ConfigError::new(
+                "eval_episodes",
+                "an integer >= 1",
+                0,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// SEAC's weights as a reward: the task reward weighted up, the two costs taken away. A
+/// non-positive `w_task` leaves nothing to learn or inverts the task, and a negative cost pays
+/// the agent for more or longer actions, the opposite of what SEAC's penalties are for (Wang and
+/// Beltrame, 2024). `SeacConfig::validate` checks that they are finite.
+fn seac_signs(s: &SeacConfig) -> Result<(), vts_core::ConfigError> {
+    use vts_core::ConfigError as E;
+    if !(s.w_task.is_finite() && s.w_task > 0.0) {
+        return Err(E::new("w_task", "a finite number > 0", s.w_task));
+    }
+    for (key, v) in [("w_energy", s.w_energy), ("w_time", s.w_time)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(E::new(key, "a finite number >= 0", v));
+        }
+    }
+    Ok(())
+}
+
+impl ActionConfig {
+    /// Checks the parameterisation against the environment `env` it acts in; the error names the
+    /// key relative to `[action]`.
+    pub fn validate(&self, env: &EnvConfig) -> Result<(), vts_core::ConfigError> {
+        let within = |key: &'static str, d: f64| {
+            if d.is_finite() && d >= env.t_min && d <= env.t_max {
+                Ok(())
+            } else {
+                Err(vts_core::ConfigError::new(
+                    key,
+                    &format!(
+                        "in [env.t_min, env.t_max] = [{}, {}] seconds",
+                        env.t_min, env.t_max
+                    ),
+                    d,
+                ))
+            }
+        };
+        match *self {
+            ActionConfig::Variable {} => Ok(()),
+            ActionConfig::Fixed { duration } => within("duration", duration),
+            ActionConfig::Ctco { n_basis, dt, .. } => {
+                if n_basis == 0 {
+                    return Err(vts_core::ConfigError::new("n_basis", "an integer >= 1", 0));
+                }
+                within("dt", dt)
+            }
+        }
+    }
+}
+
 /// Everything one training run needs: `configs/<algo>.toml` holds one of these in full.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -372,7 +390,7 @@ pub struct RunConfig {
     pub algo: Algo,
     /// Seeds the learner, the exploration, the replay sampling and the training tasks.
     pub seed: u64,
-    /// Environment steps (decisions) to train for.
+    /// Environment steps (decisions) to train for, at least 1.
     pub total_steps: u64,
     /// The environment.
     pub env: EnvConfig,
@@ -392,85 +410,117 @@ pub struct RunConfig {
 #[error("{0}")]
 pub struct ConfigError(pub String);
 
+/// A TOML error as one line naming the dotted key of the value at fault (`sac.batch_size:
+/// invalid value: integer `-1`, expected an integer >= 0`). The text is often not the user's
+/// (`vts train` writes the merged layers out again), so its line numbers would mislead.
+fn toml_error(text: &str, e: &toml::de::Error) -> ConfigError {
+    let message = e
+        .message()
+        .trim()
+        .replace("expected usize", "expected an integer >= 0")
+        .replace("expected u64", "expected an integer >= 0")
+        .replace("expected u32", "expected an integer in [0, 4294967295]")
+        .replace("expected f64", "expected a number");
+    match e.span().and_then(|span| key_at(text, span.start)) {
+        Some(key) => ConfigError(format!("{key}: {message}")),
+        None => ConfigError(e.to_string()),
+    }
+}
+
+/// The dotted key whose value holds byte `offset` of `text`: the last `[table]` header before
+/// it and the key of its line, or the table itself when the offset is on its header (serde
+/// reports a tagged section's errors there, as `[reward]`). `None` for any other line.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let header = |l: &str| {
+        l.trim()
+            .strip_prefix('[')
+            .and_then(|h| h.split(']').next())
+            .map(|h| h.trim_start_matches('[').trim().to_owned())
+            .filter(|h| !h.is_empty())
+    };
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    if let Some(table) = header(line) {
+        return Some(table);
+    }
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('#') {
+        return None;
+    }
+    Some(match text[..line_start].lines().rev().find_map(header) {
+        Some(table) => format!("{table}.{key}"),
+        None => key.to_owned(),
+    })
+}
+
 impl RunConfig {
-    /// Parses and validates a complete configuration.
+    /// Parses and validates a complete configuration. A value of the wrong type (a negative
+    /// count, a word where a number belongs) is an error naming its dotted key, as
+    /// [`RunConfig::validate`]'s are.
+    ///
+    /// ```
+    /// use baselines::{Algo, RunConfig};
+    /// let text = baselines::paper_toml(Algo::Moseac).replace("max_steps = 500", "max_steps = -1");
+    /// let err = RunConfig::from_toml(&text).unwrap_err().0;
+    /// assert!(err.starts_with("env.max_steps: invalid value: integer `-1`"), "{err}");
+    /// ```
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| ConfigError(e.to_string()))?;
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
         cfg.validate()?;
         Ok(cfg)
     }
 
-    /// Checks every section and how they fit together.
+    /// Checks every section and how they fit together; the error names the first bad key by its
+    /// full dotted path (`sac.tau`, `env.t_min`, `reward.psi`), its valid range and the value
+    /// given.
+    ///
+    /// ```
+    /// use baselines::Algo;
+    /// let mut cfg = baselines::paper_config(Algo::Moseac);
+    /// cfg.sac.tau = 1.5;
+    /// assert_eq!(cfg.validate().unwrap_err().0, "sac.tau must be in (0, 1], got 1.5");
+    /// ```
     pub fn validate(&self) -> Result<(), ConfigError> {
         let err = |s: String| Err(ConfigError(s));
+        if self.total_steps == 0 {
+            return err("total_steps must be an integer >= 1 (environment steps), got 0".into());
+        }
         self.env
             .validate()
-            .map_err(|e| ConfigError(format!("env.{e}")))?;
+            .map_err(|e| ConfigError(e.in_section("env")))?;
         self.sac
             .validate()
-            .map_err(|e| ConfigError(format!("sac: {e}")))?;
-        let t = &self.train;
-        for (key, v) in [
-            ("train.update_every", t.update_every),
-            ("train.eval_every", t.eval_every),
-            ("train.checkpoint_every", t.checkpoint_every),
-        ] {
-            if v == 0 {
-                return err(format!("{key} must be >= 1 environment steps, got 0"));
-            }
-        }
-        for (i, task) in t.tasks.iter().enumerate() {
+            .map_err(|e| ConfigError(e.in_section("sac")))?;
+        self.train
+            .validate()
+            .map_err(|e| ConfigError(e.in_section("train")))?;
+        for (i, task) in self.train.tasks.iter().enumerate() {
             task.validate(&self.env)
                 .map_err(|e| ConfigError(format!("train.tasks[{i}]: {e}")))?;
-        }
-        if t.eval_episodes == 0 {
-            return err("train.eval_episodes must be >= 1, got 0".into());
-        }
-        if self.total_steps == 0 {
-            return err("total_steps must be >= 1, got 0".into());
         }
         match self.reward {
             RewardConfig::Moseac(m) => {
                 m.validate()
-                    .map_err(|e| ConfigError(format!("reward.{e}")))?;
+                    .map_err(|e| ConfigError(e.in_section("reward")))?;
                 if m.t_min != self.env.t_min {
                     return err(format!(
-                        "reward.t_min must equal env.t_min ({}), got {}",
+                        "reward.t_min must be equal to env.t_min ({}) seconds, got {}",
                         self.env.t_min, m.t_min
                     ));
                 }
             }
-            RewardConfig::Seac(s) => s
-                .validate()
-                .map_err(|e| ConfigError(format!("reward.{e}")))?,
+            RewardConfig::Seac(s) => {
+                s.validate()
+                    .map_err(|e| ConfigError(format!("reward.{e}")))?;
+                seac_signs(&s).map_err(|e| ConfigError(e.in_section("reward")))?;
+            }
             RewardConfig::Task {} => {}
         }
-        match self.action {
-            ActionConfig::Variable {} => {}
-            ActionConfig::Fixed { duration } => {
-                if !(duration.is_finite()
-                    && duration >= self.env.t_min
-                    && duration <= self.env.t_max)
-                {
-                    return err(format!(
-                        "action.duration must be in [env.t_min, env.t_max] = [{}, {}] seconds, got {duration}",
-                        self.env.t_min, self.env.t_max
-                    ));
-                }
-            }
-            ActionConfig::Ctco { n_basis, dt, .. } => {
-                if n_basis == 0 {
-                    return err("action.n_basis must be >= 1, got 0".into());
-                }
-                if !(dt.is_finite() && dt >= self.env.t_min && dt <= self.env.t_max) {
-                    return err(format!(
-                        "action.dt must be in [env.t_min, env.t_max] = [{}, {}] seconds, got {dt}",
-                        self.env.t_min, self.env.t_max
-                    ));
-                }
-            }
-        }
-        Ok(())
+        self.action
+            .validate(&self.env)
+            .map_err(|e| ConfigError(e.in_section("action")))
     }
 
     /// The number of policy outputs for this action parameterisation.

@@ -1,8 +1,9 @@
 //! One training loop for MOSEAC and the four algorithms the paper compares it with: SAC at a fixed
 //! 20 Hz and 60 Hz, SEAC and CTCO.
 //!
-//! - [`Algo`]: the registry; [`Algo::preset`] loads `configs/<name>.toml`, which holds every
-//!   value of a [`RunConfig`] as the paper gives it.
+//! - [`Algo`] (from `vts-run`, which owns the run directory's names): the registry;
+//!   [`paper_config`] loads `configs/<name>.toml`, which holds every value of a [`RunConfig`] as
+//!   the paper gives it.
 //! - [`Preset`]: `paper` (that file) or `published` (the authors' code as it ran, laid over it
 //!   with [`merge`]); [`Preset::config`] gives an algorithm's configuration under either.
 //! - [`Trainer`]: Algorithm 1 of the paper (act, step, store, update every `k_update` steps with
@@ -19,7 +20,7 @@
 //!
 //! ```no_run
 //! use baselines::{Algo, Trainer};
-//! let mut cfg = Algo::Moseac.preset();
+//! let mut cfg = baselines::paper_config(Algo::Moseac);
 //! cfg.total_steps = 5_000;
 //! let mut trainer = Trainer::new(cfg).unwrap();
 //! while !trainer.finished() {
@@ -36,7 +37,7 @@ mod trainer;
 
 pub use config::{
     ActionConfig, Algo, ConfigError, LoopConfig, OptionReward, Preset, RewardConfig, RunConfig,
-    Truncation, Warmup, merge,
+    Truncation, Warmup, merge, paper_config, paper_toml,
 };
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use reward::{Reward, SeacConfig};

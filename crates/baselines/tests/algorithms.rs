@@ -5,7 +5,7 @@ use baselines::{ActionConfig, Algo, EvalSummary, RunConfig, Trainer};
 
 /// The preset, shrunk to a test's budget: small networks, a few thousand steps.
 fn tiny(algo: Algo, steps: u64) -> RunConfig {
-    let mut cfg = algo.preset();
+    let mut cfg = baselines::paper_config(algo);
     cfg.total_steps = steps;
     cfg.sac.hidden = vec![32, 32];
     cfg.sac.batch_size = 32;
@@ -63,7 +63,7 @@ fn fixed_rate_agents_hold_every_action_for_exactly_their_period() {
 #[test]
 fn presets_parse_and_reject_unknown_keys() {
     for algo in Algo::ALL {
-        let cfg = algo.preset();
+        let cfg = baselines::paper_config(algo);
         assert_eq!(cfg.algo, algo);
         assert_eq!(
             RunConfig::from_toml(&cfg.to_toml()).unwrap(),
@@ -71,12 +71,13 @@ fn presets_parse_and_reject_unknown_keys() {
             "{algo}: TOML round trip"
         );
     }
-    let bad = format!("{}\nlearning_rate = 3.0\n", Algo::Seac.preset_toml());
+    let bad = format!(
+        "{}\nlearning_rate = 3.0\n",
+        baselines::paper_toml(Algo::Seac)
+    );
     let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
     assert!(err.contains("learning_rate"), "{err}");
-    let bad = Algo::Moseac
-        .preset_toml()
-        .replace("psi = 1e-4", "psi = -1.0");
+    let bad = baselines::paper_toml(Algo::Moseac).replace("psi = 1e-4", "psi = -1.0");
     let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
     assert!(err.contains("psi"), "{err}");
     // Unknown keys inside the tagged sections are refused too.
@@ -85,9 +86,7 @@ fn presets_parse_and_reject_unknown_keys() {
         (Algo::Ctco, "[reward]"),
         (Algo::Seac, "[action]"),
     ] {
-        let bad = algo
-            .preset_toml()
-            .replace(section, &format!("{section}\nbogus = 1"));
+        let bad = baselines::paper_toml(algo).replace(section, &format!("{section}\nbogus = 1"));
         let err = RunConfig::from_toml(&bad).unwrap_err().to_string();
         assert!(err.contains("bogus"), "{algo} {section}: {err}");
     }

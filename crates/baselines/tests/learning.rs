@@ -30,7 +30,7 @@ fn sac_20hz_learns_to_reach_a_goal() {
             obstacle: [-0.8, -0.8],
         },
     ];
-    let mut cfg = Algo::Sac20Hz.preset();
+    let mut cfg = baselines::paper_config(Algo::Sac20Hz);
     cfg.total_steps = 8000;
     cfg.seed = 1;
     cfg.sac.hidden = vec![64, 64];

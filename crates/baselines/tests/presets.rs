@@ -21,14 +21,18 @@ fn published_moseac(paper: MoseacConfig) -> MoseacConfig {
 #[test]
 fn the_paper_preset_is_the_shipped_config() {
     for algo in Algo::ALL {
-        assert_eq!(Preset::Paper.config(algo).unwrap(), algo.preset(), "{algo}");
+        assert_eq!(
+            Preset::Paper.config(algo).unwrap(),
+            baselines::paper_config(algo),
+            "{algo}"
+        );
     }
 }
 
 #[test]
 fn published_changes_exactly_the_documented_switches() {
     for algo in Algo::ALL {
-        let paper = algo.preset();
+        let paper = baselines::paper_config(algo);
         let published = Preset::Published.config(algo).unwrap();
         // Build the expected published config from the paper's by hand, switch by switch.
         let mut want: RunConfig = paper.clone();
@@ -72,9 +76,9 @@ fn published_fixed_rate_agents_train_on_the_adaptive_reward() {
             sac: sac::SacConfig {
                 hidden: vec![8],
                 buffer_capacity: 256,
-                ..algo.preset().sac
+                ..baselines::paper_config(algo).sac
             },
-            ..algo.preset()
+            ..baselines::paper_config(algo)
         })
         .unwrap();
         assert_eq!(paper.reward().alphas(), None, "{algo}");

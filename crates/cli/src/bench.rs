@@ -22,9 +22,17 @@ pub struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
-    /// Seconds to spend on each figure.
-    #[arg(long, default_value_t = 3.0)]
+    /// Seconds to spend on each figure, from 0.1 to 600.
+    #[arg(long, default_value_t = 3.0, value_parser = parse_seconds)]
     seconds: f64,
+}
+
+/// Parses `--seconds`: a number of seconds in [0.1, 600].
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if (0.1..=600.0).contains(&x) => Ok(x),
+        _ => Err(format!("{s} is not a number of seconds in [0.1, 600]")),
+    }
 }
 
 /// The figures, under the names `cargo xtask bench --json` promises.
@@ -170,7 +178,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
 
     // Training throughput of one MOSEAC run on one thread, past learning_starts: every
     // environment step, its share of the updates, evaluations included.
-    let mut run = Algo::Moseac.preset();
+    let mut run = baselines::paper_config(Algo::Moseac);
     run.train.random_steps = 300;
     run.train.learning_starts = 300;
     run.sac.buffer_capacity = 100_000;

@@ -2,11 +2,14 @@
 //!
 //! One run is one directory (`runs/<env>__<algo>__<seed>__<timestamp>` unless `--run-dir`
 //! names it) holding the resolved `config.toml`, `metrics.csv`, `train.log`, `checkpoint.ckpt`
-//! and a `status` file. Exit codes: 0 success, 2 bad input, 1 failure during the run.
+//! (and `checkpoint.prev.ckpt`, the one before it), a `status` file and a `lock` file (one
+//! process writes a run: see `rundir`). Exit codes: 0 success, 2 bad input (a directory another
+//! process holds included), 1 failure during the run.
 
 mod bench;
 mod overrides;
 mod rollout;
+mod rundir;
 mod svg;
 mod train;
 
@@ -37,6 +40,7 @@ enum Command {
 }
 
 /// An error and the exit code it maps to.
+#[derive(Debug)]
 pub struct Failure {
     code: u8,
     error: anyhow::Error,
@@ -63,6 +67,13 @@ impl Failure {
 /// `?` on an anyhow error in the middle of a run.
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
+        Self::run(error)
+    }
+}
+
+/// `?` on a run directory's file that cannot be read or written.
+impl From<vts_run::Error> for Failure {
+    fn from(error: vts_run::Error) -> Self {
         Self::run(error)
     }
 }

@@ -29,8 +29,8 @@ pub struct RolloutArgs {
     /// swept or endpoint contact detection; actions mode only.
     #[arg(long, conflicts_with = "run")]
     collision: Option<Collision>,
-    /// Truncate after this many actions; actions mode only.
-    #[arg(long, conflicts_with = "run")]
+    /// Truncate after this many actions (at least 1); actions mode only.
+    #[arg(long, conflicts_with = "run", value_parser = clap::value_parser!(u32).range(1..))]
     max_steps: Option<u32>,
     /// Draw the trajectory to this SVG (or .png) file.
     #[arg(long)]

@@ -1,21 +1,24 @@
 //! `vts train` and `vts eval`.
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{IsTerminal, Write};
+use std::fs::{self, OpenOptions};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use baselines::{Algo, EvalSummary, Preset, Trainer};
+use baselines::{Algo, EvalSummary, Preset, TrainError, Trainer};
 use clap::Args;
+use clap::builder::RangedU64ValueParser;
 use toml::Value;
 use tracing::{info, info_span, warn};
 use tracing_indicatif::span_ext::IndicatifSpanExt;
 use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::util::SubscriberInitExt;
+use vts_run::{EvalRow, MetricsRow, MetricsWriter, Status};
 
+use crate::rundir::{self, Access};
 use crate::{Failure, overrides};
 
 /// Arguments of `vts train`.
@@ -37,28 +40,33 @@ pub struct TrainArgs {
     /// Seed of the run.
     #[arg(long)]
     seed: Option<u64>,
-    /// Environment steps to train for.
-    #[arg(long)]
+    /// Environment steps to train for (at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
     /// The run directory (default runs/<env>__<algo>__<seed>__<timestamp>).
     #[arg(long)]
     run_dir: Option<PathBuf>,
     /// Threads for the gradient updates: 1 (repeats a run bit for bit), or 2 to split each batch
     /// between two threads (faster; the numbers differ in the last bits).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=2))]
     threads: usize,
     /// cpu or cuda.
     #[arg(long)]
     device: Option<String>,
-    /// Environment steps between evaluations.
-    #[arg(long)]
+    /// Environment steps between evaluations (at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     eval_every: Option<u64>,
-    /// Environment steps between checkpoints.
-    #[arg(long)]
+    /// Environment steps between checkpoints (at least 1).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     checkpoint_every: Option<u64>,
     /// Continue the run in this directory from its last checkpoint.
     #[arg(long, conflicts_with_all = ["algo", "preset", "config", "sets", "seed", "run_dir", "device"])]
     resume: Option<PathBuf>,
+    /// For tests: after this environment step (and its checkpoint, if one is due), print
+    /// `paused at step N` and wait for a signal, so a test can kill or interrupt the run at a
+    /// step of its choosing however loaded the machine is.
+    #[arg(long, hide = true)]
+    pause_at: Option<u64>,
 }
 
 /// Arguments of `vts eval`.
@@ -70,8 +78,8 @@ pub struct EvalArgs {
     /// A checkpoint file instead of the run's checkpoint.ckpt.
     #[arg(long)]
     checkpoint: Option<PathBuf>,
-    /// The number of tasks.
-    #[arg(long, default_value_t = 300)]
+    /// The number of tasks (at least 1).
+    #[arg(long, default_value_t = 300, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
     tasks: usize,
     /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
     #[arg(long, default_value_t = 2024)]
@@ -79,17 +87,19 @@ pub struct EvalArgs {
     /// Output CSV (default <run>/eval.csv).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Threads for libtorch (evaluation only acts, on the host: 1 is plenty).
-    #[arg(long, default_value_t = 1)]
+    /// Threads for libtorch, 1 to 64 (evaluation only acts, on the host: 1 is plenty).
+    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=64))]
     threads: usize,
 }
 
-const CHECKPOINT: &str = "checkpoint.ckpt";
-const METRICS_HEADER: &str = "step,wall_time_s,avg_return,avg_task_return,avg_energy,avg_time_s,success_rate,crash_rate,alpha_m,alpha_eps,temperature,critic_loss,actor_loss";
+use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, EVAL, METRICS, TRAIN_LOG};
 
-/// The file a run's state is written to: `running`, `finished`, `stopped` or `failed` and why.
-fn write_status(dir: &Path, status: &str) {
-    let _ = fs::write(dir.join("status"), format!("{status}\n"));
+/// Records the run's state in its `status` file; a failure to write it is logged, not fatal
+/// (the run's checkpoint and metrics are what matter).
+fn write_status(dir: &Path, status: &Status) {
+    if let Err(e) = status.write(dir) {
+        warn!("{e}");
+    }
 }
 
 /// Days since 1970-01-01 to a civil date (Howard Hinnant's algorithm).
@@ -124,8 +134,8 @@ fn init_logging(dir: &Path, bar: bool) -> Result<()> {
     let file = OpenOptions::new()
         .create(true)
         .append(true)
-        .open(dir.join("train.log"))
-        .with_context(|| format!("opening {}", dir.join("train.log").display()))?;
+        .open(dir.join(TRAIN_LOG))
+        .with_context(|| format!("opening {}", dir.join(TRAIN_LOG).display()))?;
     let filter = tracing_subscriber::EnvFilter::try_from_env("VTS_LOG")
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let file_layer = tracing_subscriber::fmt::layer()
@@ -148,44 +158,60 @@ fn init_logging(dir: &Path, bar: bool) -> Result<()> {
     Ok(())
 }
 
-/// Keeps the metrics rows up to `step` (those a resumed run will not write again).
-fn truncate_metrics(path: &Path, step: u64) -> Result<f64> {
-    let text = fs::read_to_string(path).unwrap_or_default();
-    let mut kept = String::from(METRICS_HEADER);
-    kept.push('\n');
-    let mut wall = 0.0;
-    for line in text.lines().skip(1) {
-        let mut cells = line.split(',');
-        let row_step: u64 = cells
-            .next()
-            .and_then(|c| c.parse().ok())
-            .unwrap_or(u64::MAX);
-        if row_step <= step {
-            wall = cells.next().and_then(|c| c.parse().ok()).unwrap_or(wall);
-            kept.push_str(line);
-            kept.push('\n');
-        }
-    }
-    fs::write(path, kept).with_context(|| format!("rewriting {}", path.display()))?;
-    Ok(wall)
+/// Writes `text` to `path` through a temporary file, so a crash leaves the old file or the new.
+fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    fs::write(&tmp, text)
+        .and_then(|()| fs::rename(&tmp, path))
+        .with_context(|| format!("writing {}", path.display()))
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or_else(String::new, |x| x.to_string())
+/// Loads the run's newest checkpoint; when it is damaged (or missing: a crash between the two
+/// renames of a write), the one before it, with a note saying so for the log. The damaged file
+/// is moved aside to `checkpoint.damaged.ckpt`, so the next write cannot make it the previous
+/// checkpoint in place of the good one.
+fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
+    let newest = dir.join(CHECKPOINT);
+    let previous = sac::previous_checkpoint(&newest);
+    let why = match Trainer::load(&newest) {
+        Ok(trainer) => return Ok((trainer, None)),
+        Err(TrainError::Sac(sac::SacError::Damaged { why, .. })) if previous.exists() => why,
+        Err(_) if !newest.exists() => "it is missing".to_owned(),
+        Err(e) => return Err(Failure::input(e)),
+    };
+    let trainer = Trainer::load(&previous).map_err(|e| {
+        Failure::input(anyhow!(
+            "{}: {why}, and the previous checkpoint cannot be read either: {e}",
+            newest.display()
+        ))
+    })?;
+    if newest.exists() {
+        let aside = dir.join(DAMAGED_CHECKPOINT);
+        fs::rename(&newest, &aside)
+            .with_context(|| format!("moving {} aside", newest.display()))?;
+    }
+    let note = format!(
+        "{}: {why}; resuming from the previous checkpoint, {}, at step {}",
+        newest.display(),
+        previous.display(),
+        trainer.env_steps()
+    );
+    Ok((trainer, Some(note)))
 }
 
 /// `vts train`.
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
     sac::set_threads(args.threads);
-    let (mut trainer, dir, wall_offset) = if let Some(dir) = &args.resume {
+    let (mut trainer, dir, wall_offset, _lock, fallback) = if let Some(dir) = &args.resume {
         let ckpt = dir.join(CHECKPOINT);
-        if !ckpt.exists() {
+        if !ckpt.exists() && !sac::previous_checkpoint(&ckpt).exists() {
             return Err(Failure::input(anyhow!(
                 "--resume {}: no {CHECKPOINT} there (a run writes one every checkpoint_every steps)",
                 dir.display()
             )));
         }
-        let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
+        let lock = rundir::lock(dir, Access::Write)?;
+        let (mut trainer, fallback) = load_latest(dir)?;
         let mut cfg = trainer.config().clone();
         if let Some(steps) = args.steps {
             cfg.total_steps = steps;
@@ -202,8 +228,10 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             cfg.train.eval_every,
             cfg.train.checkpoint_every,
         );
-        let wall = truncate_metrics(&dir.join("metrics.csv"), trainer.env_steps())?;
-        (trainer, dir.clone(), wall)
+        // The directory's config.toml says what the run now is (`--steps` may have extended it).
+        write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
+        let wall = vts_run::truncate_metrics(&dir.join(METRICS), trainer.env_steps())?;
+        (trainer, dir.clone(), wall, lock, fallback)
     } else {
         let algo = args.algo.expect("clap requires --algo without --resume");
         let mut extra: Vec<(&str, Value)> = Vec::new();
@@ -241,38 +269,36 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 timestamp()
             ))
         });
-        if dir.join(CHECKPOINT).exists() {
+        fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        // Locked before the check, so two runs started on one new directory cannot both pass it.
+        let lock = rundir::lock(&dir, Access::Write)?;
+        let ckpt = dir.join(CHECKPOINT);
+        if ckpt.exists() || sac::previous_checkpoint(&ckpt).exists() {
             return Err(Failure::input(anyhow!(
                 "{} already holds a run; continue it with `vts train --resume {}` or choose another --run-dir",
                 dir.display(),
                 dir.display()
             )));
         }
-        fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        fs::write(dir.join("config.toml"), trainer.config().to_toml())
-            .with_context(|| format!("writing {}", dir.join("config.toml").display()))?;
-        fs::write(dir.join("metrics.csv"), format!("{METRICS_HEADER}\n"))
-            .with_context(|| format!("writing {}", dir.join("metrics.csv").display()))?;
-        (trainer, dir, 0.0)
+        write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
+        MetricsWriter::create(&dir.join(METRICS))?;
+        (trainer, dir, 0.0, lock, None)
     };
 
     let bar = std::io::stderr().is_terminal();
     init_logging(&dir, bar).map_err(Failure::run)?;
-    write_status(&dir, "running");
-    match run(&mut trainer, &dir, wall_offset, bar) {
+    if let Some(note) = fallback {
+        warn!("{note}");
+    }
+    write_status(&dir, &Status::Running);
+    match run(&mut trainer, &dir, wall_offset, bar, args.pause_at) {
         Ok(Finish::Done) => {
-            write_status(&dir, "finished");
+            write_status(&dir, &Status::Finished);
             info!(dir = %dir.display(), "finished");
             Ok(())
         }
         Ok(Finish::Interrupted) => {
-            write_status(
-                &dir,
-                &format!(
-                    "stopped\ncontinue with: vts train --resume {}",
-                    dir.display()
-                ),
-            );
+            write_status(&dir, &Status::Stopped);
             warn!(
                 "stopped at step {} after writing a checkpoint",
                 trainer.env_steps()
@@ -280,7 +306,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             Ok(())
         }
         Err(e) => {
-            write_status(&dir, &format!("failed\n{e:#}"));
+            write_status(&dir, &Status::Failed(format!("{e:#}")));
             Err(Failure::run(e))
         }
     }
@@ -291,7 +317,25 @@ enum Finish {
     Interrupted,
 }
 
-fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result<Finish> {
+/// Writes the run's checkpoint; a failed write keeps the last good one, and says so.
+fn save(trainer: &Trainer, dir: &Path) -> Result<()> {
+    trainer.save(&dir.join(CHECKPOINT)).with_context(|| {
+        format!(
+            "the checkpoint at step {} was not written; the last good one is kept, and \
+             `vts train --resume {}` continues from it once the cause is fixed",
+            trainer.env_steps(),
+            dir.display()
+        )
+    })
+}
+
+fn run(
+    trainer: &mut Trainer,
+    dir: &Path,
+    wall_offset: f64,
+    bar: bool,
+    pause_at: Option<u64>,
+) -> Result<Finish> {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -300,10 +344,7 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
     }
     let cfg = trainer.config().clone();
     let start = Instant::now();
-    let mut metrics = OpenOptions::new()
-        .append(true)
-        .open(dir.join("metrics.csv"))
-        .with_context(|| format!("opening {}", dir.join("metrics.csv").display()))?;
+    let mut metrics = MetricsWriter::append(&dir.join(METRICS))?;
     let span = info_span!("train", algo = %cfg.algo);
     if bar {
         span.pb_set_style(
@@ -322,7 +363,7 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
     let mut last_eval = None;
     while !trainer.finished() {
         if stop.load(Ordering::SeqCst) {
-            trainer.save(&dir.join(CHECKPOINT))?;
+            save(trainer, dir)?;
             return Ok(Finish::Interrupted);
         }
         let report = trainer.step()?;
@@ -340,24 +381,21 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
                 .alphas()
                 .map_or((None, None), |(m, e)| (Some(m), Some(e)));
             let u = trainer.last_update();
-            writeln!(
-                metrics,
-                "{step},{:.3},{},{},{},{},{},{},{},{},{},{},{}",
-                wall_offset + start.elapsed().as_secs_f64(),
-                s.avg_return,
-                s.avg_task_return,
-                s.avg_energy,
-                s.avg_time_s,
-                s.success_rate,
-                s.crash_rate,
-                opt(m),
-                opt(e),
-                trainer.agent().alpha(),
-                opt(u.map(|u| u.critic_loss)),
-                opt(u.map(|u| u.actor_loss)),
-            )
-            .and_then(|()| metrics.flush())
-            .context("writing metrics.csv")?;
+            metrics.write(&MetricsRow {
+                step,
+                wall_time_s: wall_offset + start.elapsed().as_secs_f64(),
+                avg_return: s.avg_return,
+                avg_task_return: s.avg_task_return,
+                avg_energy: s.avg_energy,
+                avg_time_s: s.avg_time_s,
+                success_rate: s.success_rate,
+                crash_rate: s.crash_rate,
+                alpha_m: m,
+                alpha_eps: e,
+                temperature: trainer.agent().alpha(),
+                critic_loss: u.map(|u| u.critic_loss),
+                actor_loss: u.map(|u| u.actor_loss),
+            })?;
             last_eval = Some(s);
             let alpha = m.map_or_else(String::new, |m| format!(" alpha_m {m:.4}"));
             let msg = format!(
@@ -374,10 +412,16 @@ fn run(trainer: &mut Trainer, dir: &Path, wall_offset: f64, bar: bool) -> Result
             }
         }
         if step % cfg.train.checkpoint_every == 0 || trainer.finished() {
-            trainer.save(&dir.join(CHECKPOINT))?;
+            save(trainer, dir)?;
         }
         if bar {
             span.pb_set_position(step);
+        }
+        if pause_at == Some(step) {
+            eprintln!("paused at step {step}");
+            while !stop.load(Ordering::SeqCst) {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
         }
     }
     if let Some(s) = last_eval {
@@ -399,17 +443,25 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
             ckpt.display()
         )));
     }
-    if args.tasks == 0 {
-        return Err(Failure::input(anyhow!("--tasks must be >= 1")));
-    }
+    let _lock = rundir::lock(&args.run, Access::Read)?;
     let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.run.join("eval.csv"));
-    write_eval(&out, &results).with_context(|| format!("writing {}", out.display()))?;
+    let out = args.out.clone().unwrap_or_else(|| args.run.join(EVAL));
+    let rows: Vec<EvalRow> = results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| EvalRow {
+            task_id: i as u64,
+            success: r.success,
+            crash: r.crash,
+            energy: r.energy as f64,
+            time_s: r.time_s,
+            episode_return: r.episode_return,
+            task_return: r.task_return,
+        })
+        .collect();
+    vts_run::write_eval(&out, &rows)?;
     let s = EvalSummary::of(&results);
     eprintln!(
         "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
@@ -422,35 +474,6 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         s.avg_return,
         out.display()
     );
-    Ok(())
-}
-
-fn write_eval(out: &Path, results: &[baselines::EpisodeResult]) -> Result<()> {
-    let tmp = out.with_extension("csv.tmp");
-    let mut w = csv::Writer::from_writer(File::create(&tmp)?);
-    w.write_record([
-        "task_id",
-        "success",
-        "crash",
-        "energy",
-        "time_s",
-        "return",
-        "task_return",
-    ])?;
-    for (i, r) in results.iter().enumerate() {
-        w.write_record([
-            i.to_string(),
-            u8::from(r.success).to_string(),
-            u8::from(r.crash).to_string(),
-            r.energy.to_string(),
-            r.time_s.to_string(),
-            r.episode_return.to_string(),
-            r.task_return.to_string(),
-        ])?;
-    }
-    w.flush()?;
-    drop(w);
-    fs::rename(&tmp, out)?;
     Ok(())
 }
 

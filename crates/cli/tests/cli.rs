@@ -1,9 +1,9 @@
 //! The `vts` binary as a researcher uses it: train, kill, resume, evaluate, roll out, and the
 //! errors for bad input.
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Child, ChildStderr, Command, Output, Stdio};
 
 fn vts() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vts"))
@@ -68,21 +68,44 @@ fn tiny_train(algo: &str, steps: u64, seed: u64, dir: &Path) -> Command {
     c
 }
 
-/// Starts `cmd` (a `vts train` into `dir`) and returns once its `metrics.csv` has `rows` lines,
-/// or after two minutes.
-fn spawn_until_rows(cmd: &mut Command, dir: &Path, rows: usize) -> std::process::Child {
-    let child = cmd
+/// Starts `cmd` (a `vts train`) with `--pause-at step` and returns once it has reached that step
+/// and stopped there, waiting on a signal: the test then kills or interrupts it at a step of its
+/// own choosing, whatever the machine's load. The reader holds the rest of its stderr.
+#[expect(
+    clippy::zombie_processes,
+    reason = "the caller kills or interrupts the child and waits for it"
+)]
+fn spawn_paused_at(cmd: &mut Command, step: u64) -> (Child, BufReader<ChildStderr>) {
+    let mut child = cmd
+        .args(["--pause-at", &step.to_string()])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while std::fs::read_to_string(dir.join("metrics.csv")).map_or(0, |t| t.lines().count()) < rows
-        && start.elapsed() < Duration::from_secs(120)
-    {
-        std::thread::sleep(Duration::from_millis(20));
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mark = format!("paused at step {step}");
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        if stderr.read_line(&mut line).unwrap() == 0 {
+            let exit = child.wait().unwrap();
+            panic!("the run ended ({exit}) before step {step}:\n{seen}");
+        }
+        if line.trim() == mark {
+            return (child, stderr);
+        }
+        seen.push_str(&line);
     }
-    child
+}
+
+/// Sends SIGINT to `child` with the shell's built-in kill (a minimal system may lack the kill
+/// binary).
+fn interrupt(child: &Child) {
+    let sent = Command::new("sh")
+        .args(["-c", &format!("kill -INT {}", child.id())])
+        .status()
+        .unwrap();
+    assert!(sent.success());
 }
 
 #[test]
@@ -98,16 +121,16 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
         "finished"
     );
 
-    // Kill it once it has checkpointed at least once and is still short of the end.
-    let mut child = spawn_until_rows(&mut train(&killed), &killed, 5);
+    // Killed at step 1000: its last checkpoint is step 800's, and the rows after it are lost.
+    let (mut child, _stderr) = spawn_paused_at(&mut train(&killed), 1000);
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
     let status = std::fs::read_to_string(killed.join("status")).unwrap();
-    assert!(killed.join("checkpoint.ckpt").exists());
+    assert_eq!(status.trim(), "running");
     assert_eq!(
-        status.trim(),
-        "running",
-        "the kill must land mid-run for this test to mean anything"
+        metrics_without_wall_time(&killed).len(),
+        6,
+        "header and 5 evaluations"
     );
 
     run_ok(vts().args(["train", "--resume"]).arg(&killed));
@@ -164,14 +187,9 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
     let train = |dir: &Path| tiny_train("seac", 1500, 5, dir);
     run_ok(&mut train(&straight));
 
-    // Interrupt it once it is training (the handler is installed) and short of the end.
-    let mut child = spawn_until_rows(&mut train(&stopped), &stopped, 3);
-    // The shell's built-in kill: a minimal system may lack the kill binary.
-    let sent = Command::new("sh")
-        .args(["-c", &format!("kill -INT {}", child.id())])
-        .status()
-        .unwrap();
-    assert!(sent.success());
+    // Interrupted at step 700, between checkpoints: it writes one there and stops.
+    let (mut child, _stderr) = spawn_paused_at(&mut train(&stopped), 700);
+    interrupt(&child);
     let exit = child.wait().unwrap();
     assert!(exit.success(), "Ctrl-C is a clean stop: {exit:?}");
     let status = std::fs::read_to_string(stopped.join("status")).unwrap();
@@ -179,9 +197,10 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
         status.starts_with("stopped\ncontinue with: vts train --resume"),
         "{status}"
     );
-    assert!(
-        metrics_without_wall_time(&stopped).len() < metrics_without_wall_time(&straight).len(),
-        "the interrupt must land mid-run for this test to mean anything"
+    assert_eq!(
+        metrics_without_wall_time(&stopped).len(),
+        4,
+        "header and 3 evaluations"
     );
 
     run_ok(vts().args(["train", "--resume"]).arg(&stopped));
@@ -246,6 +265,184 @@ fn bad_configuration_is_refused_before_any_work_naming_the_key() {
     let out = vts().args(["train", "--algo", "sac"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("sac-20hz"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn out_of_range_flags_exit_2_naming_the_flag_and_the_range() {
+    for (args, flag, range) in [
+        (
+            vec!["train", "--algo", "moseac", "--threads", "3"],
+            "--threads",
+            "1..=2",
+        ),
+        (
+            vec!["train", "--algo", "moseac", "--threads", "0"],
+            "--threads",
+            "1..=2",
+        ),
+        (
+            vec!["train", "--algo", "moseac", "--steps", "0"],
+            "--steps",
+            "1..",
+        ),
+        (
+            vec!["train", "--algo", "moseac", "--eval-every", "0"],
+            "--eval-every",
+            "1..",
+        ),
+        (
+            vec!["train", "--algo", "moseac", "--checkpoint-every", "0"],
+            "--checkpoint-every",
+            "1..",
+        ),
+        (vec!["eval", "--run", ".", "--tasks", "0"], "--tasks", "1.."),
+        (
+            vec!["eval", "--run", ".", "--threads", "65"],
+            "--threads",
+            "1..=64",
+        ),
+        (
+            vec![
+                "rollout",
+                "--task",
+                "0,0,1,1,0.5,0.5",
+                "--actions",
+                "a.csv",
+                "--max-steps",
+                "0",
+            ],
+            "--max-steps",
+            "1..",
+        ),
+        (vec!["bench", "--seconds", "0"], "--seconds", "[0.1, 600]"),
+        (vec!["bench", "--seconds", "NaN"], "--seconds", "[0.1, 600]"),
+    ] {
+        let out = vts().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag) && err.contains(range), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn one_process_writes_a_run_directory_and_a_kill_releases_it() {
+    let base = scratch("lock");
+    let dir = base.join("run");
+    let (mut holder, _stderr) = spawn_paused_at(&mut tiny_train("moseac", 2000, 1, &dir), 500);
+    let pid = holder.id().to_string();
+    let shown = dir.display().to_string();
+    let refused = |cmd: &mut Command| {
+        let out = cmd.output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{cmd:?}");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    // A second writer, on the same run or as a new run in the same directory, and a reader.
+    for err in [
+        refused(vts().args(["train", "--resume"]).arg(&dir)),
+        refused(&mut tiny_train("seac", 400, 2, &dir)),
+        refused(vts().args(["eval", "--tasks", "2", "--run"]).arg(&dir)),
+    ] {
+        assert!(err.contains(&shown) && err.contains(&pid), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("status")).unwrap().trim(),
+        "running",
+        "the refused processes wrote nothing"
+    );
+
+    // SIGKILL gives no chance to clean up: the kernel releases the lock all the same.
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    run_ok(vts().args(["eval", "--tasks", "2", "--run"]).arg(&dir));
+    run_ok(
+        vts()
+            .args(["train", "--steps", "600", "--resume"])
+            .arg(&dir),
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn a_damaged_newest_checkpoint_resumes_from_the_previous_one_to_the_same_metrics() {
+    let base = scratch("fallback");
+    let dir = base.join("run");
+    run_ok(&mut tiny_train("sac-20hz", 1200, 6, &dir));
+    let straight = metrics_without_wall_time(&dir);
+    let ckpt = dir.join("checkpoint.ckpt");
+    assert!(
+        dir.join("checkpoint.prev.ckpt").exists(),
+        "step 800's checkpoint is kept"
+    );
+    let mut bytes = std::fs::read(&ckpt).unwrap();
+    let n = bytes.len();
+    bytes[n / 3] ^= 0x10;
+    std::fs::write(&ckpt, bytes).unwrap();
+
+    let out = run_ok(vts().args(["train", "--resume"]).arg(&dir));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("checksum")
+            && err.contains("checkpoint.prev.ckpt")
+            && err.contains("step 800"),
+        "{err}"
+    );
+    assert!(
+        dir.join("checkpoint.damaged.ckpt").exists(),
+        "kept aside for a look"
+    );
+    assert_eq!(metrics_without_wall_time(&dir), straight);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn a_checkpoint_write_that_fails_midway_stops_the_run_and_loses_nothing() {
+    let base = scratch("fullfs");
+    let (straight, failing) = (base.join("straight"), base.join("failing"));
+    run_ok(&mut tiny_train("moseac", 1200, 8, &straight));
+    run_ok(&mut tiny_train("moseac", 400, 8, &failing));
+    let good = std::fs::read(failing.join("checkpoint.ckpt")).unwrap();
+
+    // The next checkpoint's temporary file is a device that is always full: the write fails
+    // midway with ENOSPC, as on a full disk.
+    let tmp = failing.join("checkpoint.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+    let resume = || {
+        let mut c = vts();
+        c.args(["train", "--steps", "1200", "--resume"])
+            .arg(&failing);
+        c
+    };
+    let out = resume().output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("step 800")
+            && err.contains("No space left")
+            && err.contains("last good one is kept"),
+        "{err}"
+    );
+    let status = std::fs::read_to_string(failing.join("status")).unwrap();
+    assert!(status.starts_with("failed\n"), "{status}");
+    assert_eq!(
+        std::fs::read(failing.join("checkpoint.ckpt")).unwrap(),
+        good
+    );
+    assert!(
+        std::fs::symlink_metadata(&tmp).is_err(),
+        "the partial file is removed"
+    );
+    let cfg = std::fs::read_to_string(failing.join("config.toml")).unwrap();
+    assert!(
+        cfg.contains("total_steps = 1200"),
+        "--steps is written down:\n{cfg}"
+    );
+
+    run_ok(&mut resume());
+    assert_eq!(
+        metrics_without_wall_time(&failing),
+        metrics_without_wall_time(&straight)
+    );
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -15,10 +15,10 @@ pub use vts_core::ConfigError;
 #[serde(rename_all = "snake_case")]
 pub enum CheckEvery {
     /// Check at the first update tick at least this many env steps after the last check, as the
-    /// published code does (every 50 env steps, right after its 50 gradient steps).
+    /// published code does (every 50 env steps, right after its 50 gradient steps); at least 1.
     EnvSteps(u64),
     /// Check at the first update tick at least this many finished episodes after the last check,
-    /// as Definition 5 words it ("every k_update episodes").
+    /// as Definition 5 words it ("every k_update episodes"); at least 1.
     Episodes(u64),
 }
 
@@ -56,7 +56,7 @@ pub enum EpisodeAverage {
     PerAction,
     /// The sum divided by a fixed number of slots whatever the episode's length, as the
     /// published code averages a zero-padded buffer of `max_steps` = 500 rewards (`main.py`,
-    /// `reward_buffer`, `QueueUpdater.to_numpy`).
+    /// `reward_buffer`, `QueueUpdater.to_numpy`); at least 1.
     PerSlots(u64),
 }
 
@@ -74,7 +74,7 @@ pub enum SlopeOver {
     /// the most recent ones kept when more arrive; every check regresses over all the slots and
     /// empties the buffer, as the published code does (`main.py`, `reward_average_buffer`,
     /// `is_downtrend` with `scipy.stats.linregress`). The padding biases the sign: one positive
-    /// average followed by zeros is a falling trend.
+    /// average followed by zeros is a falling trend. At least 2, since a slope needs two points.
     Padded(u64),
 }
 
@@ -99,16 +99,19 @@ pub enum SlopeOver {
 pub struct MoseacConfig {
     /// The increment of alpha_m at each check that finds a falling trend (Definition 5), in
     /// reward-scale units (alpha_m is dimensionless). The paper's table gives 1e-4; the published
-    /// code used 0.1.
+    /// code used 0.1. Finite and >= 0: Definition 5 only ever increases alpha_m, and 0 keeps it
+    /// at `alpha_m_init` (a fixed-gain ablation).
     pub psi: f64,
     /// The initial alpha_m (Definition 1), dimensionless; alpha_eps starts at Definition 3 of it
-    /// (0.1 for the default 1.0).
+    /// (0.1 for the default 1.0). Finite and >= 0, as Appendix A's convergence argument assumes
+    /// (alpha_m >= 0 only scales the reward, never flips its sign).
     pub alpha_m_init: f64,
-    /// An optional ceiling on alpha_m, dimensionless; `None` (the default, as in the paper) lets it
-    /// grow without bound.
+    /// An optional ceiling on alpha_m, dimensionless, finite and >= `alpha_m_init`; `None` (the
+    /// default, as in the paper) lets it grow without bound.
     pub alpha_max: Option<f64>,
-    /// The shortest action duration t_min of Definition 2, in seconds; it should equal the
-    /// environment's minimum duration so that R_tau lies in (0, 1].
+    /// The shortest action duration t_min of Definition 2, in seconds, finite and > 0; it should
+    /// equal the environment's minimum duration so that R_tau lies in (0, 1] (a run's
+    /// configuration requires it).
     pub t_min: f64,
     /// How often the trend is checked, in env steps or in episodes (the paper's k_update).
     pub check_every: CheckEvery,

@@ -1,6 +1,5 @@
-//! The scheduler's behaviour at checks, its tracing events and its checkpoint round trip.
-
-use std::sync::{Arc, Mutex};
+//! The scheduler's behaviour at checks and its checkpoint round trip (its tracing events are
+//! tested in `events.rs`, a binary of their own).
 
 use moseac_sched::{
     CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, SlopeOver, alpha_eps_for,
@@ -282,74 +281,6 @@ fn a_checkpoint_with_a_bad_state_is_refused() {
     );
     let unknown = format!("gain = 2.0\n{text}");
     assert!(toml::from_str::<MoseacScheduler>(&unknown).is_err());
-}
-
-/// The level of a tracing event and the names of its fields.
-type Seen = (tracing::Level, Vec<String>);
-
-/// Collects every tracing event.
-#[derive(Clone, Default)]
-struct Events(Arc<Mutex<Vec<Seen>>>);
-
-struct FieldNames(Vec<String>);
-
-impl tracing::field::Visit for FieldNames {
-    fn record_debug(&mut self, field: &tracing::field::Field, _value: &dyn std::fmt::Debug) {
-        self.0.push(field.name().to_owned());
-    }
-}
-
-impl tracing::Subscriber for Events {
-    fn enabled(&self, _: &tracing::Metadata<'_>) -> bool {
-        true
-    }
-    fn new_span(&self, _: &tracing::span::Attributes<'_>) -> tracing::span::Id {
-        tracing::span::Id::from_u64(1)
-    }
-    fn record(&self, _: &tracing::span::Id, _: &tracing::span::Record<'_>) {}
-    fn record_follows_from(&self, _: &tracing::span::Id, _: &tracing::span::Id) {}
-    fn event(&self, event: &tracing::Event<'_>) {
-        let mut names = FieldNames(Vec::new());
-        event.record(&mut names);
-        self.0
-            .lock()
-            .unwrap()
-            .push((*event.metadata().level(), names.0));
-    }
-    fn enter(&self, _: &tracing::span::Id) {}
-    fn exit(&self, _: &tracing::span::Id) {}
-}
-
-#[test]
-fn every_change_of_alpha_m_is_an_info_event() {
-    let events = Events::default();
-    tracing::subscriber::with_default(events.clone(), || {
-        let mut s = sched(0.1, CheckEvery::EnvSteps(50));
-        for (k, avgs) in [[1.0, 2.0], [2.0, 1.0], [3.0, 0.0]].iter().enumerate() {
-            for &avg in avgs {
-                s.on_episode_end(&episode(avg));
-            }
-            s.on_update_tick(&tick(50 * (k as u64 + 1)));
-        }
-        assert_eq!(s.raises(), 2);
-    });
-    let events = events.0.lock().unwrap();
-    let infos: Vec<_> = events
-        .iter()
-        .filter(|(level, _)| *level == tracing::Level::INFO)
-        .collect();
-    assert_eq!(infos.len(), 2, "{events:?}");
-    for (_, fields) in infos {
-        for name in [
-            "slope",
-            "old_alpha_m",
-            "alpha_m",
-            "old_alpha_eps",
-            "alpha_eps",
-        ] {
-            assert!(fields.iter().any(|f| f == name), "no {name} in {fields:?}");
-        }
-    }
 }
 
 // The published code's switches: each changes what it claims, and the paper's defaults stay.

@@ -72,7 +72,13 @@ impl Adam {
 /// [`adam_loop`] over `[param, grad, m, v]` (CPU tensors that `crate::host::fits`).
 fn fused_step((t, c): ([Tensor; 4], [f32; 5])) {
     let [p, g, m, v] = &t;
-    let ran = crate::host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c));
+    #[allow(unsafe_code)]
+    // SAFETY: `on_halves` gives each thread its own half of the four arrays, disjoint from the
+    // other's, and nothing else reads or writes the parameters, moments or gradient while the
+    // optimiser steps (the passes that read them have ended).
+    let ran = unsafe {
+        crate::host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c))
+    };
     debug_assert!(ran.is_some(), "the caller checked that the tensors fit");
 }
 

@@ -3,12 +3,17 @@
 //! The format is ours, not libtorch's pickle: a magic string, a JSON header (configuration, step
 //! counters, optimiser step counts, generator state, the caller's own state), the flat parameter
 //! tensors and Adam moments and the replay rows as little-endian f32, and a CRC-32 of everything
-//! before it. A file is written to a temporary name, synced, then renamed over the old one, so a
-//! reader sees the old checkpoint or the new one, never half of one.
+//! before it.
+//!
+//! A file is written to a temporary name and synced; only then does the old checkpoint become
+//! the previous one ([`previous_checkpoint`], `checkpoint.prev.ckpt` beside `checkpoint.ckpt`)
+//! and the new one take its name, and the directory is synced. A reader sees a whole checkpoint
+//! or none, a failed write (a full disk, an I/O error) leaves the last good checkpoint where it
+//! was, and a newest file damaged later still has its predecessor beside it.
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
@@ -96,7 +101,7 @@ pub fn save_checkpoint(
         &agent.critic_opt.m,
         &agent.critic_opt.v,
     ];
-    let mut blobs: Vec<Vec<f32>> = tensors.iter().map(|t| to_host(t)).collect();
+    let blobs: Vec<Vec<f32>> = tensors.iter().map(|t| to_host(t)).collect();
     let (rows, next) = buffer.raw();
     let header = Header {
         config: agent.config.clone(),
@@ -116,43 +121,65 @@ pub fn save_checkpoint(
     let header = serde_json::to_vec(&header).map_err(|e| SacError::Checkpoint(e.to_string()))?;
 
     let tmp = path.with_extension("tmp");
-    let file = File::create(&tmp).map_err(io)?;
-    let mut w = CrcWriter {
-        inner: BufWriter::new(file),
-        crc: crc32fast::Hasher::new(),
-    };
-    w.write_all(MAGIC).map_err(io)?;
-    w.write_all(&VERSION.to_le_bytes()).map_err(io)?;
-    w.write_all(&(header.len() as u64).to_le_bytes())
-        .map_err(io)?;
-    w.write_all(&header).map_err(io)?;
-    for blob in blobs.drain(..) {
-        write_f32s(&mut w, &blob).map_err(io)?;
+    let written = write_file(&tmp, &header, blobs, rows);
+    if let Err(e) = written {
+        // Whatever part of it reached the disk is of no use; the last good checkpoint is kept.
+        let _ = fs::remove_file(&tmp);
+        return Err(io(e));
     }
-    write_f32s(&mut w, rows).map_err(io)?;
-    let crc = w.crc.clone().finalize();
-    let mut inner = w.inner;
-    inner.write_all(&crc.to_le_bytes()).map_err(io)?;
-    let file = inner.into_inner().map_err(|e| io(e.into_error()))?;
-    file.sync_all().map_err(io)?;
-    drop(file);
+    if path.exists() {
+        fs::rename(path, previous_checkpoint(path)).map_err(io)?;
+    }
     fs::rename(&tmp, path).map_err(io)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        // Make the rename itself durable.
+        // Make both renames durable.
         File::open(dir).and_then(|d| d.sync_all()).map_err(io)?;
     }
     Ok(())
+}
+
+/// Writes the checkpoint's bytes to `tmp` and syncs them to the disk.
+fn write_file(
+    tmp: &Path,
+    header: &[u8],
+    blobs: Vec<Vec<f32>>,
+    rows: &[f32],
+) -> std::io::Result<()> {
+    let mut w = CrcWriter {
+        inner: BufWriter::new(File::create(tmp)?),
+        crc: crc32fast::Hasher::new(),
+    };
+    w.write_all(MAGIC)?;
+    w.write_all(&VERSION.to_le_bytes())?;
+    w.write_all(&(header.len() as u64).to_le_bytes())?;
+    w.write_all(header)?;
+    for blob in blobs {
+        write_f32s(&mut w, &blob)?;
+    }
+    write_f32s(&mut w, rows)?;
+    let crc = w.crc.clone().finalize();
+    let mut inner = w.inner;
+    inner.write_all(&crc.to_le_bytes())?;
+    inner.into_inner().map_err(|e| e.into_error())?.sync_all()
+}
+
+/// Where [`save_checkpoint`] keeps the checkpoint that `path` held before its latest write:
+/// `checkpoint.prev.ckpt` for `checkpoint.ckpt`.
+pub fn previous_checkpoint(path: &Path) -> PathBuf {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    path.with_file_name(format!("{stem}.prev{ext}"))
 }
 
 /// Loads a checkpoint written by [`save_checkpoint`], onto the device its configuration names.
 ///
 /// A truncated, corrupted or foreign file is an error saying so, never a panic.
 pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
-    let corrupt = |why: String| {
-        SacError::Checkpoint(format!(
-            "{} is not a valid checkpoint: {why}",
-            path.display()
-        ))
+    let corrupt = |why: String| SacError::Damaged {
+        path: path.to_owned(),
+        why,
     };
     let bytes = fs::read(path)
         .map_err(|e| SacError::Checkpoint(format!("reading {}: {e}", path.display())))?;
@@ -170,8 +197,9 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
     }
     let version = u32::from_le_bytes(body[8..12].try_into().expect("4 bytes"));
     if version != VERSION {
-        return Err(corrupt(format!(
-            "format version {version}, this build reads {VERSION}"
+        return Err(SacError::Checkpoint(format!(
+            "{} has format version {version}, this build reads {VERSION}",
+            path.display()
         )));
     }
     let header_len = u64::from_le_bytes(body[12..20].try_into().expect("8 bytes")) as usize;

@@ -1,4 +1,7 @@
 use serde::{Deserialize, Serialize};
+use vts_core::ConfigError;
+
+use crate::SacError;
 
 /// Where the networks live and the update runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -13,11 +16,11 @@ pub enum Device {
 
 impl Device {
     /// The tch device, or an error naming what is missing when CUDA is asked for but absent.
-    pub fn to_tch(self) -> Result<tch::Device, crate::SacError> {
+    pub fn to_tch(self) -> Result<tch::Device, SacError> {
         match self {
             Device::Cpu => Ok(tch::Device::Cpu),
             Device::Cuda if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
-            Device::Cuda => Err(crate::SacError::Config(
+            Device::Cuda => Err(SacError::Config(
                 "device = \"cuda\" but libtorch sees no CUDA device; use device = \"cpu\"".into(),
             )),
         }
@@ -42,16 +45,18 @@ pub enum Entropy {
     /// Learned, as in SAC v2: alpha starts at `init` and follows the gradient of
     /// `-log_alpha * (log_pi + target)`.
     Auto {
-        /// Initial temperature (paper's Appendix C: 0.12).
+        /// Initial temperature, > 0 since the learner works on its logarithm (paper's
+        /// Appendix C: 0.12).
         init: f64,
-        /// Target entropy eta, in nats; `None` means `-action_dim` (paper: -3 for MOSEAC).
+        /// Target entropy eta, in nats, finite; `None` means `-action_dim` (paper: -3 for
+        /// MOSEAC).
         target: Option<f64>,
-        /// Learning rate of log alpha (Adam).
+        /// Learning rate of log alpha (Adam), > 0.
         lr: f64,
     },
     /// A fixed temperature.
     Fixed {
-        /// The temperature.
+        /// The temperature, >= 0 (0 drops the entropy bonus).
         alpha: f64,
     },
 }
@@ -67,32 +72,37 @@ pub enum Entropy {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SacConfig {
-    /// Discount factor gamma per decision (dimensionless). Stored per transition by the training
-    /// loop, so CTCO can use gamma^k instead.
+    /// Discount factor gamma per decision (dimensionless), in [0, 1): the soft Bellman backup is
+    /// a contraction only for gamma < 1, and a time-limit cut bootstraps, so gamma = 1 lets the
+    /// critics grow without bound. Stored per transition by the training loop, so CTCO can use
+    /// gamma^k instead.
     pub gamma: f64,
-    /// Hidden layer widths of actor and critics (units), ReLU between them.
+    /// Hidden layer widths of actor and critics (units), ReLU between them: at least one layer,
+    /// each at least 1 wide.
     pub hidden: Vec<usize>,
-    /// Transitions per gradient step.
+    /// Transitions per gradient step, at least 1 and at most `buffer_capacity` (sampled with
+    /// replacement).
     pub batch_size: usize,
-    /// Actor learning rate (Adam). Paper: 3e-5; the published code used 2e-4.
+    /// Actor learning rate (Adam), > 0. Paper: 3e-5; the published code used 2e-4.
     pub actor_lr: f64,
-    /// Critic learning rate (Adam). Paper: 3e-5; the published code used 2e-4.
+    /// Critic learning rate (Adam), > 0. Paper: 3e-5; the published code used 2e-4.
     pub critic_lr: f64,
     /// Entropy temperature.
     pub entropy: Entropy,
-    /// Polyak factor of the target critics per gradient step (dimensionless).
+    /// Polyak factor of the target critics per gradient step (dimensionless), in (0, 1]: 0 would
+    /// freeze the targets at their initial weights, 1 copies the critics.
     pub tau: f64,
-    /// Replay capacity, in transitions.
+    /// Replay capacity, in transitions, at least `batch_size`.
     pub buffer_capacity: usize,
-    /// Lower clamp of the policy's log standard deviation.
+    /// Lower clamp of the policy's log standard deviation, finite and below `log_std_max`.
     pub log_std_min: f64,
-    /// Upper clamp of the policy's log standard deviation.
+    /// Upper clamp of the policy's log standard deviation, finite.
     pub log_std_max: f64,
-    /// Adam's beta1.
+    /// Adam's beta1, in [0, 1) (Kingma and Ba, 2015, Algorithm 1).
     pub adam_beta1: f64,
-    /// Adam's beta2.
+    /// Adam's beta2, in [0, 1): at 1 the bias correction divides by zero.
     pub adam_beta2: f64,
-    /// Adam's epsilon.
+    /// Adam's epsilon, > 0, which keeps the step finite where the second moment is zero.
     pub adam_eps: f64,
     /// Where the networks live.
     pub device: Device,
@@ -124,96 +134,130 @@ impl Default for SacConfig {
 }
 
 impl SacConfig {
-    /// Checks every value, naming the key and its valid range in the error.
-    pub fn validate(&self) -> Result<(), crate::SacError> {
-        let bad = |key: &str, want: &str, got: String| {
-            Err(crate::SacError::Config(format!(
-                "{key} must be {want}, got {got}"
-            )))
-        };
-        let unit = |key: &str, x: f64, lo_open: bool| -> Result<(), crate::SacError> {
-            let ok = x.is_finite() && x <= 1.0 && if lo_open { x > 0.0 } else { x >= 0.0 };
+    /// Checks every value; the error names the first bad key (relative to this section, such as
+    /// `entropy.auto.lr`), its valid range and the value given.
+    ///
+    /// ```
+    /// let bad = sac::SacConfig { tau: 1.5, ..sac::SacConfig::default() };
+    /// assert_eq!(bad.validate().unwrap_err().to_string(), "tau must be in (0, 1], got 1.5");
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(
+            ok: bool,
+            key: &'static str,
+            want: &str,
+            got: impl ToString,
+        ) -> Result<(), ConfigError> {
             if ok {
                 Ok(())
             } else {
-                bad(
-                    key,
-                    if lo_open { "in (0, 1]" } else { "in [0, 1]" },
-                    x.to_string(),
-                )
-            }
-        };
-        unit("gamma", self.gamma, false)?;
-        unit("tau", self.tau, true)?;
-        if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return bad(
-                "hidden",
-                "a non-empty list of widths >= 1",
-                format!("{:?}", self.hidden),
-            );
-        }
-        if self.batch_size == 0 {
-            return bad("batch_size", "at least 1", "0".into());
-        }
-        if self.buffer_capacity < self.batch_size {
-            return bad(
-                "buffer_capacity",
-                &format!("at least batch_size ({})", self.batch_size),
-                self.buffer_capacity.to_string(),
-            );
-        }
-        for (key, lr) in [("actor_lr", self.actor_lr), ("critic_lr", self.critic_lr)] {
-            if !(lr.is_finite() && lr > 0.0) {
-                return bad(key, "a finite number > 0", lr.to_string());
+                Err(ConfigError::new(key, want, got))
             }
         }
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        check(
+            self.gamma.is_finite() && (0.0..1.0).contains(&self.gamma),
+            "gamma",
+            "in [0, 1)",
+            self.gamma,
+        )?;
+        check(
+            !self.hidden.is_empty() && !self.hidden.contains(&0),
+            "hidden",
+            "a non-empty list of widths >= 1",
+            format!("{:?}", self.hidden),
+        )?;
+        check(
+            self.batch_size >= 1,
+            "batch_size",
+            "an integer >= 1 (transitions)",
+            self.batch_size,
+        )?;
+        check(
+            positive(self.actor_lr),
+            "actor_lr",
+            "a finite number > 0",
+            self.actor_lr,
+        )?;
+        check(
+            positive(self.critic_lr),
+            "critic_lr",
+            "a finite number > 0",
+            self.critic_lr,
+        )?;
         match self.entropy {
             Entropy::Auto { init, target, lr } => {
-                if !(init.is_finite() && init > 0.0) {
-                    return bad("entropy.auto.init", "a finite number > 0", init.to_string());
-                }
-                if let Some(t) = target.filter(|t| !t.is_finite()) {
-                    return bad(
+                check(
+                    positive(init),
+                    "entropy.auto.init",
+                    "a finite number > 0",
+                    init,
+                )?;
+                if let Some(t) = target {
+                    check(
+                        t.is_finite(),
                         "entropy.auto.target",
-                        "a finite number of nats",
-                        t.to_string(),
-                    );
+                        "a finite number of nats, or absent",
+                        t,
+                    )?;
                 }
-                if !(lr.is_finite() && lr > 0.0) {
-                    return bad("entropy.auto.lr", "a finite number > 0", lr.to_string());
-                }
+                check(positive(lr), "entropy.auto.lr", "a finite number > 0", lr)?;
             }
-            Entropy::Fixed { alpha } => {
-                if !(alpha.is_finite() && alpha >= 0.0) {
-                    return bad(
-                        "entropy.fixed.alpha",
-                        "a finite number >= 0",
-                        alpha.to_string(),
-                    );
-                }
-            }
+            Entropy::Fixed { alpha } => check(
+                alpha.is_finite() && alpha >= 0.0,
+                "entropy.fixed.alpha",
+                "a finite number >= 0",
+                alpha,
+            )?,
         }
-        if !(self.log_std_min.is_finite()
-            && self.log_std_max.is_finite()
-            && self.log_std_min < self.log_std_max)
-        {
-            return bad(
-                "log_std_min",
-                "finite and below log_std_max",
-                format!("{} (log_std_max {})", self.log_std_min, self.log_std_max),
-            );
-        }
+        check(
+            self.tau.is_finite() && self.tau > 0.0 && self.tau <= 1.0,
+            "tau",
+            "in (0, 1]",
+            self.tau,
+        )?;
+        check(
+            self.buffer_capacity >= self.batch_size,
+            "buffer_capacity",
+            &format!("an integer >= batch_size ({}) transitions", self.batch_size),
+            self.buffer_capacity,
+        )?;
+        check(
+            self.log_std_max.is_finite(),
+            "log_std_max",
+            "a finite number",
+            self.log_std_max,
+        )?;
+        check(
+            self.log_std_min.is_finite() && self.log_std_min < self.log_std_max,
+            "log_std_min",
+            &format!("a finite number < log_std_max ({})", self.log_std_max),
+            self.log_std_min,
+        )?;
         for (key, b) in [
             ("adam_beta1", self.adam_beta1),
             ("adam_beta2", self.adam_beta2),
         ] {
-            if !(b.is_finite() && (0.0..1.0).contains(&b)) {
-                return bad(key, "in [0, 1)", b.to_string());
-            }
+            check(
+                b.is_finite() && (0.0..1.0).contains(&b),
+                key,
+                "in [0, 1)",
+                b,
+            )?;
         }
-        if !(self.adam_eps.is_finite() && self.adam_eps > 0.0) {
-            return bad("adam_eps", "a finite number > 0", self.adam_eps.to_string());
-        }
-        Ok(())
+        check(
+            positive(self.adam_eps),
+            "adam_eps",
+            "a finite number > 0",
+            self.adam_eps,
+        )
+    }
+}
+
+/// A configuration error stops the learner from being built, as [`SacError::Config`] with the
+/// message.
+impl From<ConfigError> for SacError {
+    fn from(e: ConfigError) -> Self {
+        SacError::Config(e.to_string())
     }
 }

@@ -45,10 +45,14 @@ pub(crate) fn fits(write: &[&Tensor], read: &[&Tensor]) -> bool {
 /// [`fits`]; returns `None` (running nothing) otherwise, so the caller falls back on tensor
 /// operations.
 ///
-/// The caller promises that no other thread writes `read`'s memory, nor touches `write`'s,
-/// during the call. The update keeps it: its two threads write only their own buffers and their
-/// own halves of the parameters, and read the parameters only while nobody writes them.
-pub(crate) fn with_slices<const N: usize, const M: usize, R>(
+/// # Safety
+///
+/// No other thread may write `read`'s memory, nor read or write `write`'s, while the call runs
+/// (another tensor handle sharing the storage, on another thread, would alias the slices). The
+/// checks of [`fits`] cover everything else: layout, device, kind, and overlap between the
+/// tensors given here.
+#[allow(unsafe_code)]
+pub(crate) unsafe fn with_slices<const N: usize, const M: usize, R>(
     write: [&Tensor; N],
     read: [&Tensor; M],
     f: impl FnOnce([&mut [f32]; N], [&[f32]; M]) -> R,
@@ -56,12 +60,11 @@ pub(crate) fn with_slices<const N: usize, const M: usize, R>(
     if !fits(&write, &read) {
         return None;
     }
-    #[allow(unsafe_code)]
     // SAFETY: each tensor is a contiguous f32 CPU tensor, so its `numel` elements lie at
     // `data_ptr` and are initialised; no written range overlaps another range, so no `&mut`
     // slice aliases any other slice (shared slices may alias each other, which is allowed); the
     // tensors are borrowed for the whole call, so no handle of ours can free or resize the
-    // storage meanwhile; and by the caller's promise no other thread writes these ranges, or
+    // storage meanwhile; and by the caller's contract no other thread writes these ranges, or
     // reads the written ones, while the slices live.
     let (w, r) = unsafe {
         (
@@ -76,11 +79,24 @@ pub(crate) fn with_slices<const N: usize, const M: usize, R>(
 mod tests {
     use super::*;
 
+    /// [`with_slices`] on tensors that only this test's thread sees.
+    fn slices<const N: usize, const M: usize, R>(
+        write: [&Tensor; N],
+        read: [&Tensor; M],
+        f: impl FnOnce([&mut [f32]; N], [&[f32]; M]) -> R,
+    ) -> Option<R> {
+        #[allow(unsafe_code)]
+        // SAFETY: the tensors are the test's own, and no other thread holds a handle to them.
+        unsafe {
+            with_slices(write, read, f)
+        }
+    }
+
     #[test]
     fn slices_see_and_change_the_tensor() {
         let a = Tensor::from_slice(&[1.0f32, 2.0, 3.0]);
         let b = Tensor::from_slice(&[10.0f32, 20.0, 30.0]);
-        with_slices([&a], [&b, &b], |[x], [y, z]| {
+        slices([&a], [&b, &b], |[x], [y, z]| {
             for ((x, y), z) in x.iter_mut().zip(y.iter()).zip(z.iter()) {
                 *x += *y + *z;
             }
@@ -94,13 +110,13 @@ mod tests {
         let a = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 4.0]);
         let none: [&Tensor; 0] = [];
         // A written tensor may overlap nothing, written or read.
-        assert!(with_slices([&a, &a.narrow(0, 1, 2)], none, |_, _| ()).is_none());
-        assert!(with_slices([&a], [&a.narrow(0, 1, 2)], |_, _| ()).is_none());
-        assert!(with_slices([&a.view([2, 2]).tr()], none, |_, _| ()).is_none());
-        assert!(with_slices([&a.to_kind(Kind::Double)], none, |_, _| ()).is_none());
+        assert!(slices([&a, &a.narrow(0, 1, 2)], none, |_, _| ()).is_none());
+        assert!(slices([&a], [&a.narrow(0, 1, 2)], |_, _| ()).is_none());
+        assert!(slices([&a.view([2, 2]).tr()], none, |_, _| ()).is_none());
+        assert!(slices([&a.to_kind(Kind::Double)], none, |_, _| ()).is_none());
         // Disjoint views of one tensor are fine, and read tensors may share memory.
         let (lo, hi) = (a.narrow(0, 0, 2), a.narrow(0, 2, 2));
-        assert!(with_slices([&lo, &hi], none, |_, _| ()).is_some());
-        assert!(with_slices([&lo], [&hi, &hi], |_, _| ()).is_some());
+        assert!(slices([&lo, &hi], none, |_, _| ()).is_some());
+        assert!(slices([&lo], [&hi, &hi], |_, _| ()).is_some());
     }
 }

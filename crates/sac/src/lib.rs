@@ -53,7 +53,7 @@ mod worker;
 
 pub use agent::{Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
-pub use checkpoint::{Checkpoint, load_checkpoint, save_checkpoint};
+pub use checkpoint::{Checkpoint, load_checkpoint, previous_checkpoint, save_checkpoint};
 pub use config::{Device, Entropy, SacConfig};
 
 /// What can go wrong in the learner.
@@ -77,6 +77,14 @@ pub enum SacError {
     /// A checkpoint could not be written or read.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// A checkpoint file is damaged: truncated, its checksum wrong, or not a checkpoint at all.
+    #[error("checkpoint: {} is not a valid checkpoint: {why}", path.display())]
+    Damaged {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        why: String,
+    },
 }
 
 /// Sets the threads of [`Sac::update`] (call it once, before training, on the thread that

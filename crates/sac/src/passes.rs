@@ -143,15 +143,21 @@ pub(crate) fn backward(
 /// `h = relu(h + b)` over the rows of `h` (`[B, width]`), in one pass on the CPU.
 fn bias_relu(h: &mut Tensor, b: &Tensor) {
     let width = b.numel();
-    let fused = host::with_slices([&*h], [b], |[h], [b]| {
-        for row in h.chunks_exact_mut(width) {
-            for (x, &bias) in row.iter_mut().zip(b.iter()) {
-                let v = *x + bias;
-                // `v < 0` is false for NaN, which passes through as in libtorch's ReLU.
-                *x = if v < 0.0 { 0.0 } else { v };
+    #[allow(unsafe_code)]
+    // SAFETY: `h` is this pass's own activation buffer, which no other thread touches (each of
+    // the update's threads has its own `Pass`), and the bias `b` is a parameter, which nobody
+    // writes while passes run (Adam and Polyak run after both threads' passes have ended).
+    let fused = unsafe {
+        host::with_slices([&*h], [b], |[h], [b]| {
+            for row in h.chunks_exact_mut(width) {
+                for (x, &bias) in row.iter_mut().zip(b.iter()) {
+                    let v = *x + bias;
+                    // `v < 0` is false for NaN, which passes through as in libtorch's ReLU.
+                    *x = if v < 0.0 { 0.0 } else { v };
+                }
             }
-        }
-    });
+        })
+    };
     if fused.is_none() {
         let _ = h.g_add_(b);
         let _ = h.relu_();
@@ -162,11 +168,17 @@ fn bias_relu(h: &mut Tensor, b: &Tensor) {
 /// gradient, the column sums of the result. One pass on the CPU.
 fn relu_backward(dh: &mut Tensor, h: &Tensor, db: Option<&Tensor>) {
     let width = h.size()[1] as usize;
-    let fused = match db {
-        Some(db) => host::with_slices([&*dh, db], [h], |[dh, db], [h]| {
-            mask_rows(dh, h, Some(db), width);
-        }),
-        None => host::with_slices([&*dh], [h], |[dh], [h]| mask_rows(dh, h, None, width)),
+    #[allow(unsafe_code)]
+    // SAFETY: `dh` and `h` are this pass's own buffers and `db` a view of this thread's own
+    // gradient tensor; no other thread touches any of them (each of the update's threads has
+    // its own `Pass` and gradients, summed only after both have ended).
+    let fused = unsafe {
+        match db {
+            Some(db) => host::with_slices([&*dh, db], [h], |[dh, db], [h]| {
+                mask_rows(dh, h, Some(db), width);
+            }),
+            None => host::with_slices([&*dh], [h], |[dh], [h]| mask_rows(dh, h, None, width)),
+        }
     };
     if fused.is_none() {
         let _ = h.threshold_backward_grad_input(dh, dh, 0.0);

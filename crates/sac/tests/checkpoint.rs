@@ -129,3 +129,61 @@ fn damaged_or_foreign_files_are_refused() {
     assert!(err.contains("missing.ckpt"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The updates a fresh agent has made, read back from a checkpoint file.
+fn updates_in(path: &std::path::Path) -> u64 {
+    load_checkpoint(path).unwrap().agent.updates()
+}
+
+#[test]
+fn the_previous_checkpoint_stays_until_the_new_one_is_durable() {
+    sac::set_threads(1);
+    let cfg = SacConfig {
+        hidden: vec![8],
+        batch_size: 4,
+        buffer_capacity: 20,
+        ..SacConfig::default()
+    };
+    let dir = std::env::temp_dir().join(format!("sac-prev-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.ckpt");
+    let previous = sac::previous_checkpoint(&path);
+    assert_eq!(previous, dir.join("checkpoint.prev.ckpt"));
+
+    let mut agent = Sac::new(3, 2, &cfg, 1).unwrap();
+    let mut buffer = ReplayBuffer::new(3, 2, cfg.buffer_capacity);
+    let mut rng = Pcg64::seed_from_u64(3);
+    fill(&mut buffer, &mut agent, 10);
+    let save = |agent: &Sac, buffer: &ReplayBuffer| {
+        save_checkpoint(&path, agent, buffer, &serde_json::Value::Null)
+    };
+    save(&agent, &buffer).unwrap();
+    assert!(!previous.exists(), "the first write has no predecessor");
+    train(&mut agent, &mut buffer, &mut rng, 2);
+    save(&agent, &buffer).unwrap();
+    assert_eq!((updates_in(&path), updates_in(&previous)), (2, 0));
+    train(&mut agent, &mut buffer, &mut rng, 3);
+    save(&agent, &buffer).unwrap();
+    assert_eq!((updates_in(&path), updates_in(&previous)), (5, 2));
+
+    // A write that fails midway (the temporary file is a device that is always full) is an
+    // error naming the file and the cause, and leaves both good checkpoints as they were.
+    #[cfg(target_os = "linux")]
+    {
+        let tmp = dir.join("checkpoint.tmp");
+        std::os::unix::fs::symlink("/dev/full", &tmp).unwrap();
+        train(&mut agent, &mut buffer, &mut rng, 1);
+        let err = save(&agent, &buffer).unwrap_err().to_string();
+        assert!(
+            err.contains("checkpoint.ckpt") && err.contains("No space left"),
+            "{err}"
+        );
+        assert!(
+            std::fs::symlink_metadata(&tmp).is_err(),
+            "the partial file is removed"
+        );
+        assert_eq!((updates_in(&path), updates_in(&previous)), (5, 2));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -2,12 +2,18 @@
 /// what would be valid and the value found, so that a user can fix the file without reading code.
 ///
 /// Shared by every crate's configuration (`vts-env`'s `EnvConfig`, `moseac-sched`'s
-/// `MoseacConfig`), so that callers handle one error type.
+/// `MoseacConfig`, `sac`'s `SacConfig`), so that callers handle one error type.
+///
+/// The key is relative to the struct that checked it (`t_min` for `EnvConfig`); a caller that
+/// embeds the struct as a section names the full dotted key with [`ConfigError::in_section`], so
+/// that `vts train` reports `env.t_min`. Every message has the one form
+/// `<key> must be <valid range>, got <value>`.
 ///
 /// ```
 /// use vts_core::ConfigError;
 /// let e = ConfigError::new("psi", "a finite number >= 0", -1);
 /// assert_eq!(e.to_string(), "psi must be a finite number >= 0, got -1");
+/// assert_eq!(e.in_section("reward"), "reward.psi must be a finite number >= 0, got -1");
 /// ```
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{key} must be {expected}, got {got}")]
@@ -28,5 +34,11 @@ impl ConfigError {
             expected: expected.to_owned(),
             got: got.to_string(),
         }
+    }
+
+    /// The message with the key prefixed by `section` and a dot (`env` gives `env.t_min ...`),
+    /// for a caller that holds this configuration under that section.
+    pub fn in_section(&self, section: &str) -> String {
+        format!("{section}.{self}")
     }
 }

@@ -225,26 +225,30 @@ impl ParseError {
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
     /// The surface, which sets the friction coefficient mu (dimensionless): a name (`sunny`,
-    /// `rain`, `snow`, `ice`) or a number.
+    /// `rain`, `snow`, `ice`) or a finite number >= 0.
     pub surface: Surface,
-    /// The agent's mass, in kilograms.
+    /// The agent's mass, in kilograms, finite and > 0 (the step divides by it).
     pub mass: f64,
-    /// Gravitational acceleration, in m/s^2.
+    /// Gravitational acceleration, in m/s^2, finite and >= 0 (0 removes friction).
     pub gravity: f64,
-    /// The shortest action duration, in seconds; shorter commands are clamped up to it.
+    /// The shortest action duration, in seconds; shorter commands are clamped up to it. Finite,
+    /// > 0 and <= `t_max`: Definition 2's R_tau = t_min / t needs t_min > 0.
     pub t_min: f64,
-    /// The longest action duration, in seconds; longer commands are clamped down to it.
+    /// The longest action duration, in seconds; longer commands are clamped down to it. Finite
+    /// and >= `t_min`.
     pub t_max: f64,
     /// The largest force per axis, in newtons; each force component is clamped to
-    /// `[-max_force, max_force]`.
+    /// `[-max_force, max_force]`. Finite and > 0.
     pub max_force: f64,
     /// The largest speed per axis, in m/s; each velocity component is clamped to
-    /// `[-max_speed, max_speed]`.
+    /// `[-max_speed, max_speed]`. Finite and > 0.
     pub max_speed: f64,
     /// The contact distance for the goal and the obstacle (the obstacle's radius), in metres.
+    /// In (0, `world_half_extent` / 2]: at 0 the goal could never be reached, and the bound keeps
+    /// the two contact discs small enough that a reset's re-draws clear of the agent end quickly.
     pub contact_radius: f64,
     /// Half the side of the square world, in metres: the world is
-    /// `[-world_half_extent, world_half_extent]^2`.
+    /// `[-world_half_extent, world_half_extent]^2`. Finite and > 0.
     pub world_half_extent: f64,
     /// The number of actions after which an episode is truncated (`truncated`, not
     /// `terminated`), in env steps; at least 1.
@@ -318,18 +322,22 @@ impl EnvConfig {
             ">= 0 m/s^2 (finite)".into(),
             self.gravity,
         )?;
+        // Each bound on its own first, so that a non-finite t_max is named as such; a pair out
+        // of order is reported at t_min, with t_max's value in the message.
+        let t_min_range = format!("> 0 seconds and <= t_max ({})", self.t_max);
         check(
-            finite_pos(self.t_min) && self.t_min <= self.t_max,
+            finite_pos(self.t_min),
             "t_min",
-            format!("> 0 seconds and <= t_max ({})", self.t_max),
+            t_min_range.clone(),
             self.t_min,
         )?;
         check(
-            self.t_max.is_finite() && self.t_max >= self.t_min,
+            self.t_max.is_finite(),
             "t_max",
             format!(">= t_min ({}) seconds (finite)", self.t_min),
             self.t_max,
         )?;
+        check(self.t_min <= self.t_max, "t_min", t_min_range, self.t_min)?;
         check(
             finite_pos(self.max_force),
             "max_force",
@@ -454,6 +462,30 @@ mod tests {
                 },
                 "t_max",
                 ">= t_min (0.01)",
+            ),
+            (
+                EnvConfig {
+                    t_max: f64::NAN,
+                    ..d()
+                },
+                "t_max",
+                ">= t_min (0.01)",
+            ),
+            (
+                EnvConfig {
+                    t_max: f64::NEG_INFINITY,
+                    ..d()
+                },
+                "t_max",
+                ">= t_min (0.01)",
+            ),
+            (
+                EnvConfig {
+                    t_max: 0.001,
+                    ..d()
+                },
+                "t_min",
+                "<= t_max (0.001)",
             ),
             (
                 EnvConfig {

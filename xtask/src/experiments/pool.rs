@@ -60,7 +60,7 @@ pub(super) fn run_all(
                     Phase::Queued
                 },
                 first: None,
-                step: last_step(&r.dir.join("metrics.csv")).unwrap_or(0),
+                step: last_step(&r.dir.join(vts_run::files::METRICS)).unwrap_or(0),
                 since: now,
             })
         })
@@ -154,7 +154,7 @@ fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -
     if code != Some(0) {
         bail!("vts eval {} (see {})", exit_text(code), log_path.display());
     }
-    std::fs::rename(&partial, run.dir.join("eval.csv")).with_context(|| {
+    std::fs::rename(&partial, run.dir.join(vts_run::files::EVAL)).with_context(|| {
         format!(
             "vts eval exited 0 but {} cannot be moved to eval.csv",
             partial.display()
@@ -265,7 +265,7 @@ fn monitor(
         let mut lines = Vec::new();
         for (i, r) in runs.iter().enumerate() {
             let mut t = tracks[i].lock().expect("no worker panics");
-            if let Some(step) = last_step(&r.dir.join("metrics.csv")) {
+            if let Some(step) = last_step(&r.dir.join(vts_run::files::METRICS)) {
                 t.step = step;
             }
             if t.phase == Phase::Training && t.first.is_none() {

@@ -1,0 +1,90 @@
+//! The run directory: one format, written by `vts` and read by the research tooling.
+//!
+//! A run is one directory:
+//!
+//! | file | written by | holds |
+//! |---|---|---|
+//! | `config.toml` | `vts train` | the resolved configuration, every key |
+//! | `metrics.csv` | `vts train`, one [`MetricsRow`] per evaluation | the training curves |
+//! | `eval.csv` | `vts eval`, one [`EvalRow`] per task | the final evaluation |
+//! | `status` | `vts train` ([`Status`]) | running, finished, stopped or failed, and why |
+//! | `checkpoint.ckpt`, `checkpoint.prev.ckpt` | `vts train` | the newest checkpoint and the one before |
+//! | `lock` | `vts train`, `vts eval` | the advisory lock of the process using the run |
+//! | `train.log` | `vts train` | the log |
+//!
+//! This crate owns all of it: the file names ([`files`]), the columns of the two CSV files as
+//! serde structs written and read with `csv` (so a column list exists once), the words of the
+//! status file, and the names of the algorithms ([`Algo`]). It has no libtorch: `vts` writes runs
+//! through it and `cargo xtask report` reads them through it.
+//!
+//! ```
+//! use vts_run::{MetricsRow, MetricsWriter, read_metrics};
+//! let dir = std::env::temp_dir().join(format!("vts-run-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join(vts_run::files::METRICS);
+//! let row = MetricsRow { step: 5000, success_rate: 0.8, alpha_m: Some(1.01), ..MetricsRow::default() };
+//! MetricsWriter::create(&path).unwrap().write(&row).unwrap();
+//! assert_eq!(read_metrics(&path).unwrap(), vec![row]);
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+
+mod algo;
+mod rows;
+mod status;
+
+pub use algo::Algo;
+pub use rows::{
+    EVAL_COLUMNS, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter, read_eval, read_metrics,
+    truncate_metrics, write_eval,
+};
+pub use status::Status;
+
+use std::path::PathBuf;
+
+/// The names of the files in a run directory.
+pub mod files {
+    /// The resolved configuration.
+    pub const CONFIG: &str = "config.toml";
+    /// The training curves.
+    pub const METRICS: &str = "metrics.csv";
+    /// The final evaluation, one row per task.
+    pub const EVAL: &str = "eval.csv";
+    /// Where `cargo xtask experiments` has `vts eval` write first, renamed to [`EVAL`] when
+    /// complete, so an interrupted evaluation never counts.
+    pub const EVAL_PARTIAL: &str = "eval.partial.csv";
+    /// The run's state.
+    pub const STATUS: &str = "status";
+    /// The newest checkpoint.
+    pub const CHECKPOINT: &str = "checkpoint.ckpt";
+    /// The checkpoint before the newest, kept until the newest is durable and after.
+    pub const PREVIOUS_CHECKPOINT: &str = "checkpoint.prev.ckpt";
+    /// A newest checkpoint that failed its checksum, moved aside when a resume fell back.
+    pub const DAMAGED_CHECKPOINT: &str = "checkpoint.damaged.ckpt";
+    /// The advisory lock of the process using the run.
+    pub const LOCK: &str = "lock";
+    /// The training log.
+    pub const TRAIN_LOG: &str = "train.log";
+}
+
+/// A run directory's file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A CSV file has a row or header that does not fit its format.
+    #[error("{}: line {line}: {why}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line (1 is the header); 0 where unknown.
+        line: u64,
+        /// What is wrong.
+        why: String,
+    },
+}

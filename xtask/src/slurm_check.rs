@@ -1,0 +1,802 @@
+//! `cargo xtask slurm-check`: the script of `experiments --emit slurm` under a real Slurm.
+//!
+//! On the one-node cluster that `scripts/slurm-local.sh` brings up on this machine, it submits a
+//! two-run matrix (MOSEAC and SEAC, seed 0) at a small budget. While they train it stops the
+//! MOSEAC task as the time limit does (SIGINT to its steps, as `--signal=INT@...` sends it), so
+//! that the run checkpoints and the task requeues itself, and kills the SEAC task outright
+//! (SIGKILL to its processes, as a node failure would; `scancel` would send SIGTERM first, which
+//! `vts train` also answers with a checkpoint). Once the array has ended it submits the script again,
+//! which must resume the killed run and skip the finished one. Then both runs must be finished
+//! and evaluated, their `metrics.csv` without a repeated step and equal, but for the wall time,
+//! to the same runs trained without interruption (the same script run as plain bash processes,
+//! at the same time as the cluster's), their `eval.csv` identical, and `cargo xtask report`
+//! must collect them.
+//!
+//! The small budget comes from a wrapper around `vts` given to `sbatch` as `VTS=...`, which the
+//! script allows: it changes a fresh `vts train`'s `--steps` and adds a few `--set` overrides,
+//! so the script under test is byte for byte the one `experiments` writes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use vts_run::{MetricsRow, Status, files};
+
+/// The arguments of `cargo xtask slurm-check`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The check's results folder, cleared first [default: <temp>/vts-slurm-check].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Use this vts binary instead of building `cargo build --release -p cli`.
+    #[arg(long)]
+    pub vts: Option<PathBuf>,
+    /// Environment steps per run: enough for the check to catch each run between its first
+    /// checkpoints and its end.
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1000..))]
+    pub steps: u64,
+    /// Seconds to wait for each phase (the array's end, a run's progress) before failing.
+    #[arg(long, default_value_t = 900)]
+    pub timeout: u64,
+}
+
+/// The `--set` overrides the wrapper adds to a fresh run: learning soon, a training evaluation
+/// (one `metrics.csv` row) every 50 steps, a checkpoint every 250, so that the killed run has
+/// rows past its last checkpoint that the resume must drop, and a small replay buffer, so that
+/// a checkpoint is quick to write.
+const OVERRIDES: [(&str, &str); 5] = [
+    ("train.random_steps", "300"),
+    ("train.learning_starts", "300"),
+    ("train.eval_every", "50"),
+    ("train.checkpoint_every", "250"),
+    ("sac.buffer_capacity", "10000"),
+];
+
+/// The run the check stops with SIGINT, as the time limit does; it must requeue itself.
+const STOPPED: &str = "moseac__seed0";
+
+/// The run the check kills with SIGKILL; it must resume when the script is submitted again.
+const KILLED: &str = "seac__seed0";
+
+/// How often the check looks at squeue and the run folders.
+const POLL: Duration = Duration::from_millis(200);
+
+/// The job states after which a job does nothing more (`man squeue`, JOB STATE CODES).
+const ENDED: [&str; 10] = [
+    "BOOT_FAIL",
+    "CANCELLED",
+    "COMPLETED",
+    "DEADLINE",
+    "FAILED",
+    "NODE_FAIL",
+    "OUT_OF_MEMORY",
+    "PREEMPTED",
+    "REVOKED",
+    "TIMEOUT",
+];
+
+/// The check's verdicts, printed as they are reached.
+#[derive(Default)]
+struct Verdicts {
+    failed: Vec<String>,
+    passed: usize,
+}
+
+impl Verdicts {
+    fn check(&mut self, ok: bool, what: impl Into<String>) {
+        let what = what.into();
+        if ok {
+            eprintln!("PASS {what}");
+            self.passed += 1;
+        } else {
+            eprintln!("FAIL {what}");
+            self.failed.push(what);
+        }
+    }
+}
+
+/// The local cluster's client side: every Slurm command is given its `SLURM_CONF`.
+struct Slurm {
+    conf: PathBuf,
+}
+
+impl Slurm {
+    fn command(&self, program: &str) -> Command {
+        let mut c = Command::new(program);
+        c.env("SLURM_CONF", &self.conf);
+        c
+    }
+
+    /// Runs a Slurm command and returns its standard output, failing with its error output.
+    fn output(&self, program: &str, args: &[&str]) -> Result<String> {
+        let out = self
+            .command(program)
+            .args(args)
+            .output()
+            .with_context(|| format!("starting {program}"))?;
+        if !out.status.success() {
+            bail!(
+                "{program} {} failed ({}): {}",
+                args.join(" "),
+                out.status,
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    }
+
+    /// The live tasks of an array job, as `(task, state)`.
+    fn tasks(&self, job: &str) -> Result<Vec<(String, String)>> {
+        let text = self.output("squeue", &["-h", "-r", "-o", "%i %T"])?;
+        Ok(text
+            .lines()
+            .filter_map(|l| l.split_once(' '))
+            .filter(|(id, _)| id.split('_').next() == Some(job))
+            .map(|(id, state)| (id.to_owned(), state.trim().to_owned()))
+            .collect())
+    }
+
+    /// Sends SIGKILL to every process of a running array task (`scontrol listpids`), which no
+    /// program can catch, unlike `scancel`'s SIGTERM; returns how many there were.
+    fn kill_all(&self, task: &str) -> Result<usize> {
+        let id = self
+            .output("squeue", &["-h", "-r", "-o", "%i %A"])?
+            .lines()
+            .find_map(|l| {
+                let (t, id) = l.split_once(' ')?;
+                (t == task).then(|| id.trim().to_owned())
+            })
+            .with_context(|| format!("squeue does not list {task}"))?;
+        let pids: Vec<String> = self
+            .output("scontrol", &["listpids", &id])?
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split_whitespace().next())
+            .filter(|p| p.parse::<u32>().is_ok())
+            .map(str::to_owned)
+            .collect();
+        if pids.is_empty() {
+            bail!("scontrol listpids {id} ({task}) lists no process");
+        }
+        let ok = Command::new("kill")
+            .arg("-KILL")
+            .args(&pids)
+            .status()
+            .context("starting kill")?;
+        if !ok.success() {
+            bail!("kill -KILL {} failed ({ok})", pids.join(" "));
+        }
+        Ok(pids.len())
+    }
+
+    /// Whether every task of an array job has ended.
+    fn ended(&self, job: &str) -> Result<bool> {
+        Ok(self
+            .tasks(job)?
+            .iter()
+            .all(|(_, state)| ENDED.contains(&state.as_str())))
+    }
+}
+
+/// Jobs and processes to stop if the check ends early.
+struct Cleanup<'a> {
+    slurm: &'a Slurm,
+    jobs: Vec<String>,
+    children: Vec<Child>,
+}
+
+impl Drop for Cleanup<'_> {
+    fn drop(&mut self) {
+        for job in &self.jobs {
+            if !self.slurm.ended(job).unwrap_or(true) {
+                eprintln!("slurm-check: cancelling job {job}");
+                let _ = self.slurm.output("scancel", &[job]);
+            }
+        }
+        for child in &mut self.children {
+            if child.try_wait().ok().flatten().is_none() {
+                // The whole process group: bash, and the vts it started.
+                let _ = Command::new("kill")
+                    .args(["-KILL", "--", &format!("-{}", child.id())])
+                    .status();
+                let _ = child.kill();
+                let _ = child.wait();
+            }
+        }
+    }
+}
+
+/// Appends the state of one array task to `states` when it changed.
+fn note_states(slurm: &Slurm, job: &str, task: &str, states: &mut Vec<String>) -> Result<()> {
+    for (id, state) in slurm.tasks(job)? {
+        if id == task && states.last() != Some(&state) {
+            states.push(state);
+        }
+    }
+    Ok(())
+}
+
+/// Polls `done` until it holds, failing after `timeout` with what was awaited.
+fn wait_for(what: &str, timeout: Duration, mut done: impl FnMut() -> Result<bool>) -> Result<()> {
+    let start = Instant::now();
+    while !done()? {
+        if start.elapsed() > timeout {
+            bail!(
+                "timed out after {} s waiting for {what} (raise --timeout on a loaded machine)",
+                timeout.as_secs()
+            );
+        }
+        std::thread::sleep(POLL);
+    }
+    Ok(())
+}
+
+/// The rows of a `metrics.csv`, in file order, with `wall_time_s` set to 0 (the one value a
+/// resumed run cannot repeat).
+fn metrics_rows(path: &Path) -> Result<Vec<MetricsRow>> {
+    Ok(vts_run::read_metrics(path)?
+        .into_iter()
+        .map(|r| MetricsRow {
+            wall_time_s: 0.0,
+            ..r
+        })
+        .collect())
+}
+
+/// The `step` of each row.
+fn steps_of(rows: &[MetricsRow]) -> Vec<u64> {
+    rows.iter().map(|r| r.step).collect()
+}
+
+/// The last step a run's `metrics.csv` records, 0 before its first row.
+fn last_step(run: &Path) -> u64 {
+    metrics_rows(&run.join(files::METRICS))
+        .map(|rows| steps_of(&rows).last().copied().unwrap_or(0))
+        .unwrap_or(0)
+}
+
+/// A run's status, as its `status` file says.
+fn status(run: &Path) -> Status {
+    Status::read(run)
+}
+
+/// The step the last `vts train` of a run started from, as its log says (`from=N`).
+fn resumed_from(run: &Path) -> Option<u64> {
+    let log = read(&run.join("stdout.log"));
+    let tail = log.rsplit_once(" from=")?.1;
+    tail.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// The run folders of an emitted script, in array-task order.
+fn run_dirs(script: &str) -> Vec<PathBuf> {
+    script
+        .lines()
+        .skip_while(|l| *l != "RUN_DIRS=(")
+        .skip(1)
+        .take_while(|l| *l != ")")
+        .map(|l| PathBuf::from(l.trim().trim_matches('\'')))
+        .collect()
+}
+
+/// The wrapper's text: the real `vts` with the check's budget on a fresh `vts train`.
+fn wrapper(vts: &Path, steps: u64) -> String {
+    let sets: Vec<String> = OVERRIDES
+        .iter()
+        .map(|(k, v)| format!("--set {k}={v}"))
+        .collect();
+    format!(
+        r#"#!/bin/bash
+# Written by `cargo xtask slurm-check`: vts at the check's budget. A fresh `vts train` gets
+# --steps {steps} and the overrides below (a later --set wins); the rest passes through.
+set -euo pipefail
+fresh=0
+[ "${{1:-}}" = train ] && fresh=1
+args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+  --steps) args+=(--steps {steps}); shift 2 ;;
+  --resume) fresh=0; args+=("$1"); shift ;;
+  *) args+=("$1"); shift ;;
+  esac
+done
+if [ $fresh = 1 ]; then args+=({sets}); fi
+exec '{vts}' "${{args[@]}}"
+"#,
+        sets = sets.join(" "),
+        vts = vts.display().to_string().replace('\'', r"'\''"),
+    )
+}
+
+/// Writes an executable file.
+fn write_executable(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755))?;
+    }
+    Ok(())
+}
+
+/// Runs this xtask binary with `args`, its output going to `log`.
+fn xtask(args: &[&str], log: &Path) -> Result<()> {
+    let file = std::fs::File::create(log)?;
+    let status = Command::new(std::env::current_exe().context("locating xtask")?)
+        .args(args)
+        .stdout(file.try_clone()?)
+        .stderr(file)
+        .status()
+        .with_context(|| format!("starting cargo xtask {}", args.join(" ")))?;
+    if !status.success() {
+        bail!(
+            "cargo xtask {} failed ({status}); see {}",
+            args.join(" "),
+            log.display()
+        );
+    }
+    Ok(())
+}
+
+/// The text of a file, or "" when it cannot be read.
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_default()
+}
+
+/// Submits the script with `VTS` set to the wrapper and returns the array's job id.
+fn submit(slurm: &Slurm, out: &Path, tiny: &Path) -> Result<String> {
+    let output = slurm
+        .command("sbatch")
+        .args(["--parsable", "slurm.sh"])
+        .env("VTS", tiny)
+        .current_dir(out)
+        .output()
+        .context("starting sbatch")?;
+    if !output.status.success() {
+        bail!(
+            "sbatch failed: {}",
+            String::from_utf8_lossy(&output.stderr).trim()
+        );
+    }
+    let text = String::from_utf8_lossy(&output.stdout);
+    let job = text.trim().split(';').next().unwrap_or_default().to_owned();
+    if job.is_empty() {
+        bail!("sbatch printed no job id");
+    }
+    Ok(job)
+}
+
+/// Runs `cargo xtask slurm-check`.
+pub fn run(root: &Path, args: Args) -> Result<()> {
+    let started = Instant::now();
+    let timeout = Duration::from_secs(args.timeout);
+    let phase = |what: &str| {
+        eprintln!(
+            "slurm-check [{:>5.1} s] {what}",
+            started.elapsed().as_secs_f64()
+        );
+    };
+
+    phase("starting the local cluster: scripts/slurm-local.sh start");
+    let script = root.join("scripts").join("slurm-local.sh");
+    let ok = Command::new("bash")
+        .arg(&script)
+        .arg("start")
+        .status()
+        .context("starting bash")?;
+    if !ok.success() {
+        bail!("{} start failed ({ok})", script.display());
+    }
+    let env = Command::new("bash").arg(&script).arg("env").output()?;
+    let env = String::from_utf8_lossy(&env.stdout);
+    let conf = env
+        .trim()
+        .strip_prefix("export SLURM_CONF=")
+        .with_context(|| format!("{} env printed {env:?}", script.display()))?;
+    let slurm = Slurm {
+        conf: PathBuf::from(conf),
+    };
+
+    let vts = match &args.vts {
+        Some(v) => std::fs::canonicalize(v).with_context(|| format!("--vts {}", v.display()))?,
+        None => {
+            phase("building vts: cargo build --release -p cli");
+            crate::experiments::build_vts(root)?
+        }
+    };
+
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join("vts-slurm-check"));
+    let out = std::path::absolute(&out)?;
+    // A job of an earlier check still writing into the folder would spoil this one.
+    let script_path = out.join("slurm.sh");
+    let mut earlier = Vec::new();
+    for line in slurm.output("squeue", &["-h", "-o", "%F %o"])?.lines() {
+        if let Some((job, cmd)) = line.split_once(' ')
+            && Path::new(cmd.trim()) == script_path
+            && !earlier.contains(&job.to_owned())
+        {
+            eprintln!("slurm-check: cancelling job {job} of an earlier check");
+            slurm.output("scancel", &[job])?;
+            earlier.push(job.to_owned());
+        }
+    }
+    wait_for("the earlier check's jobs to end", timeout, || {
+        earlier
+            .iter()
+            .try_fold(true, |all, job| Ok(all && slurm.ended(job)?))
+    })?;
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+    }
+    std::fs::create_dir_all(out.join("bin"))?;
+    let tiny = out.join("bin").join("vts");
+    write_executable(&tiny, &wrapper(&vts, args.steps))?;
+    // For the uninterrupted reference: the same script outside Slurm, srun running its command.
+    write_executable(&out.join("bin").join("srun"), "#!/bin/sh\nexec \"$@\"\n")?;
+
+    phase(&format!(
+        "writing the matrix: cargo xtask experiments --emit slurm --algos moseac,seac --out {}",
+        out.display()
+    ));
+    let vts_arg = vts.display().to_string();
+    let reference = out.join("reference");
+    for dir in [&out, &reference] {
+        xtask(
+            &[
+                "experiments",
+                "--emit",
+                "slurm",
+                "--algos",
+                "moseac,seac",
+                "--seeds",
+                "1",
+                "--out",
+                &dir.display().to_string(),
+                "--vts",
+                &vts_arg,
+            ],
+            &dir.with_extension("emit.log"),
+        )?;
+    }
+    let text = read(&script_path);
+    let dirs = run_dirs(&text);
+    let task_of = |name: &str| dirs.iter().position(|d| d.ends_with(name));
+    let (Some(stopped_task), Some(killed_task)) = (task_of(STOPPED), task_of(KILLED)) else {
+        bail!(
+            "{} does not list {STOPPED} and {KILLED}",
+            script_path.display()
+        );
+    };
+    let (stopped, killed) = (dirs[stopped_task].clone(), dirs[killed_task].clone());
+
+    let mut cleanup = Cleanup {
+        slurm: &slurm,
+        jobs: Vec::new(),
+        children: Vec::new(),
+    };
+    phase(&format!(
+        "training the reference runs without Slurm or interruption, in {}",
+        reference.display()
+    ));
+    let path = format!(
+        "{}:{}",
+        out.join("bin").display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    for task in [stopped_task, killed_task] {
+        let log = std::fs::File::create(reference.join(format!("task-{task}.log")))?;
+        let mut command = Command::new("bash");
+        #[cfg(unix)]
+        {
+            // A group of its own, so that an early end of the check can stop it all.
+            use std::os::unix::process::CommandExt as _;
+            command.process_group(0);
+        }
+        let child = command
+            .arg(reference.join("slurm.sh"))
+            .env("PATH", &path)
+            .env("VTS", &tiny)
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .stdin(Stdio::null())
+            .stdout(log.try_clone()?)
+            .stderr(log)
+            .spawn()
+            .context("starting bash")?;
+        cleanup.children.push(child);
+    }
+
+    let mut v = Verdicts::default();
+    let job = submit(&slurm, &out, &tiny)?;
+    cleanup.jobs.push(job.clone());
+    phase(&format!(
+        "submitted: sbatch slurm.sh with VTS={} (array job {job}, {} steps per run)",
+        tiny.display(),
+        args.steps
+    ));
+
+    // The two interruptions: SIGINT past 30% of the budget, SIGKILL past 35% (not a
+    // checkpoint step, so that rows past the last checkpoint are left behind for the resume to
+    // drop).
+    let (int_at, kill_at) = (args.steps * 3 / 10, args.steps * 7 / 20);
+    let (mut int_step, mut kill_step) = (None, None);
+    let stopped_id = format!("{job}_{stopped_task}");
+    let killed_id = format!("{job}_{killed_task}");
+    // The states squeue shows for the stopped task: it must be pending again after running.
+    let mut states = Vec::new();
+    wait_for(
+        "both runs to reach the steps at which they are interrupted",
+        timeout,
+        || {
+            note_states(&slurm, &job, &stopped_id, &mut states)?;
+            for run in [&stopped, &killed] {
+                match status(run) {
+                    Status::Finished => bail!(
+                        "{} finished before it could be interrupted: raise --steps",
+                        run.display()
+                    ),
+                    Status::Failed(_) => bail!(
+                        "{} failed; see {}",
+                        run.display(),
+                        run.join("stdout.log").display()
+                    ),
+                    _ => {}
+                }
+            }
+            if slurm.ended(&job)? {
+                bail!(
+                    "array job {job} ended before both runs were interrupted; see {}",
+                    out.join("runs").display()
+                );
+            }
+            if int_step.is_none() && last_step(&stopped) >= int_at {
+                slurm.output("scancel", &["--signal=INT", &stopped_id])?;
+                int_step = Some(last_step(&stopped));
+                phase(&format!(
+                    "sent SIGINT to the steps of task {stopped_id} ({STOPPED}) at step {}, as \
+                     --signal=INT@... does before the time limit",
+                    int_step.unwrap_or_default()
+                ));
+            }
+            if kill_step.is_none()
+                && last_step(&killed) >= kill_at
+                && killed.join("checkpoint.ckpt").exists()
+            {
+                let pids = slurm.kill_all(&killed_id)?;
+                kill_step = Some(last_step(&killed));
+                phase(&format!(
+                    "killed task {killed_id} ({KILLED}) at step {} with SIGKILL to its {pids} \
+                     processes (batch shell, srun, vts), as a node failure would",
+                    kill_step.unwrap_or_default()
+                ));
+            }
+            Ok(int_step.is_some() && kill_step.is_some())
+        },
+    )?;
+
+    // The stopped task requeues itself: it is pending again before it runs to the end.
+    wait_for("the array to end", timeout, || {
+        note_states(&slurm, &job, &stopped_id, &mut states)?;
+        slurm.ended(&job)
+    })?;
+    phase(&format!("array job {job} ended"));
+    let log0 = read(
+        &out.join("runs")
+            .join(format!("slurm-{job}_{stopped_task}.out")),
+    );
+    let killed_rows_left = last_step(&killed);
+    v.check(
+        status(&stopped) == Status::Finished
+            && stopped.join("eval.csv").exists()
+            && log0.contains(&format!("requeueing task {stopped_task}"))
+            && log0.contains(", restart 1): ")
+            && states
+                .iter()
+                .skip_while(|s| *s != "RUNNING")
+                .any(|s| s == "PENDING"),
+        format!(
+            "{STOPPED}: stopped by SIGINT at step {}, checkpointed, requeued itself ({}), \
+             resumed (restart 1), finished and evaluated in the same submission",
+            int_step.unwrap_or_default(),
+            states.join(" -> ")
+        ),
+    );
+    v.check(
+        status(&killed) == Status::Running && killed.join(files::CHECKPOINT).exists(),
+        format!(
+            "{KILLED}: killed at step {}, left with status '{}' (must be 'running'), a \
+             checkpoint and metrics.csv up to step {killed_rows_left}",
+            kill_step.unwrap_or_default(),
+            status(&killed).label()
+        ),
+    );
+
+    let job2 = submit(&slurm, &out, &tiny)?;
+    cleanup.jobs.push(job2.clone());
+    phase(&format!("submitted the script again (array job {job2})"));
+    wait_for("the second array to end", timeout, || slurm.ended(&job2))?;
+    phase(&format!("array job {job2} ended"));
+    let log_stopped = read(
+        &out.join("runs")
+            .join(format!("slurm-{job2}_{stopped_task}.out")),
+    );
+    let log_killed = read(
+        &out.join("runs")
+            .join(format!("slurm-{job2}_{killed_task}.out")),
+    );
+    v.check(
+        log_stopped.contains("training finished, skipped")
+            && !log_stopped.contains("resuming from its checkpoint"),
+        format!("resubmitted, {STOPPED} (finished) is skipped"),
+    );
+    v.check(
+        log_killed.contains("resuming from its checkpoint")
+            && status(&killed) == Status::Finished
+            && killed.join("eval.csv").exists(),
+        format!(
+            "resubmitted, {KILLED} resumes from its checkpoint (at step {}), finishes and is \
+             evaluated",
+            resumed_from(&killed).map_or("?".into(), |s| s.to_string())
+        ),
+    );
+
+    phase("waiting for the reference runs");
+    for child in &mut cleanup.children {
+        let ok = child.wait()?;
+        v.check(ok.success(), format!("a reference run completed ({ok})"));
+    }
+    cleanup.children.clear();
+    for run in [&stopped, &killed] {
+        let name = run.file_name().unwrap_or_default().to_string_lossy();
+        let reference_run = reference.join("runs").join(&*name);
+        let rows = metrics_rows(&run.join("metrics.csv")).unwrap_or_default();
+        let steps = steps_of(&rows);
+        let increasing = steps.windows(2).all(|w| w[0] < w[1]);
+        let reference_rows = metrics_rows(&reference_run.join("metrics.csv")).unwrap_or_default();
+        v.check(
+            increasing && steps.last() == Some(&args.steps),
+            format!(
+                "{name}: metrics.csv has {} rows, steps strictly increasing (no step twice) up \
+                 to {}",
+                rows.len(),
+                steps.last().copied().unwrap_or_default()
+            ),
+        );
+        let differs = rows
+            .iter()
+            .zip(&reference_rows)
+            .position(|(a, b)| a != b)
+            .or((rows.len() != reference_rows.len())
+                .then_some(rows.len().min(reference_rows.len())));
+        v.check(
+            differs.is_none() && !rows.is_empty(),
+            match differs {
+                None => format!(
+                    "{name}: metrics.csv equals the uninterrupted run's but for wall_time_s"
+                ),
+                Some(i) => format!(
+                    "{name}: metrics.csv differs from the uninterrupted run's ({}) from row {} on",
+                    reference_run.display(),
+                    i + 1
+                ),
+            },
+        );
+        let eval = read(&run.join("eval.csv"));
+        v.check(
+            !eval.is_empty() && eval == read(&reference_run.join("eval.csv")),
+            format!(
+                "{name}: eval.csv ({} tasks) equals the uninterrupted run's",
+                eval.lines().count().saturating_sub(1)
+            ),
+        );
+    }
+
+    phase(&format!("collecting: cargo xtask report {}", out.display()));
+    let report_log = out.join("report.log");
+    let report = xtask(
+        &["report", &out.display().to_string(), "--vts", &vts_arg],
+        &report_log,
+    );
+    let md = read(&out.join("report.md"));
+    let names = |run: &str| {
+        md.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .any(|w| w == run)
+    };
+    v.check(
+        report.is_ok() && names(STOPPED) && names(KILLED),
+        format!(
+            "cargo xtask report wrote {} naming both runs",
+            out.join("report.md").display()
+        ),
+    );
+    if let Err(e) = report {
+        eprintln!("  {e:#}");
+    }
+
+    eprintln!(
+        "slurm-check: {} in {:.0} s ({} passed, {} failed); results in {}; the cluster stays up \
+         (scripts/slurm-local.sh stop)",
+        if v.failed.is_empty() { "PASS" } else { "FAIL" },
+        started.elapsed().as_secs_f64(),
+        v.passed,
+        v.failed.len(),
+        out.display()
+    );
+    if !v.failed.is_empty() {
+        bail!("slurm-check failed:\n  {}", v.failed.join("\n  "));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_rows_zero_the_wall_time() {
+        let dir = std::env::temp_dir().join(format!("xtask-slurm-check-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("metrics.csv");
+        let mut w = vts_run::MetricsWriter::create(&f).unwrap();
+        for (step, wall) in [(50, 0.1), (100, 0.2)] {
+            w.write(&MetricsRow {
+                step,
+                wall_time_s: wall,
+                avg_return: -3.0,
+                ..MetricsRow::default()
+            })
+            .unwrap();
+        }
+        let rows = metrics_rows(&f).unwrap();
+        assert!(
+            rows.iter()
+                .all(|r| r.wall_time_s == 0.0 && r.avg_return == -3.0)
+        );
+        assert_eq!(steps_of(&rows), [50, 100]);
+        assert_eq!(last_step(&dir), 100);
+        assert_eq!(last_step(&dir.join("missing")), 0);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn run_dirs_are_read_in_task_order() {
+        let script = "X=1\nRUN_DIRS=(\n  /r/runs/moseac__seed0\n  '/r r/runs/seac__seed0'\n)\nTRAIN=(\n  a\n)\n";
+        assert_eq!(
+            run_dirs(script),
+            [
+                PathBuf::from("/r/runs/moseac__seed0"),
+                PathBuf::from("/r r/runs/seac__seed0")
+            ]
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn the_wrapper_sets_the_budget_of_fresh_runs_only() {
+        let dir = std::env::temp_dir().join(format!("xtask-slurm-wrap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // A stand-in vts that prints its arguments.
+        let echo = dir.join("echo-args");
+        write_executable(&echo, "#!/bin/sh\necho \"$@\"\n").unwrap();
+        let wrap = dir.join("vts");
+        write_executable(&wrap, &wrapper(&echo, 1500)).unwrap();
+        let run = |args: &[&str]| {
+            let out = Command::new(&wrap).args(args).output().unwrap();
+            assert!(out.status.success());
+            String::from_utf8(out.stdout).unwrap().trim().to_owned()
+        };
+        let fresh = run(&[
+            "train", "--algo", "seac", "--steps", "12000", "--set", "a=1",
+        ]);
+        assert!(fresh.starts_with("train --algo seac --steps 1500 --set a=1 --set train."));
+        assert!(fresh.ends_with("--set sac.buffer_capacity=10000"));
+        assert_eq!(run(&["train", "--resume", "/r"]), "train --resume /r");
+        assert_eq!(run(&["eval", "--run", "/r"]), "eval --run /r");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
