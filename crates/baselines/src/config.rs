@@ -6,8 +6,6 @@ use serde::{Deserialize, Serialize};
 use vts_env::EnvConfig;
 pub use vts_run::Algo;
 
-use crate::reward::SeacConfig;
-
 /// `configs/<algo>.toml`: the `paper` preset of `algo`, every key written out.
 pub fn paper_toml(algo: Algo) -> &'static str {
     match algo {
@@ -334,21 +332,57 @@ impl LoopConfig {
     }
 }
 
-/// SEAC's weights as a reward: the task reward weighted up, the two costs taken away. A
-/// non-positive `w_task` leaves nothing to learn or inverts the task, and a negative cost pays
-/// the agent for more or longer actions, the opposite of what SEAC's penalties are for (Wang and
-/// Beltrame, 2024). `SeacConfig::validate` checks that they are finite.
-fn seac_signs(s: &SeacConfig) -> Result<(), vts_core::ConfigError> {
-    use vts_core::ConfigError as E;
-    if !(s.w_task.is_finite() && s.w_task > 0.0) {
-        return Err(E::new("w_task", "a finite number > 0", s.w_task));
-    }
-    for (key, v) in [("w_energy", s.w_energy), ("w_time", s.w_time)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(E::new(key, "a finite number >= 0", v));
+/// SEAC's linear reward (Wang and Beltrame, 2024): `w_task * R_t - w_energy - w_time * T` on
+/// every step, T the commanded duration in seconds.
+///
+/// SEAC is sensitive to these weights; the defaults (MOSEAC's initial alpha_eps for the energy
+/// weight, the published SEAC code's time gain) are not tuned for this environment.
+///
+/// ```
+/// use baselines::SeacConfig;
+/// use vts_core::{RewardParts, RewardScheme};
+/// let r = SeacConfig::default();
+/// let p = RewardParts { task_reward: 0.3, duration: 0.5, elapsed: 0.5, terminal: false };
+/// assert!((r.reward(&p) - (0.3 - 0.1 - 0.5)).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeacConfig {
+    /// Weight of the task reward (dimensionless).
+    pub w_task: f64,
+    /// Penalty per action (the energy cost), in reward units.
+    pub w_energy: f64,
+    /// Penalty per second of commanded duration, in reward units per second.
+    pub w_time: f64,
+}
+
+impl Default for SeacConfig {
+    fn default() -> Self {
+        Self {
+            w_task: 1.0,
+            w_energy: 0.1,
+            w_time: 1.0,
         }
     }
-    Ok(())
+}
+
+impl SeacConfig {
+    /// Checks the weights as a reward: the task reward weighted up, the two costs taken away.
+    /// A non-positive `w_task` leaves nothing to learn or inverts the task, and a negative cost
+    /// pays the agent for more or longer actions, the opposite of what SEAC's penalties are for
+    /// (Wang and Beltrame, 2024). The error names the key relative to `[reward]`.
+    pub fn validate(&self) -> Result<(), vts_core::ConfigError> {
+        use vts_core::ConfigError as E;
+        if !(self.w_task.is_finite() && self.w_task > 0.0) {
+            return Err(E::new("w_task", "a finite number > 0", self.w_task));
+        }
+        for (key, v) in [("w_energy", self.w_energy), ("w_time", self.w_time)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(E::new(key, "a finite number >= 0", v));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl ActionConfig {
@@ -513,8 +547,7 @@ impl RunConfig {
             }
             RewardConfig::Seac(s) => {
                 s.validate()
-                    .map_err(|e| ConfigError(format!("reward.{e}")))?;
-                seac_signs(&s).map_err(|e| ConfigError(e.in_section("reward")))?;
+                    .map_err(|e| ConfigError(e.in_section("reward")))?;
             }
             RewardConfig::Task {} => {}
         }

@@ -37,8 +37,8 @@ mod trainer;
 
 pub use config::{
     ActionConfig, Algo, ConfigError, LoopConfig, OptionReward, Preset, RewardConfig, RunConfig,
-    Truncation, Warmup, merge, paper_config, paper_toml,
+    SeacConfig, Truncation, Warmup, merge, paper_config, paper_toml,
 };
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
-pub use reward::{Reward, SeacConfig};
+pub use reward::Reward;
 pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer};

@@ -2,59 +2,7 @@ use moseac_sched::MoseacScheduler;
 use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
-use crate::config::ConfigError;
-
-/// SEAC's linear reward (Wang and Beltrame, 2024): `w_task * R_t - w_energy - w_time * T` on
-/// every step, T the commanded duration in seconds.
-///
-/// SEAC is sensitive to these weights; the defaults (MOSEAC's initial alpha_eps for the energy
-/// weight, the published SEAC code's time gain) are not tuned for this environment.
-///
-/// ```
-/// use baselines::SeacConfig;
-/// use vts_core::{RewardParts, RewardScheme};
-/// let r = SeacConfig::default();
-/// let p = RewardParts { task_reward: 0.3, duration: 0.5, elapsed: 0.5, terminal: false };
-/// assert!((r.reward(&p) - (0.3 - 0.1 - 0.5)).abs() < 1e-12);
-/// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SeacConfig {
-    /// Weight of the task reward (dimensionless).
-    pub w_task: f64,
-    /// Penalty per action (the energy cost), in reward units.
-    pub w_energy: f64,
-    /// Penalty per second of commanded duration, in reward units per second.
-    pub w_time: f64,
-}
-
-impl Default for SeacConfig {
-    fn default() -> Self {
-        Self {
-            w_task: 1.0,
-            w_energy: 0.1,
-            w_time: 1.0,
-        }
-    }
-}
-
-impl SeacConfig {
-    /// Checks that every weight is finite.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        for (key, v) in [
-            ("w_task", self.w_task),
-            ("w_energy", self.w_energy),
-            ("w_time", self.w_time),
-        ] {
-            if !v.is_finite() {
-                return Err(ConfigError(format!(
-                    "{key} must be a finite number, got {v}"
-                )));
-            }
-        }
-        Ok(())
-    }
-}
+use crate::config::SeacConfig;
 
 impl RewardScheme for SeacConfig {
     fn reward(&self, p: &RewardParts) -> f64 {
