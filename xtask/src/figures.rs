@@ -2,41 +2,21 @@
 //!
 //! Every figure is written twice next to each other, as an SVG and as a PNG, from an output path
 //! stem such as `out_dir/training_return` (giving `training_return.svg` and
-//! `training_return.png`). Text is set in DejaVu Sans, which is shipped in `assets/fonts` and
-//! registered with plotters once, so that the bitmap backend can render text without system
-//! fonts.
+//! `training_return.png`), with `vts-plot`'s [`render`] and its shipped font, the same code that
+//! draws the `vts rollout --svg` trajectory.
 //!
 //! The statistics behind the figures (the mean and 95% band over seeds, the Gaussian kernel
 //! density estimate with Silverman's bandwidth, and the box-plot quartiles) are plain functions
 //! here so that they can be tested without drawing anything.
 
-use std::ffi::OsString;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// The font every figure is set in: DejaVu Sans, shipped with the repository.
-static FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-
-/// The font family name under which the shipped font is registered with plotters.
-const FONT: &str = "sans-serif";
-
-/// Registers the shipped font with plotters, once per process.
-fn ensure_font() -> Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        bail!("the shipped font assets/fonts/DejaVuSans.ttf could not be registered with plotters")
-    }
-}
+use vts_plot::{FONT, render};
 
 // ---------------------------------------------------------------------------------------------
 // Input files
@@ -329,44 +309,6 @@ fn jitter(a: u64, b: u64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Drawing helpers
 // ---------------------------------------------------------------------------------------------
-
-/// The SVG and PNG paths for an output stem, with the parent folder created.
-fn output_paths(stem: &Path) -> Result<(PathBuf, PathBuf)> {
-    if let Some(parent) = stem.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("cannot create the folder {}", parent.display()))?;
-    }
-    let with = |ext: &str| {
-        let mut s = OsString::from(stem.as_os_str());
-        s.push(ext);
-        PathBuf::from(s)
-    };
-    Ok((with(".svg"), with(".png")))
-}
-
-/// Draws one figure with both backends, writing `stem.svg` and `stem.png`.
-fn render(
-    stem: &Path,
-    size: (u32, u32),
-    svg: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
-    png: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
-) -> Result<()> {
-    ensure_font()?;
-    let (svg_path, png_path) = output_paths(stem)?;
-    {
-        let root = SVGBackend::new(&svg_path, size).into_drawing_area();
-        svg(&root).with_context(|| format!("cannot draw {}", svg_path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", svg_path.display()))?;
-    }
-    {
-        let root = BitMapBackend::new(&png_path, size).into_drawing_area();
-        png(&root).with_context(|| format!("cannot draw {}", png_path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", png_path.display()))?;
-    }
-    Ok(())
-}
 
 /// Font sizes shared by all figures, in pixels.
 const TITLE_SIZE: u32 = 26;

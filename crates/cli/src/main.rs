@@ -10,7 +10,6 @@ mod bench;
 mod overrides;
 mod rollout;
 mod rundir;
-mod svg;
 mod train;
 
 use std::path::PathBuf;

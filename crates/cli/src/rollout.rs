@@ -9,7 +9,7 @@ use vts_core::{Action, Event, VtsEnv};
 use vts_env::{Collision, EnvConfig, KinematicsEnv, Surface, Task};
 
 use crate::Failure;
-use crate::svg::{TrajectoryPoint, TrajectoryTask};
+use vts_plot::{TrajectoryPoint, TrajectoryTask};
 
 /// Arguments of `vts rollout`.
 #[derive(Args)]
@@ -219,7 +219,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             ),
             None => "actions from file".to_owned(),
         };
-        crate::svg::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
+        vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }
     Ok(())
 }

@@ -2,36 +2,16 @@
 //!
 //! [`trajectory`] draws the world square with equal aspect, the start, the goal, the obstacle to
 //! scale, the path, and one marker per action whose area is proportional to the action's
-//! duration, so that long and short time steps stand out. Text is set in DejaVu Sans, shipped in
-//! `assets/fonts` and registered here on first use, so the bitmap backend needs no system fonts.
+//! duration, so that long and short time steps stand out.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// The font the picture is set in: DejaVu Sans, shipped with the repository.
-static TRAJECTORY_FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
-
-/// The family name under which the shipped font is registered with plotters.
-const TRAJECTORY_FONT: &str = "sans-serif";
-
-/// Registers the shipped font with plotters, once per process.
-fn ensure_trajectory_font() -> Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(TRAJECTORY_FONT, FontStyle::Normal, TRAJECTORY_FONT_BYTES)
-            .is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        bail!("the shipped font assets/fonts/DejaVuSans.ttf could not be registered with plotters")
-    }
-}
+use crate::FONT;
 
 /// The layout of one task, in world coordinates (metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,32 +87,16 @@ pub fn trajectory(
             task.world_half
         );
     }
-    ensure_trajectory_font()?;
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("cannot create the folder {}", parent.display()))?;
-    }
     let size = (
         MARGIN + Y_AREA + SIDE + MARGIN + LEGEND_W,
         TITLE_H + MARGIN + SIDE + X_AREA + MARGIN,
     );
-    let is_png = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if is_png {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        draw_trajectory(&root, task, points, title)
-            .with_context(|| format!("cannot draw {}", path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    } else {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        draw_trajectory(&root, task, points, title)
-            .with_context(|| format!("cannot draw {}", path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    Ok(())
+    crate::render_one(
+        path,
+        size,
+        |root| draw_trajectory(root, task, points, title),
+        |root| draw_trajectory(root, task, points, title),
+    )
 }
 
 /// Draws the trajectory picture on one backend.
@@ -147,7 +111,7 @@ where
 {
     root.fill(&WHITE)?;
     let (title_area, body) = root.split_vertically(TITLE_H);
-    let title_style = TextStyle::from((TRAJECTORY_FONT, 22).into_font())
+    let title_style = TextStyle::from((FONT, 22).into_font())
         .color(&BLACK)
         .pos(Pos::new(HPos::Center, VPos::Center));
     let w_px = root.dim_in_pixel().0 as i32;
@@ -168,8 +132,8 @@ where
         .configure_mesh()
         .x_desc("x (m)")
         .y_desc("y (m)")
-        .label_style((TRAJECTORY_FONT, 17))
-        .axis_desc_style((TRAJECTORY_FONT, 20))
+        .label_style((FONT, 17))
+        .axis_desc_style((FONT, 20))
         .max_light_lines(1)
         .light_line_style(RGBColor(240, 240, 240))
         .bold_line_style(RGBColor(220, 220, 220))
@@ -247,7 +211,7 @@ where
     ))?;
 
     // The legend.
-    let font = (TRAJECTORY_FONT, 16).into_font();
+    let font = (FONT, 16).into_font();
     let text = TextStyle::from(font.clone())
         .color(&BLACK)
         .pos(Pos::new(HPos::Left, VPos::Center));
