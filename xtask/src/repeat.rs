@@ -2,15 +2,19 @@
 //! failed.
 //!
 //! A flaky test fails one run in twenty or fifty, so one green run says little. This builds the
-//! tests once, then N times runs `cargo test -p <package> --no-fail-fast` for every package of
-//! the workspace, reads libtest's lines (`Running tests/cli.rs (...)`, `test name ... FAILED`)
-//! and counts, per package, test binary and test, how often each failed. A binary that dies
-//! without naming a test (a crash, a signal) counts as a failure of the binary. Every run's full
-//! output is kept under `target/test-repeat/`.
+//! test binaries once (`cargo test --workspace --no-run`, whose JSON messages name every binary
+//! with its package), then N times runs each binary directly from its package's folder, as
+//! `cargo test` does, and the doctests with `cargo test --workspace --doc`. It reads libtest's
+//! lines (`test name ... FAILED`) and counts, per package, binary and test, how often each
+//! failed. A binary that fails without naming a test (a crash, a signal) counts as a failure of
+//! the binary. Every run's full output is kept under `target/test-repeat/`.
+//!
+//! Running the binaries, rather than `cargo test -p` per package, builds nothing after the first
+//! step: a per-package build resolves features on its own and would rebuild shared dependencies.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
@@ -57,50 +61,75 @@ pub fn parse(output: &str) -> Outcome {
     outcome
 }
 
-/// The workspace's packages, from `cargo metadata`.
-fn packages(root: &Path, cargo: &std::ffi::OsStr) -> Result<Vec<String>> {
-    let out = Command::new(cargo)
-        .args(["metadata", "--no-deps", "--format-version", "1"])
-        .current_dir(root)
-        .output()
-        .context("starting cargo metadata")?;
-    if !out.status.success() {
-        bail!(
-            "cargo metadata failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    let meta: serde_json::Value =
-        serde_json::from_slice(&out.stdout).context("reading cargo metadata's JSON")?;
-    let names = meta["packages"]
-        .as_array()
-        .context("cargo metadata lists no packages")?
-        .iter()
-        .filter_map(|p| p["name"].as_str().map(str::to_owned))
-        .collect();
-    Ok(names)
+/// One test binary: which package and target it is, and where it runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestBinary {
+    /// `package target`, e.g. `cli tests/cli.rs` (the target's kind and name as cargo has them).
+    pub name: String,
+    /// The executable.
+    pub path: PathBuf,
+    /// The package's folder, where cargo runs its tests.
+    pub dir: PathBuf,
 }
 
-/// Runs `cargo test -p package --no-fail-fast`, copying its merged output into `log`; returns
-/// the output and whether it succeeded.
-fn test_package(
-    root: &Path,
-    cargo: &std::ffi::OsStr,
-    package: &str,
-    log: &mut impl Write,
-) -> Result<(String, bool)> {
+/// The test binaries in the JSON messages of `cargo test --no-run --message-format=json`.
+pub fn test_binaries(messages: &str) -> Vec<TestBinary> {
+    let mut out = Vec::new();
+    for line in messages.lines() {
+        let Ok(m) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if m["reason"] != "compiler-artifact" || m["profile"]["test"] != true {
+            continue;
+        }
+        let (Some(exe), Some(manifest)) = (m["executable"].as_str(), m["manifest_path"].as_str())
+        else {
+            continue;
+        };
+        let target = &m["target"];
+        let kind = target["kind"][0].as_str().unwrap_or("?");
+        let package = m["package_id"]
+            .as_str()
+            .and_then(package_name)
+            .unwrap_or_else(|| "?".to_owned());
+        out.push(TestBinary {
+            name: format!(
+                "{package} {kind} {}",
+                target["name"].as_str().unwrap_or("?")
+            ),
+            path: PathBuf::from(exe),
+            dir: Path::new(manifest)
+                .parent()
+                .map_or_else(PathBuf::new, Path::to_owned),
+        });
+    }
+    out
+}
+
+/// The package's name in a cargo package id: `path+file:///w/crates/cli#0.1.0` (cargo >= 1.77,
+/// the folder's name unless `#name@version`) or `cli 0.1.0 (path+file:///...)` (older).
+fn package_name(id: &str) -> Option<String> {
+    if let Some((_, frag)) = id.rsplit_once('#') {
+        if let Some((name, _version)) = frag.split_once('@') {
+            return Some(name.to_owned());
+        }
+        let url = id.split('#').next()?;
+        return url.rsplit('/').next().map(str::to_owned);
+    }
+    id.split(' ').next().map(str::to_owned)
+}
+
+/// Runs `cmd` with its stdout and stderr merged, copying them into `log`; returns the output
+/// and whether it succeeded.
+fn run_logged(mut cmd: Command, log: &mut impl Write) -> Result<(String, bool)> {
     let (reader, writer) = std::io::pipe().context("creating a pipe")?;
-    let mut cmd = Command::new(cargo);
-    cmd.args(["test", "-p", package, "--no-fail-fast"])
-        .current_dir(root)
-        .stdout(writer.try_clone()?)
-        .stderr(writer);
-    let mut child = cmd.spawn().context("starting cargo test")?;
+    cmd.stdout(writer.try_clone()?).stderr(writer);
+    let mut child = cmd.spawn().with_context(|| format!("starting {cmd:?}"))?;
     // The parent's copies of the pipe's writing end must be closed, or the read never ends.
     drop(cmd);
     let mut text = String::new();
     for line in BufReader::new(reader).lines() {
-        let line = line.context("reading cargo test's output")?;
+        let line = line.context("reading the tests' output")?;
         writeln!(log, "{line}")?;
         text.push_str(&line);
         text.push('\n');
@@ -113,8 +142,26 @@ pub fn run(root: &Path, n: u32) -> Result<()> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let logs = root.join("target").join("test-repeat");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    crate::cargo(root, &["test", "--workspace", "--no-run"])?;
-    let packages = packages(root, &cargo)?;
+    eprintln!("$ cargo test --workspace --no-run --message-format=json-render-diagnostics");
+    let build = Command::new(&cargo)
+        .args([
+            "test",
+            "--workspace",
+            "--no-run",
+            "--message-format=json-render-diagnostics",
+        ])
+        .current_dir(root)
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .context("starting cargo test --no-run")?;
+    if !build.status.success() {
+        bail!("building the tests failed ({})", build.status);
+    }
+    let binaries = test_binaries(&String::from_utf8_lossy(&build.stdout));
+    if binaries.is_empty() {
+        bail!("cargo test --no-run named no test binary");
+    }
+    eprintln!("{} test binaries, and the doctests", binaries.len());
     let mut counts: BTreeMap<(String, String), u32> = BTreeMap::new();
     let mut red_runs = 0;
     let started = Instant::now();
@@ -125,22 +172,40 @@ pub fn run(root: &Path, n: u32) -> Result<()> {
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?,
         );
         let (mut passed, mut failed) = (0, 0);
-        for package in &packages {
-            let (text, ok) = test_package(root, &cargo, package, &mut log)?;
+        let doc = {
+            let mut c = Command::new(&cargo);
+            c.args(["test", "--workspace", "--doc", "--no-fail-fast"])
+                .current_dir(root);
+            ("doctests".to_owned(), c)
+        };
+        let jobs = binaries
+            .iter()
+            .map(|b| {
+                let mut c = Command::new(&b.path);
+                c.current_dir(&b.dir);
+                (b.name.clone(), c)
+            })
+            .chain([doc]);
+        for (name, cmd) in jobs {
+            writeln!(log, "==> {name}")?;
+            let (text, ok) = run_logged(cmd, &mut log)?;
             let outcome = parse(&text);
-            if !ok && outcome.failed.is_empty() {
-                // Failed before any test ran (a build error): there is nothing to count.
-                bail!(
-                    "cargo test -p {package} failed without a failing test; see {}",
-                    path.display()
-                );
-            }
             passed += outcome.passed;
-            failed += outcome.failed.len();
+            let mut named = false;
             for (binary, test) in outcome.failed {
-                *counts
-                    .entry((format!("{package} {binary}"), test))
-                    .or_default() += 1;
+                named |= !test.is_empty();
+                // Doctests name their binary in the output; a test binary is named by cargo.
+                let who = if name == "doctests" {
+                    binary
+                } else {
+                    name.clone()
+                };
+                *counts.entry((who, test)).or_default() += 1;
+                failed += 1;
+            }
+            if !ok && !named {
+                *counts.entry((name, String::new())).or_default() += 1;
+                failed += 1;
             }
         }
         log.flush()?;
@@ -204,6 +269,38 @@ test crates/vts-env/src/lib.rs - (line 10) ... ok
                 ),
                 ("tests/cli.rs".to_owned(), String::new()),
             ]
+        );
+    }
+
+    #[test]
+    fn reads_the_test_binaries_from_cargos_messages() {
+        let messages = concat!(
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/crates/cli#0.1.0","manifest_path":"/w/crates/cli/Cargo.toml","target":{"kind":["test"],"name":"cli"},"profile":{"test":true},"executable":"/w/target/debug/deps/cli-1"}"#,
+            "\n",
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/xtask#0.1.0","manifest_path":"/w/xtask/Cargo.toml","target":{"kind":["bin"],"name":"xtask"},"profile":{"test":false},"executable":"/w/target/debug/xtask"}"#,
+            "\n",
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/crates/vts-env#vts-env@0.1.0","manifest_path":"/w/crates/vts-env/Cargo.toml","target":{"kind":["lib"],"name":"vts_env"},"profile":{"test":true},"executable":"/w/target/debug/deps/vts_env-2"}"#,
+            "\n",
+            r#"{"reason":"build-finished","success":true}"#,
+        );
+        assert_eq!(
+            test_binaries(messages),
+            [
+                TestBinary {
+                    name: "cli test cli".into(),
+                    path: "/w/target/debug/deps/cli-1".into(),
+                    dir: "/w/crates/cli".into(),
+                },
+                TestBinary {
+                    name: "vts-env lib vts_env".into(),
+                    path: "/w/target/debug/deps/vts_env-2".into(),
+                    dir: "/w/crates/vts-env".into(),
+                },
+            ]
+        );
+        assert_eq!(
+            package_name("cli 0.1.0 (path+file:///w)").as_deref(),
+            Some("cli")
         );
     }
 }
