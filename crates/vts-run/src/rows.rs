@@ -250,12 +250,39 @@ pub fn write_eval(path: &Path, rows: &[EvalRow]) -> Result<(), Error> {
     fs::rename(&tmp, path).map_err(io(path))
 }
 
+/// Reads `metrics.csv` for a resume: like [`read_metrics`], except that a last row that cannot
+/// be read (a write torn by a crash: rows are written before the checkpoint of their step, so a
+/// torn row is always after the last checkpoint) is dropped instead of refused.
+fn read_metrics_for_resume(path: &Path) -> Result<Vec<MetricsRow>, Error> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_path(path)
+        .map_err(csv_error(path))?;
+    let header = reader
+        .headers()
+        .map_err(|e| format_error(path, &e))?
+        .clone();
+    let records: Vec<Result<csv::StringRecord, csv::Error>> = reader.records().collect();
+    let mut rows = Vec::with_capacity(records.len());
+    let last = records.len().saturating_sub(1);
+    for (i, record) in records.into_iter().enumerate() {
+        let row = record.and_then(|r| r.deserialize::<MetricsRow>(Some(&header)));
+        match row {
+            Ok(row) => rows.push(row),
+            Err(_) if i == last => {}
+            Err(e) => return Err(format_error(path, &e)),
+        }
+    }
+    Ok(rows)
+}
+
 /// Keeps the rows of `metrics.csv` up to `step` (a run resumed from that step's checkpoint
 /// writes the later ones again) and returns the last kept row's wall time, or 0. A missing file
-/// is made anew with its header.
+/// is made anew with its header; a torn last row is dropped.
 pub fn truncate_metrics(path: &Path, step: u64) -> Result<f64, Error> {
     let rows = if path.exists() {
-        read_metrics(path)?
+        read_metrics_for_resume(path)?
     } else {
         Vec::new()
     };
@@ -368,6 +395,18 @@ mod tests {
             .map(|r| r.step)
             .collect();
         assert_eq!(steps, [1000, 2000]);
+        // A crash in the middle of writing a row leaves it torn: it is dropped, the rest kept.
+        let mut text = fs::read_to_string(&path).unwrap();
+        text.push_str("3000,30.0,0.5");
+        fs::write(&path, &text).unwrap();
+        assert!(read_metrics(&path).is_err(), "a plain read refuses it");
+        assert_eq!(truncate_metrics(&path, 5000).unwrap(), 20.0);
+        assert_eq!(read_metrics(&path).unwrap().len(), 2);
+        // Damage before the last row is not a torn write: it is refused, naming the line.
+        fs::write(&path, text.replace("2000,", "2000,x")).unwrap();
+        let err = truncate_metrics(&path, 5000).unwrap_err().to_string();
+        assert!(err.contains("line 3"), "{err}");
+        fs::remove_file(&path).unwrap();
         assert_eq!(truncate_metrics(&path, 0).unwrap(), 0.0);
         assert!(read_metrics(&path).unwrap().is_empty());
         let _ = fs::remove_dir_all(&dir);
