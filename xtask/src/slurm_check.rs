@@ -282,33 +282,58 @@ fn run_dirs(script: &str) -> Vec<PathBuf> {
         .collect()
 }
 
-/// The wrapper's text: the real `vts` with the check's budget on a fresh `vts train`.
-fn wrapper(vts: &Path, steps: u64) -> String {
+/// The `vts` the check submits: the real one at the check's budget. A fresh `vts train` gets
+/// `--steps steps` and [`OVERRIDES`]; under Slurm (`SLURM_JOB_ID` set), a fresh run whose
+/// `--run-dir` ends in one of `pauses`' names also gets `--pause-at` its step, so that it stops
+/// there and waits for the check's signal, however loaded the machine is. The reference runs,
+/// outside Slurm, run straight through.
+fn wrapper(vts: &Path, steps: u64, pauses: &[(&str, u64)]) -> String {
     let sets: Vec<String> = OVERRIDES
         .iter()
         .map(|(k, v)| format!("--set {k}={v}"))
         .collect();
+    let cases: String = pauses
+        .iter()
+        .map(|(name, at)| format!("    */{name}) args+=(--pause-at {at}) ;;\n"))
+        .collect();
     format!(
         r#"#!/bin/bash
 # Written by `cargo xtask slurm-check`: vts at the check's budget. A fresh `vts train` gets
-# --steps {steps} and the overrides below (a later --set wins); the rest passes through.
+# --steps {steps} and the overrides below (a later --set wins), and under Slurm a pause at the
+# step where the check interrupts it; the rest passes through.
 set -euo pipefail
 fresh=0
 [ "${{1:-}}" = train ] && fresh=1
 args=()
+dir=
 while [ $# -gt 0 ]; do
   case "$1" in
   --steps) args+=(--steps {steps}); shift 2 ;;
   --resume) fresh=0; args+=("$1"); shift ;;
+  --run-dir) dir="$2"; args+=("$1" "$2"); shift 2 ;;
   *) args+=("$1"); shift ;;
   esac
 done
-if [ $fresh = 1 ]; then args+=({sets}); fi
+if [ $fresh = 1 ]; then
+  args+=({sets})
+  if [ -n "${{SLURM_JOB_ID:-}}" ]; then
+    case "$dir" in
+{cases}    esac
+  fi
+fi
 exec '{vts}' "${{args[@]}}"
 "#,
         sets = sets.join(" "),
         vts = vts.display().to_string().replace('\'', r"'\''"),
     )
+}
+
+/// Whether the run has stopped at `step` under `--pause-at` (vts says so on stderr, which the
+/// script appends to the run's `stdout.log`).
+fn paused_at(run: &Path, step: u64) -> bool {
+    read(&run.join("stdout.log"))
+        .lines()
+        .any(|l| l.trim() == format!("paused at step {step}"))
 }
 
 /// Writes an executable file.
@@ -436,7 +461,11 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     }
     std::fs::create_dir_all(out.join("bin"))?;
     let tiny = out.join("bin").join("vts");
-    write_executable(&tiny, &wrapper(&vts, args.steps))?;
+    let (int_at, kill_at) = (args.steps * 3 / 10, args.steps * 7 / 20);
+    write_executable(
+        &tiny,
+        &wrapper(&vts, args.steps, &[(STOPPED, int_at), (KILLED, kill_at)]),
+    )?;
     // For the uninterrupted reference: the same script outside Slurm, srun running its command.
     write_executable(&out.join("bin").join("srun"), "#!/bin/sh\nexec \"$@\"\n")?;
 
@@ -523,7 +552,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     // The two interruptions: SIGINT past 30% of the budget, SIGKILL past 35% (not a
     // checkpoint step, so that rows past the last checkpoint are left behind for the resume to
     // drop).
-    let (int_at, kill_at) = (args.steps * 3 / 10, args.steps * 7 / 20);
+    // Each run pauses at its step (`--pause-at`, set by the wrapper) and waits for the signal.
     let (mut int_step, mut kill_step) = (None, None);
     let stopped_id = format!("{job}_{stopped_task}");
     let killed_id = format!("{job}_{killed_task}");
@@ -554,21 +583,18 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
                     out.join("runs").display()
                 );
             }
-            if int_step.is_none() && last_step(&stopped) >= int_at {
+            if int_step.is_none() && paused_at(&stopped, int_at) {
                 slurm.output("scancel", &["--signal=INT", &stopped_id])?;
-                int_step = Some(last_step(&stopped));
+                int_step = Some(int_at);
                 phase(&format!(
                     "sent SIGINT to the steps of task {stopped_id} ({STOPPED}) at step {}, as \
                      --signal=INT@... does before the time limit",
                     int_step.unwrap_or_default()
                 ));
             }
-            if kill_step.is_none()
-                && last_step(&killed) >= kill_at
-                && killed.join("checkpoint.ckpt").exists()
-            {
+            if kill_step.is_none() && paused_at(&killed, kill_at) {
                 let pids = slurm.kill_all(&killed_id)?;
-                kill_step = Some(last_step(&killed));
+                kill_step = Some(kill_at);
                 phase(&format!(
                     "killed task {killed_id} ({KILLED}) at step {} with SIGKILL to its {pids} \
                      processes (batch shell, srun, vts), as a node failure would",
@@ -784,12 +810,18 @@ mod tests {
         let echo = dir.join("echo-args");
         write_executable(&echo, "#!/bin/sh\necho \"$@\"\n").unwrap();
         let wrap = dir.join("vts");
-        write_executable(&wrap, &wrapper(&echo, 1500)).unwrap();
-        let run = |args: &[&str]| {
-            let out = Command::new(&wrap).args(args).output().unwrap();
+        write_executable(&wrap, &wrapper(&echo, 1500, &[("moseac__seed0", 450)])).unwrap();
+        let run_in = |args: &[&str], slurm: bool| {
+            let mut c = Command::new(&wrap);
+            c.args(args).env_remove("SLURM_JOB_ID");
+            if slurm {
+                c.env("SLURM_JOB_ID", "7");
+            }
+            let out = c.output().unwrap();
             assert!(out.status.success());
             String::from_utf8(out.stdout).unwrap().trim().to_owned()
         };
+        let run = |args: &[&str]| run_in(args, false);
         let fresh = run(&[
             "train", "--algo", "seac", "--steps", "12000", "--set", "a=1",
         ]);
@@ -797,6 +829,14 @@ mod tests {
         assert!(fresh.ends_with("--set sac.buffer_capacity=10000"));
         assert_eq!(run(&["train", "--resume", "/r"]), "train --resume /r");
         assert_eq!(run(&["eval", "--run", "/r"]), "eval --run /r");
+        // The pause: under Slurm, for the named run's fresh training only.
+        let moseac = ["train", "--run-dir", "/o/runs/moseac__seed0"];
+        assert!(run_in(&moseac, true).ends_with("--pause-at 450"));
+        assert!(!run_in(&moseac, false).contains("--pause-at"));
+        let seac = ["train", "--run-dir", "/o/runs/seac__seed0"];
+        assert!(!run_in(&seac, true).contains("--pause-at"));
+        let resume = ["train", "--resume", "/o/runs/moseac__seed0"];
+        assert!(!run_in(&resume, true).contains("--pause-at"));
         std::fs::remove_dir_all(&dir).ok();
     }
 }
