@@ -48,11 +48,14 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 /// Environment steps per run in the `short` profile: a tenth of the paper's budget.
 const SHORT_STEPS: u64 = 300_000;
 
-/// Environment steps per run in the `converge` profile: the published code's curves reach an
-/// average return near +480 by 700k steps. Two runs at a time train at about 150 environment
-/// steps per second each on two otherwise idle cores, so the profile takes 80-100 minutes; a
-/// run can be extended later with `vts train --resume DIR --steps N` (docs/experiments.md).
-const CONVERGE_STEPS: u64 = 700_000;
+/// Environment steps per run in the `converge` profile: where the shipped run met the targets
+/// (MOSEAC 97.7% success, 3.01 actions and 1.27 s over the tasks both solve, at 2.13e6 steps;
+/// docs/results/converge-2m), with a little margin. At 7e5 steps, where the published code's
+/// curves reach an average return near +480, MOSEAC solved only 74%. Two runs at a time train at
+/// about 150 environment steps per second each on two otherwise idle cores, so the profile takes
+/// about four hours: more than one sitting, which it survives by resuming bit for bit
+/// (docs/experiments.md).
+const CONVERGE_STEPS: u64 = 2_200_000;
 
 /// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
 /// most a minute or two.
@@ -90,9 +93,8 @@ pub enum Profile {
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
-    /// MOSEAC and SEAC towards convergence on two cores in one sitting (7e5 environment steps
-    /// per run, 80-100 minutes, the published learning rates); run it with
-    /// `--algos moseac,seac`.
+    /// MOSEAC and SEAC to convergence on two cores (2.2e6 environment steps per run, about
+    /// four hours, resumable; the published learning rates); run it with `--algos moseac,seac`.
     Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,
