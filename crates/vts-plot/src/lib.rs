@@ -37,13 +37,19 @@ pub fn ensure_font() -> Result<()> {
     }
 }
 
-/// The SVG and PNG paths for an output stem (`figures/training_return` gives
-/// `figures/training_return.svg` and `.png`), with the parent folder created.
-fn output_paths(stem: &Path) -> Result<(PathBuf, PathBuf)> {
-    if let Some(parent) = stem.parent().filter(|p| !p.as_os_str().is_empty()) {
+/// Creates the folder `path` goes in, if it has one.
+fn create_parent(path: &Path) -> Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("cannot create the folder {}", parent.display()))?;
     }
+    Ok(())
+}
+
+/// The SVG and PNG paths for an output stem (`figures/training_return` gives
+/// `figures/training_return.svg` and `.png`), with the parent folder created.
+fn output_paths(stem: &Path) -> Result<(PathBuf, PathBuf)> {
+    create_parent(stem)?;
     let with = |ext: &str| {
         let mut s = OsString::from(stem.as_os_str());
         s.push(ext);
@@ -86,10 +92,7 @@ pub fn render_one(
     png: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<()> {
     ensure_font()?;
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .with_context(|| format!("cannot create the folder {}", parent.display()))?;
-    }
+    create_parent(path)?;
     let is_png = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"));

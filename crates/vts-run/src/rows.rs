@@ -191,17 +191,24 @@ impl MetricsWriter {
     }
 }
 
-/// Reads every row of a CSV file whose header has `columns`, naming the file and the line of
-/// anything that cannot be read.
-fn read_rows<T: DeserializeOwned>(path: &Path, columns: &[&str]) -> Result<Vec<T>, Error> {
+/// Opens a CSV file with a header, cells trimmed; `flexible` allows rows of other lengths.
+fn open_csv(path: &Path, flexible: bool) -> Result<(csv::Reader<File>, csv::StringRecord), Error> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
+        .flexible(flexible)
         .from_path(path)
         .map_err(csv_error(path))?;
     let header = reader
         .headers()
         .map_err(|e| format_error(path, &e))?
         .clone();
+    Ok((reader, header))
+}
+
+/// Reads every row of a CSV file whose header has `columns`, naming the file and the line of
+/// anything that cannot be read.
+fn read_rows<T: DeserializeOwned>(path: &Path, columns: &[&str]) -> Result<Vec<T>, Error> {
+    let (mut reader, header) = open_csv(path, false)?;
     let missing: Vec<&str> = columns
         .iter()
         .copied()
@@ -254,15 +261,7 @@ pub fn write_eval(path: &Path, rows: &[EvalRow]) -> Result<(), Error> {
 /// be read (a write torn by a crash: rows are written before the checkpoint of their step, so a
 /// torn row is always after the last checkpoint) is dropped instead of refused.
 fn read_metrics_for_resume(path: &Path) -> Result<Vec<MetricsRow>, Error> {
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_path(path)
-        .map_err(csv_error(path))?;
-    let header = reader
-        .headers()
-        .map_err(|e| format_error(path, &e))?
-        .clone();
+    let (mut reader, header) = open_csv(path, true)?;
     let records: Vec<Result<csv::StringRecord, csv::Error>> = reader.records().collect();
     let mut rows = Vec::with_capacity(records.len());
     let last = records.len().saturating_sub(1);
