@@ -256,11 +256,6 @@ fn last_step(run: &Path) -> u64 {
         .unwrap_or(0)
 }
 
-/// A run's status, as its `status` file says.
-fn status(run: &Path) -> Status {
-    Status::read(run)
-}
-
 /// The step the last `vts train` of a run started from, as its log says (`from=N`).
 fn resumed_from(run: &Path) -> Option<u64> {
     let log = read(&run.join("stdout.log"));
@@ -564,7 +559,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         || {
             note_states(&slurm, &job, &stopped_id, &mut states)?;
             for run in [&stopped, &killed] {
-                match status(run) {
+                match Status::read(run) {
                     Status::Finished => bail!(
                         "{} finished before it could be interrupted: raise --steps",
                         run.display()
@@ -617,7 +612,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     );
     let killed_rows_left = last_step(&killed);
     v.check(
-        status(&stopped) == Status::Finished
+        Status::read(&stopped) == Status::Finished
             && stopped.join("eval.csv").exists()
             && log0.contains(&format!("requeueing task {stopped_task}"))
             && log0.contains(", restart 1): ")
@@ -633,12 +628,12 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         ),
     );
     v.check(
-        status(&killed) == Status::Running && killed.join(files::CHECKPOINT).exists(),
+        Status::read(&killed) == Status::Running && killed.join(files::CHECKPOINT).exists(),
         format!(
             "{KILLED}: killed at step {}, left with status '{}' (must be 'running'), a \
              checkpoint and metrics.csv up to step {killed_rows_left}",
             kill_step.unwrap_or_default(),
-            status(&killed).label()
+            Status::read(&killed).label()
         ),
     );
 
@@ -662,7 +657,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     );
     v.check(
         log_killed.contains("resuming from its checkpoint")
-            && status(&killed) == Status::Finished
+            && Status::read(&killed) == Status::Finished
             && killed.join("eval.csv").exists(),
         format!(
             "resubmitted, {KILLED} resumes from its checkpoint (at step {}), finishes and is \

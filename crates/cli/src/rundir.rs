@@ -14,9 +14,6 @@ use anyhow::{Context, anyhow};
 
 use crate::Failure;
 
-/// The lock file's name inside a run directory.
-pub const LOCK: &str = "lock";
-
 /// What the holder does with the directory.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Access {
@@ -35,7 +32,7 @@ pub struct RunLock {
 /// Locks `dir` (which must exist) for `access`, or fails at once, without waiting, with an
 /// input error (exit code 2) naming the directory and, for a training holder, its pid.
 pub fn lock(dir: &Path, access: Access) -> Result<RunLock, Failure> {
-    let path = dir.join(LOCK);
+    let path = dir.join(vts_run::files::LOCK);
     let mut file = OpenOptions::new()
         .read(true)
         .write(true)
@@ -130,6 +127,18 @@ mod tests {
         drop(held);
         drop(lock(&dir, Access::Write).unwrap());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn sac_keeps_the_previous_checkpoint_under_the_name_vts_run_gives_it() {
+        // `vts train` names files through `sac::previous_checkpoint`; xtask, which links no
+        // libtorch, through `vts_run::files`: they must agree.
+        use vts_run::files::{CHECKPOINT, PREVIOUS_CHECKPOINT};
+        let dir = Path::new("run");
+        assert_eq!(
+            sac::previous_checkpoint(&dir.join(CHECKPOINT)),
+            dir.join(PREVIOUS_CHECKPOINT)
+        );
     }
 
     #[test]

@@ -158,14 +158,6 @@ fn init_logging(dir: &Path, bar: bool) -> Result<()> {
     Ok(())
 }
 
-/// Writes `text` to `path` through a temporary file, so a crash leaves the old file or the new.
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    fs::write(&tmp, text)
-        .and_then(|()| fs::rename(&tmp, path))
-        .with_context(|| format!("writing {}", path.display()))
-}
-
 /// Loads the run's newest checkpoint; when it is damaged (or missing: a crash between the two
 /// renames of a write), the one before it, with a note saying so for the log. The damaged file
 /// is moved aside to `checkpoint.damaged.ckpt`, so the next write cannot make it the previous
@@ -229,7 +221,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             cfg.train.checkpoint_every,
         );
         // The directory's config.toml says what the run now is (`--steps` may have extended it).
-        write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
+        vts_run::write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
         let wall = vts_run::truncate_metrics(&dir.join(METRICS), trainer.env_steps())?;
         (trainer, dir.clone(), wall, lock, fallback)
     } else {
@@ -280,7 +272,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 dir.display()
             )));
         }
-        write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
+        vts_run::write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
         MetricsWriter::create(&dir.join(METRICS))?;
         (trainer, dir, 0.0, lock, None)
     };

@@ -58,6 +58,30 @@ fn output_paths(stem: &Path) -> Result<(PathBuf, PathBuf)> {
     Ok((with(".svg"), with(".png")))
 }
 
+/// Draws on an SVG of `size` at `path` and writes it; errors name the file.
+fn draw_svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    draw(&root).with_context(|| format!("cannot draw {}", path.display()))?;
+    root.present()
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Draws on a PNG of `size` at `path` and writes it; errors name the file.
+fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    draw(&root).with_context(|| format!("cannot draw {}", path.display()))?;
+    root.present()
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// Draws one figure with both backends, writing `stem.svg` and `stem.png` side by side. The two
 /// closures are the same drawing code, once per backend (a closure cannot be generic over it).
 pub fn render(
@@ -68,19 +92,8 @@ pub fn render(
 ) -> Result<()> {
     ensure_font()?;
     let (svg_path, png_path) = output_paths(stem)?;
-    {
-        let root = SVGBackend::new(&svg_path, size).into_drawing_area();
-        svg(&root).with_context(|| format!("cannot draw {}", svg_path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", svg_path.display()))?;
-    }
-    {
-        let root = BitMapBackend::new(&png_path, size).into_drawing_area();
-        png(&root).with_context(|| format!("cannot draw {}", png_path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", png_path.display()))?;
-    }
-    Ok(())
+    draw_svg(&svg_path, size, svg)?;
+    draw_png(&png_path, size, png)
 }
 
 /// Draws one figure to `path`: a PNG when it ends in `.png`, else an SVG; the parent folder is
@@ -93,19 +106,12 @@ pub fn render_one(
 ) -> Result<()> {
     ensure_font()?;
     create_parent(path)?;
-    let is_png = path
+    if path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
-    if is_png {
-        let root = BitMapBackend::new(path, size).into_drawing_area();
-        png(&root).with_context(|| format!("cannot draw {}", path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        draw_png(path, size, png)
     } else {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        svg(&root).with_context(|| format!("cannot draw {}", path.display()))?;
-        root.present()
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        draw_svg(path, size, svg)
     }
-    Ok(())
 }

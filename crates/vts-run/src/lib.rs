@@ -39,7 +39,19 @@ pub use rows::{
 };
 pub use status::Status;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// Writes `text` to `path` through a temporary file beside it (`<name>.tmp`) renamed into place,
+/// so a reader, or a crash, sees the old file or the new one, never half of one.
+pub fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|source| Error::Io {
+            path: path.to_owned(),
+            source,
+        })
+}
 
 /// The names of the files in a run directory.
 pub mod files {

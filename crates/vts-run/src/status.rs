@@ -63,11 +63,7 @@ impl Status {
                 });
             }
         };
-        let path = dir.join(files::STATUS);
-        let tmp = dir.join("status.tmp");
-        std::fs::write(&tmp, text)
-            .and_then(|()| std::fs::rename(&tmp, &path))
-            .map_err(|source| Error::Io { path, source })
+        crate::write_atomically(&dir.join(files::STATUS), &text)
     }
 
     /// The words a report shows.
