@@ -6,6 +6,7 @@
 mod bench;
 mod experiments;
 mod figures;
+mod python;
 mod repeat;
 mod report;
 mod setup;
@@ -28,7 +29,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Task {
-    /// Make libtorch 2.15 available to the build (idempotent; downloads torch from PyPI if needed).
+    /// Make libtorch 2.15 available to the build (idempotent; downloads torch from PyPI if needed),
+    /// and the tests' Python packages (python/requirements.txt) in .venv.
     Setup,
     /// Set up, then run every test, clippy with -D warnings and rustfmt --check.
     Test {
@@ -78,7 +80,10 @@ fn main() {
 fn run(task: Task) -> Result<()> {
     let root = workspace_root();
     match task {
-        Task::Setup => setup::run(&root).map(|_| ()),
+        Task::Setup => {
+            setup::run(&root)?;
+            python::run(&root).map(|_| ())
+        }
         Task::Test { repeat } => test(&root, repeat),
         Task::Stats { file, a, b, json } => {
             print!("{}", stats::run(&file, &a, &b, json)?);
@@ -101,6 +106,7 @@ fn workspace_root() -> PathBuf {
 
 fn test(root: &Path, repeat: u32) -> Result<()> {
     setup::run(root)?;
+    python::run(root)?;
     if repeat == 1 {
         cargo(root, &["test", "--workspace"])?;
     } else {
