@@ -118,6 +118,8 @@ pub struct StepReport {
     pub env_steps: u64,
     /// Whether an episode ended with this step.
     pub episode_done: bool,
+    /// The episode that ended with this step, if one did.
+    pub episode: Option<EpisodeStats>,
     /// Whether gradient steps ran after this step.
     pub updated: bool,
     /// Whether the reward scheme changed itself at this step.
@@ -351,6 +353,7 @@ impl Trainer {
         });
         self.state.env_steps = step_no;
         let episode_done = out.terminated || truncated;
+        let mut ended = None;
         if episode_done {
             let finished = std::mem::replace(
                 &mut self.state.episode,
@@ -362,6 +365,7 @@ impl Trainer {
                 },
             );
             self.reward.on_episode_end(&finished);
+            ended = Some(finished);
             self.state.episodes += 1;
             self.state.obs = reset(&mut self.state.env, &mut self.state.rng, &cfg.train.tasks);
         } else {
@@ -389,6 +393,7 @@ impl Trainer {
         Ok(StepReport {
             env_steps: step_no,
             episode_done,
+            episode: ended,
             updated,
             reward_changed,
         })

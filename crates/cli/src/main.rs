@@ -7,6 +7,7 @@
 //! process holds included), 1 failure during the run.
 
 mod bench;
+mod board;
 mod overrides;
 mod rollout;
 mod rundir;

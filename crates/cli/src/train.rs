@@ -18,6 +18,7 @@ use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::util::SubscriberInitExt;
 use vts_run::{EvalRow, MetricsRow, MetricsWriter, Status};
 
+use crate::board::Board;
 use crate::rundir::{self, Access};
 use crate::{Failure, overrides};
 
@@ -59,6 +60,10 @@ pub struct TrainArgs {
     /// Environment steps between checkpoints (at least 1).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     checkpoint_every: Option<u64>,
+    /// Gradient steps between the `train/` scalars of the run's TensorBoard file
+    /// (events.out.tfevents.vts); 0 writes no TensorBoard file.
+    #[arg(long, default_value_t = 100)]
+    tensorboard_every: u64,
     /// Continue the run in this directory from its last checkpoint.
     #[arg(long, conflicts_with_all = ["algo", "preset", "config", "sets", "seed", "run_dir", "device"])]
     resume: Option<PathBuf>,
@@ -283,7 +288,14 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         warn!("{note}");
     }
     write_status(&dir, &Status::Running);
-    match run(&mut trainer, &dir, wall_offset, bar, args.pause_at) {
+    let board = Board::open(
+        &dir,
+        &trainer,
+        args.resume.is_some(),
+        args.tensorboard_every,
+    )
+    .map_err(Failure::run)?;
+    match run(&mut trainer, &dir, wall_offset, bar, args.pause_at, board) {
         Ok(Finish::Done) => {
             write_status(&dir, &Status::Finished);
             info!(dir = %dir.display(), "finished");
@@ -309,8 +321,10 @@ enum Finish {
     Interrupted,
 }
 
-/// Writes the run's checkpoint; a failed write keeps the last good one, and says so.
-fn save(trainer: &Trainer, dir: &Path) -> Result<()> {
+/// Writes the run's checkpoint, after making the TensorBoard file durable up to it; a failed write
+/// keeps the last good one, and says so.
+fn save(trainer: &Trainer, dir: &Path, board: &mut Board) -> Result<()> {
+    board.flush()?;
     trainer.save(&dir.join(CHECKPOINT)).with_context(|| {
         format!(
             "the checkpoint at step {} was not written; the last good one is kept, and \
@@ -327,6 +341,7 @@ fn run(
     wall_offset: f64,
     bar: bool,
     pause_at: Option<u64>,
+    mut board: Board,
 ) -> Result<Finish> {
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -355,10 +370,11 @@ fn run(
     let mut last_eval = None;
     while !trainer.finished() {
         if stop.load(Ordering::SeqCst) {
-            save(trainer, dir)?;
+            save(trainer, dir, &mut board)?;
             return Ok(Finish::Interrupted);
         }
         let report = trainer.step()?;
+        board.step(trainer, &report)?;
         let step = report.env_steps;
         if report.reward_changed
             && let Some((m, e)) = trainer.reward().alphas()
@@ -373,7 +389,7 @@ fn run(
                 .alphas()
                 .map_or((None, None), |(m, e)| (Some(m), Some(e)));
             let u = trainer.last_update();
-            metrics.write(&MetricsRow {
+            let row = MetricsRow {
                 step,
                 wall_time_s: wall_offset + start.elapsed().as_secs_f64(),
                 avg_return: s.avg_return,
@@ -387,7 +403,9 @@ fn run(
                 temperature: trainer.agent().alpha(),
                 critic_loss: u.map(|u| u.critic_loss),
                 actor_loss: u.map(|u| u.actor_loss),
-            })?;
+            };
+            metrics.write(&row)?;
+            board.eval(&row)?;
             last_eval = Some(s);
             let alpha = m.map_or_else(String::new, |m| format!(" alpha_m {m:.4}"));
             let msg = format!(
@@ -404,7 +422,7 @@ fn run(
             }
         }
         if step % cfg.train.checkpoint_every == 0 || trainer.finished() {
-            save(trainer, dir)?;
+            save(trainer, dir, &mut board)?;
         }
         if bar {
             span.pb_set_position(step);

@@ -58,6 +58,25 @@ fn metrics_without_wall_time(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// The run's TensorBoard scalars as (tag, step, value), sorted; every (tag, step) at most once.
+fn board(dir: &Path) -> Vec<(String, i64, f32)> {
+    let mut scalars: Vec<_> = vts_tensorboard::read_scalars(&dir.join("events.out.tfevents.vts"))
+        .unwrap()
+        .into_iter()
+        .map(|s| (s.tag, s.step, s.value))
+        .collect();
+    scalars.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+    for pair in scalars.windows(2) {
+        assert!(
+            (&pair[0].0, pair[0].1) != (&pair[1].0, pair[1].1),
+            "{} logged twice at step {}",
+            pair[0].0,
+            pair[0].1
+        );
+    }
+    scalars
+}
+
 /// `vts train` of `algo` for `steps` steps from `seed` into `dir`, at the [`TINY`] size.
 fn tiny_train(algo: &str, steps: u64, seed: u64, dir: &Path) -> Command {
     let mut c = vts();
@@ -149,6 +168,8 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
         11,
         "header and 10 evaluations"
     );
+    // The TensorBoard curves continue across the kill as if it had not happened.
+    assert_eq!(board(&straight), board(&killed));
 
     // Evaluate both on the same seeded tasks: the same policy gives the same rows.
     for dir in [&straight, &killed] {
@@ -208,7 +229,80 @@ fn ctrl_c_checkpoints_stops_and_resumes_to_the_same_metrics() {
         metrics_without_wall_time(&straight),
         metrics_without_wall_time(&stopped)
     );
+    assert_eq!(board(&straight), board(&stopped));
     let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn the_tensorboard_file_holds_every_tag_and_the_evaluations_of_metrics_csv() {
+    let dir = scratch("board");
+    run_ok(tiny_train("moseac", 1000, 4, &dir).args(["--tensorboard-every", "50"]));
+    let scalars = board(&dir);
+    let steps_of =
+        |tag: &str| -> Vec<i64> { scalars.iter().filter(|s| s.0 == tag).map(|s| s.1).collect() };
+    let value_at = |tag: &str, step: i64| -> f32 {
+        scalars
+            .iter()
+            .find(|s| s.0 == tag && s.1 == step)
+            .unwrap()
+            .2
+    };
+    // 50 gradient steps every 50 environment steps from step 300 to 1000: 15 batches of 50, so
+    // a train/ row after each.
+    assert_eq!(steps_of("train/critic_loss").len(), 15);
+    assert_eq!(
+        value_at("train/n_updates", steps_of("train/n_updates")[0]),
+        50.0
+    );
+    for tag in [
+        "train/actor_loss",
+        "train/ent_coef",
+        "train/log_prob",
+        "train/alpha_m",
+        "train/alpha_eps",
+    ] {
+        assert_eq!(steps_of(tag), steps_of("train/critic_loss"), "{tag}");
+    }
+    let episodes = steps_of("rollout/ep_len");
+    assert!(!episodes.is_empty());
+    for tag in ["rollout/ep_rew", "rollout/ep_task_rew", "rollout/ep_time_s"] {
+        assert_eq!(steps_of(tag), episodes, "{tag}");
+    }
+    // Every evaluation of metrics.csv, as TensorBoard's f32.
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    let header: Vec<&str> = metrics.lines().next().unwrap().split(',').collect();
+    let rows: Vec<Vec<&str>> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 5);
+    for (column, tag) in [
+        ("avg_return", "eval/mean_reward"),
+        ("avg_task_return", "eval/mean_task_reward"),
+        ("avg_energy", "eval/mean_ep_length"),
+        ("avg_time_s", "eval/mean_time_s"),
+        ("success_rate", "eval/success_rate"),
+        ("crash_rate", "eval/crash_rate"),
+    ] {
+        let i = header.iter().position(|h| *h == column).unwrap();
+        let from_csv: Vec<(i64, f32)> = rows
+            .iter()
+            .map(|r| (r[0].parse().unwrap(), r[i].parse::<f64>().unwrap() as f32))
+            .collect();
+        let from_board: Vec<(i64, f32)> = steps_of(tag)
+            .into_iter()
+            .map(|s| (s, value_at(tag, s)))
+            .collect();
+        assert_eq!(from_board, from_csv, "{tag}");
+    }
+
+    // --tensorboard-every 0 writes no file.
+    let off = scratch("board-off");
+    run_ok(tiny_train("seac", 400, 4, &off).args(["--tensorboard-every", "0"]));
+    assert!(!off.join("events.out.tfevents.vts").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&off);
 }
 
 #[test]

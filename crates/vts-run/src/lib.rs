@@ -11,6 +11,7 @@
 //! | `checkpoint.ckpt`, `checkpoint.prev.ckpt` | `vts train` | the newest checkpoint and the one before |
 //! | `lock` | `vts train`, `vts eval` | the advisory lock of the process using the run |
 //! | `train.log` | `vts train` | the log |
+//! | `events.out.tfevents.vts` | `vts train` | the same curves and more, for TensorBoard |
 //!
 //! This crate owns all of it: the file names ([`files`]), the columns of the two CSV files as
 //! serde structs written and read with `csv` (so a column list exists once), the words of the
@@ -76,6 +77,10 @@ pub mod files {
     pub const LOCK: &str = "lock";
     /// The training log.
     pub const TRAIN_LOG: &str = "train.log";
+    /// The TensorBoard event file (`tensorboard --logdir` on the run, or on a folder of runs).
+    /// TensorBoard reads any file whose name holds `tfevents`; one fixed name lets a resumed run
+    /// go on in the same file.
+    pub const EVENTS: &str = "events.out.tfevents.vts";
 }
 
 /// A run directory's file could not be read or written.
