@@ -13,6 +13,7 @@
 
 mod pool;
 mod slurm;
+pub mod sweep;
 
 use std::fmt;
 use std::io::Read as _;
@@ -22,6 +23,7 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+pub use sweep::{Axis, Point};
 pub use vts_run::Algo;
 // `vts eval` writes to EVAL_PARTIAL first, renamed to EVAL once complete, so that an
 // interrupted evaluation is never taken for a finished one.
@@ -307,12 +309,18 @@ pub struct Args {
     /// except with `--emit`, whose script runs it on another machine.
     #[arg(long)]
     pub vts: Option<PathBuf>,
+    /// Repeat the matrix at each value of a config key: `--sweep reward.psi=1e-4,1e-3,1e-2`
+    /// (any key `vts train --set` takes; several flags make a grid). Each point's runs go to
+    /// `<out>/sweep/<key>=<value>/runs/`, and the report gains the sensitivity section.
+    #[arg(long = "sweep", value_name = "KEY=V1,V2,...", value_parser = str::parse::<Axis>)]
+    pub sweep: Vec<Axis>,
 }
 
 impl Args {
     /// Checks what clap cannot: the values that refer to files, and that some algorithm is left.
     /// The error names the flag and what it accepts.
     pub fn validate(&self) -> Result<()> {
+        sweep::validate(&self.sweep)?;
         if self.algos.is_empty() {
             bail!(
                 "--algos: name at least one of {}",
@@ -369,6 +377,9 @@ pub struct Manifest {
     pub wall_time_s: Option<f64>,
     /// Whether this folder was prepared for a scheduler (`--emit slurm`) rather than run here.
     pub emitted: bool,
+    /// The swept keys and their values (`--sweep`); empty for the plain matrix.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sweep: Vec<Axis>,
 }
 
 impl Manifest {
@@ -400,6 +411,16 @@ pub fn run_name(algo: Algo, seed: u32) -> String {
     format!("{}__seed{seed}", algo.name())
 }
 
+/// The folder, under the output folder, that holds the `runs/` of a point: the output folder
+/// itself for the plain matrix, `sweep/<key>=<value>__...` for a sweep's point.
+pub fn point_dir(out: &Path, point: &Point) -> PathBuf {
+    if point.sets.is_empty() {
+        out.to_owned()
+    } else {
+        out.join("sweep").join(&point.suffix()[2..])
+    }
+}
+
 /// How a planned run begins.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Start {
@@ -418,18 +439,21 @@ enum Start {
 struct PlannedRun {
     algo: Algo,
     seed: u32,
+    /// The sweep's point (empty for the plain matrix).
+    point: Point,
     dir: PathBuf,
     start: Start,
 }
 
 impl PlannedRun {
     fn name(&self) -> String {
-        run_name(self.algo, self.seed)
+        format!("{}{}", run_name(self.algo, self.seed), self.point.suffix())
     }
 }
 
-/// The `vts train` arguments of a fresh run.
-fn train_args(algo: Algo, seed: u32, dir: &Path, budget: &Budget) -> Vec<String> {
+/// The `vts train` arguments of a fresh run: the profile's values, then the point's.
+fn train_args(run: &PlannedRun, budget: &Budget) -> Vec<String> {
+    let (algo, seed, dir) = (run.algo, run.seed, &run.dir);
     let mut args = vec![
         "train".to_owned(),
         "--algo".into(),
@@ -445,7 +469,7 @@ fn train_args(algo: Algo, seed: u32, dir: &Path, budget: &Budget) -> Vec<String>
         "--preset".into(),
         budget.preset.to_string(),
     ];
-    for (k, v) in &budget.overrides {
+    for (k, v) in budget.overrides.iter().chain(&run.point.sets) {
         args.push("--set".into());
         args.push(format!("{k}={v}"));
     }
@@ -478,8 +502,21 @@ fn eval_args(dir: &Path, budget: &Budget) -> Vec<String> {
     ]
 }
 
-/// Decides how each run begins from what its folder holds.
-fn plan(runs_dir: &Path, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
+/// Decides how each run begins from what its folder holds: every point, algorithm and seed.
+fn plan(out_dir: &Path, points: &[Point], algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
+    let mut out = Vec::new();
+    for point in points {
+        out.extend(plan_point(
+            &point_dir(out_dir, point).join("runs"),
+            point,
+            algos,
+            seeds,
+        ));
+    }
+    out
+}
+
+fn plan_point(runs_dir: &Path, point: &Point, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
     let mut out = Vec::new();
     for &algo in algos {
         for seed in 0..seeds {
@@ -500,6 +537,7 @@ fn plan(runs_dir: &Path, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
             out.push(PlannedRun {
                 algo,
                 seed,
+                point: point.clone(),
                 dir,
                 start,
             });
@@ -584,12 +622,25 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             },
         },
     );
+    for axis in &args.sweep {
+        settings.push(Setting {
+            key: format!("--sweep {}", axis.key),
+            value: axis.values.join(","),
+            note: "the matrix runs at each value (a grid with several --sweep)".into(),
+        });
+    }
+    let n_points = sweep::grid(&args.sweep).len();
     eprintln!(
-        "experiments: profile {profile}, {} algorithm(s) x {} seed(s) = {} run(s), {jobs} at a \
-         time, into {}",
+        "experiments: profile {profile}, {} algorithm(s) x {} seed(s){} = {} run(s), {jobs} at \
+         a time, into {}",
         algos.len(),
         args.seeds,
-        algos.len() * args.seeds as usize,
+        if args.sweep.is_empty() {
+            String::new()
+        } else {
+            format!(" x {n_points} sweep point(s)")
+        },
+        algos.len() * args.seeds as usize * n_points,
         out.display()
     );
     eprintln!(
@@ -618,11 +669,21 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             .map_or(0, |d| d.as_secs()),
         wall_time_s: None,
         emitted: args.emit.is_some(),
+        sweep: args.sweep.clone(),
     };
-    let runs = plan(&out.join("runs"), &algos, args.seeds);
+    let points = sweep::grid(&args.sweep);
+    for p in &points[..] {
+        std::fs::create_dir_all(point_dir(&out, p).join("runs"))
+            .with_context(|| format!("cannot create {}", point_dir(&out, p).display()))?;
+    }
+    let runs = plan(&out, &points, &algos, args.seeds);
 
     if let Some(Emit::Slurm) = args.emit {
         let vts = args.vts.clone().unwrap_or_else(|| default_vts(root));
+        // The script's binary may be another machine's; check the points where it runs here.
+        if vts.is_file() {
+            check_points(&vts, &points, &algos, &budget)?;
+        }
         manifest.save(&out)?;
         return slurm::emit(&out, &vts, &runs, &budget, profile);
     }
@@ -632,6 +693,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         Some(v) => v.clone(),
         None => build_vts(root)?,
     };
+    check_points(&vts, &points, &algos, &budget)?;
     manifest.save(&out)?;
 
     let outcomes = pool::run_all(&vts, &runs, &budget, jobs as usize);
@@ -658,6 +720,36 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         );
     }
     report.map(|_| ())
+}
+
+/// Checks, before any run starts, that `vts train` accepts every point of a sweep for every
+/// algorithm (`vts config` resolves and validates without training), so a mistyped key or an
+/// out-of-range value stops the matrix at once with `vts`'s own message.
+fn check_points(vts: &Path, points: &[Point], algos: &[Algo], budget: &Budget) -> Result<()> {
+    for point in points.iter().filter(|p| !p.sets.is_empty()) {
+        for algo in algos {
+            let mut cmd = Command::new(vts);
+            cmd.args(["config", "--algo", algo.name(), "--preset"])
+                .arg(budget.preset.to_string());
+            for (k, v) in budget.overrides.iter().chain(&point.sets) {
+                cmd.arg("--set").arg(format!("{k}={v}"));
+            }
+            let out = cmd
+                .output()
+                .with_context(|| format!("running {} config", vts.display()))?;
+            if !out.status.success() {
+                bail!(
+                    "--sweep: the point {} is not a valid {} configuration: {}",
+                    point.label(),
+                    algo.name(),
+                    String::from_utf8_lossy(&out.stderr)
+                        .trim()
+                        .trim_start_matches("error: ")
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Where `cargo build --release -p cli` puts the `vts` binary.
@@ -834,6 +926,43 @@ mod tests {
         parse(&["--vts", &file_arg]).unwrap();
         assert_eq!(parse(&[]).unwrap().algos, Algo::ALL);
         std::fs::remove_dir_all(&scratch).ok();
+    }
+
+    #[test]
+    fn a_sweep_plans_every_point_in_its_own_folder_and_sets_its_values_last() {
+        let out = Path::new("/scratch/sweep");
+        let axes: Vec<Axis> = ["reward.psi=1e-3,1e-2", "train.eval_every=500"]
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        let points = sweep::grid(&axes);
+        let runs = plan(out, &points, &[Algo::Moseac, Algo::Seac], 2);
+        assert_eq!(runs.len(), 2 * 2 * 2);
+        assert_eq!(
+            runs[0].dir,
+            out.join("sweep/reward.psi=1e-3__train.eval_every=500/runs/moseac__seed0")
+        );
+        assert_eq!(
+            runs[7].name(),
+            "seac__seed1__reward.psi=1e-2__train.eval_every=500"
+        );
+        // The point's value comes after the profile's own train.eval_every, so it wins.
+        let args = train_args(&runs[7], &Profile::Quick.budget()).join(" ");
+        let profile_at = args.find("--set train.eval_every=1000").unwrap();
+        let point_at = args.find("--set train.eval_every=500").unwrap();
+        assert!(profile_at < point_at, "{args}");
+        assert!(args.contains("--set reward.psi=1e-2"), "{args}");
+        // Without a sweep: one point, the plain layout.
+        let plain = plan(out, &sweep::grid(&[]), &[Algo::Moseac], 1);
+        assert_eq!(plain[0].dir, out.join("runs/moseac__seed0"));
+        assert_eq!(plain[0].name(), "moseac__seed0");
+        let err = parse(&["--sweep", "reward.psi=1", "--sweep", "reward.psi=2"]).unwrap_err();
+        assert!(err.contains("swept twice"), "{err}");
+        let err = parse(&["--sweep", "reward.psi"]).unwrap_err();
+        assert!(
+            err.contains("--sweep") && err.contains("KEY=V1,V2"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -37,6 +37,8 @@ enum Command {
     Rollout(rollout::RolloutArgs),
     /// Measure the SAC update, action selection, the env step and training throughput.
     Bench(bench::BenchArgs),
+    /// Print the configuration `vts train` would run with these flags (every key), or its error.
+    Config(overrides::ConfigArgs),
 }
 
 /// An error and the exit code it maps to.
@@ -99,6 +101,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => train::eval(args),
         Command::Rollout(args) => rollout::rollout(args),
         Command::Bench(args) => bench::bench(args),
+        Command::Config(args) => overrides::print_config(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

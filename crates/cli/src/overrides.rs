@@ -42,6 +42,40 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
     merge(table, over, "")
 }
 
+/// Arguments of `vts config`.
+#[derive(clap::Args)]
+pub struct ConfigArgs {
+    /// The algorithm: moseac, seac, ctco, sac-20hz or sac-60hz.
+    #[arg(long, value_parser = crate::parse_algo)]
+    algo: Algo,
+    /// Where the values come from: paper or published (as for `vts train`).
+    #[arg(long, value_parser = crate::parse_preset, default_value = "paper")]
+    preset: Preset,
+    /// A TOML file overriding the preset's values.
+    #[arg(long)]
+    config: Option<std::path::PathBuf>,
+    /// Override one key, as a dotted path (repeatable, applied last).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+/// `vts config`: prints the configuration `vts train` would run with these flags, every key, or
+/// the error it would stop with, without training. `cargo xtask experiments` checks a sweep's
+/// points with it before starting any run.
+pub fn print_config(args: ConfigArgs) -> Result<(), crate::Failure> {
+    let cfg = resolve(
+        args.algo,
+        args.preset,
+        args.config.as_deref(),
+        &args.sets,
+        &[],
+    )
+    .and_then(|cfg| cfg.validate().map(|()| cfg).map_err(anyhow::Error::new))
+    .map_err(crate::Failure::input)?;
+    print!("{}", cfg.to_toml());
+    Ok(())
+}
+
 /// The resolved configuration of a new run.
 pub fn resolve(
     algo: Algo,

@@ -132,7 +132,7 @@ fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -
             std::fs::create_dir_all(&run.dir)?;
             set(Phase::Training);
             let args = if run.start == Start::Fresh {
-                super::train_args(run.algo, run.seed, &run.dir, budget)
+                super::train_args(run, budget)
             } else {
                 super::resume_args(&run.dir)
             };

@@ -107,7 +107,7 @@ fn script(
     }
     s.push_str(")\n\n# The vts train arguments of each run, as `cargo xtask experiments` passes them.\nTRAIN=(\n");
     for r in runs {
-        let args = super::train_args(r.algo, r.seed, &r.dir, budget);
+        let args = super::train_args(r, budget);
         s.push_str(&format!("  {}\n", quote(&command_line(&args))));
     }
     s.push_str(")\n\n");
@@ -223,6 +223,7 @@ mod tests {
             .map(|algo| PlannedRun {
                 algo,
                 seed: 0,
+                point: super::super::Point::default(),
                 dir: out.join("runs").join(super::super::run_name(algo, 0)),
                 start: super::super::Start::Fresh,
             })
