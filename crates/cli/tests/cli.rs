@@ -306,6 +306,27 @@ fn the_tensorboard_file_holds_every_tag_and_the_evaluations_of_metrics_csv() {
 }
 
 #[test]
+fn config_prints_what_train_would_run_or_its_error() {
+    let out = run_ok(vts().args(["config", "--algo", "moseac", "--set", "reward.psi=0.001"]));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    assert_eq!(table["algo"].as_str(), Some("moseac"));
+    assert_eq!(table["reward"]["psi"].as_float(), Some(0.001));
+    for (set, says) in [
+        ("reward.pssi=1", "valid keys in [reward]"),
+        ("reward.psi=-1", "reward.psi must be"),
+    ] {
+        let out = vts()
+            .args(["config", "--algo", "moseac", "--set", set])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{set}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{set}: {err}");
+    }
+}
+
+#[test]
 fn two_threads_split_the_batch_and_agree_with_one() {
     let base = scratch("threads");
     let train = |dir: &Path, threads: &str| {
