@@ -2,9 +2,10 @@
 //!
 //! Five training runs (MOSEAC, SEAC, CTCO, SAC at 20 Hz and SAC at 60 Hz, times `--seeds`), each a
 //! `vts train` process in `<out>/runs/<algo>__seed<k>/`, then `vts eval` of every trained policy
-//! on the same seeded evaluation tasks, then the report of [`crate::report`]. A [`Profile`] sets
-//! the budget; every value it sets is printed at the start and saved in `<out>/experiments.json`
-//! (a [`Manifest`]) so that the report can name it.
+//! on the same seeded evaluation tasks, then the report of [`vts_report::build`]. A [`Profile`]
+//! sets the budget ([`budget`]); every value it sets is printed at the start and saved in
+//! `<out>/experiments.json` (a [`Manifest`], whose format `vts-report` owns) so that the report
+//! can name it.
 //!
 //! Rerunning is idempotent: a finished run is skipped (only its evaluation is run if
 //! `eval.csv` is missing), an interrupted run with a checkpoint is resumed with
@@ -14,14 +15,12 @@
 mod pool;
 mod slurm;
 
-use std::fmt;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
-use serde::{Deserialize, Serialize};
+use vts_report::{EVAL_SEED, EVAL_TASKS, Manifest, PAPER_STEPS, Preset, Profile, Setting};
 pub use vts_run::Algo;
 // `vts eval` writes to EVAL_PARTIAL first, renamed to EVAL once complete, so that an
 // interrupted evaluation is never taken for a finished one.
@@ -68,61 +67,6 @@ const CONVERGE_EVAL_EVERY: u64 = 5_000;
 /// code's 2e-4 (`main.py`, `--a_lr`, `--c_lr`), not the paper's table's 3e-5.
 const CONVERGE_LR: &str = "2e-4";
 
-/// Environment steps per run in the `paper` profile: the paper's Section 5 trains 3e6.
-pub const PAPER_STEPS: u64 = 3_000_000;
-
-/// The number of evaluation tasks every trained policy is evaluated on (the paper's 300).
-pub const EVAL_TASKS: u32 = 300;
-
-/// The seed of the evaluation tasks; the same seed gives every algorithm the same tasks.
-pub const EVAL_SEED: u64 = 2024;
-
-/// The one task every algorithm's example trajectory is drawn on: agent at (-0.6, -0.6), goal at
-/// (0.6, 0.5), obstacle at the origin, so the straight line to the goal grazes the obstacle.
-pub const ROLLOUT_TASK: &str = "-0.6,-0.6,0.6,0.5,0.0,0.0";
-
-/// The name of the file, in the output folder, that records what `experiments` ran.
-pub const MANIFEST: &str = "experiments.json";
-
-/// The budget of a matrix.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Profile {
-    /// A smoke-scale run: the whole matrix, evaluation and report in about six minutes on two
-    /// cores; it cannot reproduce the paper's numbers.
-    Quick,
-    /// A tenth of the paper's budget (3e5 environment steps per run).
-    Short,
-    /// MOSEAC and SEAC to convergence on two cores (2.2e6 environment steps per run, about
-    /// four hours, resumable; the published learning rates); run it with `--algos moseac,seac`.
-    Converge,
-    /// The paper's budget (3e6 environment steps per run) with the configs as they are.
-    Paper,
-}
-
-impl fmt::Display for Profile {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Profile::Quick => "quick",
-            Profile::Short => "short",
-            Profile::Converge => "converge",
-            Profile::Paper => "paper",
-        })
-    }
-}
-
-/// One value a profile sets, as printed at the start and written into the report.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Setting {
-    /// The name: a `vts train` flag such as `--steps`, a dotted config key passed with `--set`,
-    /// or an evaluation parameter.
-    pub key: String,
-    /// The value, as passed on the command line.
-    pub value: String,
-    /// Why the profile sets it, in a few words.
-    pub note: String,
-}
-
 /// Everything a profile fixes about each run.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Budget {
@@ -138,135 +82,113 @@ pub struct Budget {
     pub preset: Preset,
 }
 
-/// Where the runs' values come from, as `vts train --preset` names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// The paper's tables and definitions as written (configs/<algo>.toml).
-    #[default]
-    Paper,
-    /// What the authors' published code ran (configs/published/<algo>.toml over it).
-    Published,
-}
-
-impl fmt::Display for Preset {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Preset::Paper => "paper",
-            Preset::Published => "published",
-        })
+/// The budget of a profile.
+pub fn budget(profile: Profile) -> Budget {
+    let steps = match profile {
+        Profile::Quick => QUICK_STEPS,
+        Profile::Short => SHORT_STEPS,
+        Profile::Converge => CONVERGE_STEPS,
+        Profile::Paper => PAPER_STEPS,
+    };
+    let overrides = match profile {
+        Profile::Quick => [
+            ("train.random_steps", QUICK_LEARNING_STARTS),
+            ("train.learning_starts", QUICK_LEARNING_STARTS),
+            ("train.eval_every", QUICK_EVAL_EVERY),
+            ("train.checkpoint_every", QUICK_CHECKPOINT_EVERY),
+        ]
+        .map(|(k, v)| (k, v.to_string()))
+        .to_vec(),
+        Profile::Converge => vec![
+            ("train.eval_every", CONVERGE_EVAL_EVERY.to_string()),
+            (
+                "train.checkpoint_every",
+                CONVERGE_CHECKPOINT_EVERY.to_string(),
+            ),
+            // The published code's learning rates: with the paper's 3e-5, learning is slower
+            // per step (docs/experiments.md, "converge").
+            ("sac.actor_lr", CONVERGE_LR.into()),
+            ("sac.critic_lr", CONVERGE_LR.into()),
+            ("sac.entropy.auto.lr", CONVERGE_LR.into()),
+        ],
+        Profile::Short | Profile::Paper => Vec::new(),
+    };
+    Budget {
+        steps,
+        overrides: overrides
+            .into_iter()
+            .map(|(k, v)| (k.to_owned(), v))
+            .collect(),
+        eval_tasks: EVAL_TASKS,
+        eval_seed: EVAL_SEED,
+        preset: Preset::Paper,
     }
 }
 
-impl Profile {
-    /// The budget of this profile.
-    pub fn budget(self) -> Budget {
-        let steps = match self {
-            Profile::Quick => QUICK_STEPS,
-            Profile::Short => SHORT_STEPS,
-            Profile::Converge => CONVERGE_STEPS,
-            Profile::Paper => PAPER_STEPS,
+/// Every value a profile sets, with the reason, for the printout and the report.
+pub fn settings(profile: Profile) -> Vec<Setting> {
+    let b = budget(profile);
+    let mut out = vec![Setting {
+        key: "--steps".into(),
+        value: b.steps.to_string(),
+        note: match profile {
+            Profile::Quick => format!(
+                "environment steps per run, {:.1}% of the paper's {PAPER_STEPS}: smoke scale",
+                100.0 * b.steps as f64 / PAPER_STEPS as f64
+            ),
+            Profile::Short => "environment steps per run, a tenth of the paper's".into(),
+            Profile::Converge => {
+                "environment steps per run: the published curves reach +480 by 700k".into()
+            }
+            Profile::Paper => "environment steps per run, the paper's budget".into(),
+        },
+    }];
+    for (k, v) in &b.overrides {
+        let note = match k.as_str() {
+            "train.random_steps" => "uniform random actions first (environment steps)",
+            "train.learning_starts" => "environment steps before the first update",
+            "train.eval_every" => "environment steps between training evaluations",
+            "train.checkpoint_every" => "environment steps between checkpoints",
+            "sac.actor_lr" | "sac.critic_lr" | "sac.entropy.auto.lr" => {
+                "the published code's learning rate (main.py); the paper's 3e-5 learns slower per step"
+            }
+            _ => "",
         };
-        let overrides = match self {
-            Profile::Quick => [
-                ("train.random_steps", QUICK_LEARNING_STARTS),
-                ("train.learning_starts", QUICK_LEARNING_STARTS),
-                ("train.eval_every", QUICK_EVAL_EVERY),
-                ("train.checkpoint_every", QUICK_CHECKPOINT_EVERY),
-            ]
-            .map(|(k, v)| (k, v.to_string()))
-            .to_vec(),
-            Profile::Converge => vec![
-                ("train.eval_every", CONVERGE_EVAL_EVERY.to_string()),
-                (
-                    "train.checkpoint_every",
-                    CONVERGE_CHECKPOINT_EVERY.to_string(),
-                ),
-                // The published code's learning rates: with the paper's 3e-5, learning is slower
-                // per step (docs/experiments.md, "converge").
-                ("sac.actor_lr", CONVERGE_LR.into()),
-                ("sac.critic_lr", CONVERGE_LR.into()),
-                ("sac.entropy.auto.lr", CONVERGE_LR.into()),
-            ],
-            Profile::Short | Profile::Paper => Vec::new(),
-        };
-        Budget {
-            steps,
-            overrides: overrides
-                .into_iter()
-                .map(|(k, v)| (k.to_owned(), v))
-                .collect(),
-            eval_tasks: EVAL_TASKS,
-            eval_seed: EVAL_SEED,
-            preset: Preset::Paper,
-        }
+        out.push(Setting {
+            key: format!("--set {k}"),
+            value: v.clone(),
+            note: note.into(),
+        });
     }
-
-    /// Every value this profile sets, with the reason, for the printout and the report.
-    pub fn settings(self) -> Vec<Setting> {
-        let b = self.budget();
-        let mut out = vec![Setting {
-            key: "--steps".into(),
-            value: b.steps.to_string(),
-            note: match self {
-                Profile::Quick => format!(
-                    "environment steps per run, {:.1}% of the paper's {PAPER_STEPS}: smoke scale",
-                    100.0 * b.steps as f64 / PAPER_STEPS as f64
-                ),
-                Profile::Short => "environment steps per run, a tenth of the paper's".into(),
-                Profile::Converge => {
-                    "environment steps per run: the published curves reach +480 by 700k".into()
-                }
-                Profile::Paper => "environment steps per run, the paper's budget".into(),
-            },
-        }];
-        for (k, v) in &b.overrides {
-            let note = match k.as_str() {
-                "train.random_steps" => "uniform random actions first (environment steps)",
-                "train.learning_starts" => "environment steps before the first update",
-                "train.eval_every" => "environment steps between training evaluations",
-                "train.checkpoint_every" => "environment steps between checkpoints",
-                "sac.actor_lr" | "sac.critic_lr" | "sac.entropy.auto.lr" => {
-                    "the published code's learning rate (main.py); the paper's 3e-5 learns slower per step"
-                }
-                _ => "",
-            };
-            out.push(Setting {
-                key: format!("--set {k}"),
-                value: v.clone(),
-                note: note.into(),
-            });
-        }
-        if b.overrides.is_empty() {
-            out.push(Setting {
-                key: "--set".into(),
-                value: "(none)".into(),
-                note: "every other value as the preset sets it".into(),
-            });
-        } else {
-            out.push(Setting {
+    if b.overrides.is_empty() {
+        out.push(Setting {
+            key: "--set".into(),
+            value: "(none)".into(),
+            note: "every other value as the preset sets it".into(),
+        });
+    } else {
+        out.push(Setting {
                 key: "other values".into(),
                 value: "the preset's".into(),
                 note: "configs/<algo>.toml, and configs/published/<algo>.toml over it under --preset published".into(),
             });
-        }
-        out.push(Setting {
-            key: "eval --tasks".into(),
-            value: b.eval_tasks.to_string(),
-            note: "evaluation tasks per trained policy, as in the paper".into(),
-        });
-        out.push(Setting {
-            key: "eval --seed".into(),
-            value: b.eval_seed.to_string(),
-            note: "the same tasks for every algorithm".into(),
-        });
-        out.push(Setting {
-            key: "train --threads".into(),
-            value: "1".into(),
-            note: "one libtorch thread per run".into(),
-        });
-        out
     }
+    out.push(Setting {
+        key: "eval --tasks".into(),
+        value: b.eval_tasks.to_string(),
+        note: "evaluation tasks per trained policy, as in the paper".into(),
+    });
+    out.push(Setting {
+        key: "eval --seed".into(),
+        value: b.eval_seed.to_string(),
+        note: "the same tasks for every algorithm".into(),
+    });
+    out.push(Setting {
+        key: "train --threads".into(),
+        value: "1".into(),
+        note: "one libtorch thread per run".into(),
+    });
+    out
 }
 
 /// What `--emit` writes instead of running the matrix.
@@ -339,57 +261,6 @@ impl Args {
             );
         }
         Ok(())
-    }
-}
-
-/// What `experiments` ran, saved as `<out>/experiments.json` for the report.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Manifest {
-    /// The profile's name.
-    pub profile: Profile,
-    /// The configuration preset every run started from (`vts train --preset`); absent in
-    /// manifests older than presets, which ran the paper's.
-    #[serde(default)]
-    pub preset: Preset,
-    /// Every value the profile sets.
-    pub settings: Vec<Setting>,
-    /// The algorithms, as `vts` names them.
-    pub algos: Vec<String>,
-    /// Seeds per algorithm.
-    pub seeds: u32,
-    /// Runs at a time.
-    pub jobs: u64,
-    /// The commit of the workspace when the matrix started.
-    pub commit: String,
-    /// The machine the matrix ran on.
-    pub machine: String,
-    /// When the matrix started, in seconds since the Unix epoch.
-    pub started_unix_s: u64,
-    /// The wall-clock time of the whole matrix in seconds, once it has ended.
-    pub wall_time_s: Option<f64>,
-    /// Whether this folder was prepared for a scheduler (`--emit slurm`) rather than run here.
-    pub emitted: bool,
-}
-
-impl Manifest {
-    /// Reads `<dir>/experiments.json`, if there is one.
-    pub fn load(dir: &Path) -> Result<Option<Manifest>> {
-        let path = dir.join(MANIFEST);
-        if !path.exists() {
-            return Ok(None);
-        }
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let m = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a manifest", path.display()))?;
-        Ok(Some(m))
-    }
-
-    /// Writes `<dir>/experiments.json`.
-    fn save(&self, dir: &Path) -> Result<()> {
-        let path = dir.join(MANIFEST);
-        std::fs::write(&path, serde_json::to_string_pretty(self)? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))
     }
 }
 
@@ -540,7 +411,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     let profile = args.profile;
     let budget = Budget {
         preset: args.preset,
-        ..profile.budget()
+        ..budget(profile)
     };
     let mut algos = args.algos.clone();
     algos.sort();
@@ -570,7 +441,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         );
     }
 
-    let mut settings = profile.settings();
+    let mut settings = settings(profile);
     settings.insert(
         0,
         Setting {
@@ -611,8 +482,8 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         algos: algos.iter().map(|a| a.name().to_owned()).collect(),
         seeds: args.seeds,
         jobs,
-        commit: commit(root),
-        machine: machine(),
+        commit: vts_report::commit(root),
+        machine: vts_report::machine(),
         started_unix_s: SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
@@ -639,7 +510,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     manifest.save(&out)?;
 
     eprintln!("writing the report");
-    let report = crate::report::build(root, &out, Some(&vts));
+    let report = vts_report::build(root, &out, Some(&vts));
     let failed: Vec<String> = runs
         .iter()
         .zip(&outcomes)
@@ -677,7 +548,7 @@ pub fn default_vts(root: &Path) -> PathBuf {
 /// Provisions libtorch and builds the release `vts`, returning its path.
 pub fn build_vts(root: &Path) -> Result<PathBuf> {
     crate::setup::run(root)?;
-    crate::cargo(root, &["build", "--release", "-p", "cli"])?;
+    crate::cargo::run(root, &["build", "--release", "-p", "cli"])?;
     let vts = default_vts(root);
     if !vts.exists() {
         bail!(
@@ -686,57 +557,6 @@ pub fn build_vts(root: &Path) -> Result<PathBuf> {
         );
     }
     Ok(vts)
-}
-
-/// The workspace's commit, marked when the working tree has uncommitted changes.
-pub fn commit(root: &Path) -> String {
-    let git = |args: &[&str]| {
-        Command::new("git")
-            .args(args)
-            .current_dir(root)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
-    };
-    match git(&["rev-parse", "HEAD"]) {
-        Some(head) => {
-            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
-            if dirty {
-                format!("{head} (with uncommitted changes)")
-            } else {
-                head
-            }
-        }
-        None => "unknown (not a git checkout, or no commit yet)".into(),
-    }
-}
-
-/// The machine in a few words: CPU model, logical cores and memory.
-pub fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_owned())
-        })
-        .unwrap_or_else(|| format!("unknown CPU ({})", std::env::consts::ARCH));
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    let mem = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
-        t.lines()
-            .find(|l| l.starts_with("MemTotal:"))
-            .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-    });
-    match mem {
-        Some(kib) => format!(
-            "{cpu}, {cores} cores, {:.0} GiB memory",
-            kib / 1024.0 / 1024.0
-        ),
-        None => format!("{cpu}, {cores} cores"),
-    }
 }
 
 /// The `step` of the last row of a `metrics.csv`, reading only the end of the file.
@@ -759,19 +579,19 @@ mod tests {
 
     #[test]
     fn quick_budget_is_smoke_scale_and_paper_is_the_papers() {
-        let q = Profile::Quick.budget();
+        let q = budget(Profile::Quick);
         assert_eq!(q.steps, QUICK_STEPS);
         assert!(
             q.overrides
                 .iter()
                 .any(|(k, _)| k == "train.learning_starts")
         );
-        let p = Profile::Paper.budget();
+        let p = budget(Profile::Paper);
         assert_eq!(p.steps, 3_000_000);
         assert!(p.overrides.is_empty());
-        assert_eq!(Profile::Short.budget().steps, 300_000);
+        assert_eq!(budget(Profile::Short).steps, 300_000);
         // Every override is printed.
-        let s = Profile::Quick.settings();
+        let s = settings(Profile::Quick);
         for (k, v) in &q.overrides {
             assert!(
                 s.iter()

@@ -1,21 +1,24 @@
-//! Project tasks for moseac-rs, run as `cargo xtask <task>`.
+//! Project tasks for moseac-rs, run as `cargo xtask <task>`: a dispatcher from the command line
+//! to one module per task.
 //!
 //! xtask links no libtorch: it provisions libtorch on a bare machine (`setup`) and drives the
-//! `vts` binary as processes (`experiments`), so it builds before libtorch exists.
+//! `vts` binary as processes (`experiments`), so it builds before libtorch exists. The
+//! statistics, figures and report are the `vts-report` library; `stats` and `report` only parse
+//! their arguments and call it.
 
 mod bench;
+mod cargo;
 mod experiments;
-mod figures;
 mod repeat;
 mod report;
 mod setup;
 mod slurm_check;
 mod stats;
+mod test;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 /// Project tasks for moseac-rs.
@@ -38,19 +41,7 @@ enum Task {
         repeat: u32,
     },
     /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.
-    Stats {
-        /// The CSV file (header row).
-        file: PathBuf,
-        /// The first column; differences are a - b.
-        #[arg(long)]
-        a: String,
-        /// The second column.
-        #[arg(long)]
-        b: String,
-        /// Print one JSON object instead of markdown tables.
-        #[arg(long)]
-        json: bool,
-    },
+    Stats(stats::Args),
     /// Train the paper's Section 5 matrix, evaluate it on the same tasks and write the report.
     Experiments(experiments::Args),
     /// Rebuild a results folder's report (figures, statistics, report.md) from its finished runs.
@@ -79,11 +70,8 @@ fn run(task: Task) -> Result<()> {
     let root = workspace_root();
     match task {
         Task::Setup => setup::run(&root).map(|_| ()),
-        Task::Test { repeat } => test(&root, repeat),
-        Task::Stats { file, a, b, json } => {
-            print!("{}", stats::run(&file, &a, &b, json)?);
-            Ok(())
-        }
+        Task::Test { repeat } => test::run(&root, repeat),
+        Task::Stats(args) => stats::run(args),
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Report(args) => report::run(&root, args),
         Task::Bench(args) => bench::run(&root, args),
@@ -97,42 +85,4 @@ fn workspace_root() -> PathBuf {
         .parent()
         .expect("xtask is inside the workspace")
         .to_owned()
-}
-
-fn test(root: &Path, repeat: u32) -> Result<()> {
-    setup::run(root)?;
-    if repeat == 1 {
-        cargo(root, &["test", "--workspace"])?;
-    } else {
-        repeat::run(root, repeat)?;
-    }
-    cargo(
-        root,
-        &[
-            "clippy",
-            "--workspace",
-            "--all-targets",
-            "--",
-            "-D",
-            "warnings",
-        ],
-    )?;
-    cargo(root, &["fmt", "--all", "--check"])?;
-    eprintln!("all tests, clippy and rustfmt passed");
-    Ok(())
-}
-
-/// Runs cargo in the workspace root, failing with the command line when it fails.
-fn cargo(root: &Path, args: &[&str]) -> Result<()> {
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    eprintln!("$ cargo {}", args.join(" "));
-    let status = Command::new(cargo)
-        .args(args)
-        .current_dir(root)
-        .status()
-        .with_context(|| format!("starting cargo {}", args.join(" ")))?;
-    if !status.success() {
-        bail!("cargo {} failed ({status})", args.join(" "));
-    }
-    Ok(())
 }

@@ -1,15 +1,16 @@
 //! `cargo xtask stats FILE --a COL --b COL [--json]` end to end, against SciPy's numbers.
 //!
-//! The statistics themselves are unit-tested in `src/stats.rs`; this checks what a user
-//! sees: the JSON shape, the markdown tables and the error for a missing column.
+//! The statistics themselves are unit-tested in `crates/vts-report/src/stats.rs`; this checks
+//! what a user sees: the JSON shape, the markdown tables and the error for a missing column.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
 use serde_json::Value;
 
+/// SciPy's numbers and the paper-like CSV, kept beside the statistics they test.
 fn fixtures() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../crates/vts-report/tests/fixtures")
 }
 
 fn xtask_stats(args: &[&str]) -> Output {

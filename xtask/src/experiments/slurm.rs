@@ -227,7 +227,13 @@ mod tests {
                 start: super::super::Start::Fresh,
             })
             .collect();
-        script(out, vts, &runs, &Profile::Quick.budget(), Profile::Quick)
+        script(
+            out,
+            vts,
+            &runs,
+            &crate::experiments::budget(Profile::Quick),
+            Profile::Quick,
+        )
     }
 
     #[test]

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""Write xtask/tests/fixtures/stats.json: SciPy's answers for the `cargo xtask stats` tests.
+"""Write crates/vts-report/tests/fixtures/stats.json: SciPy's answers for the statistics tests.
 
-The Rust tests in xtask/src/stats.rs compare the Wilcoxon signed-rank test, the Shapiro-Wilk
-test and the descriptives against the numbers written here, so they never need Python.
+The unit tests in crates/vts-report/src/stats.rs compare the Wilcoxon signed-rank test, the
+Shapiro-Wilk test and the descriptives against the numbers written here, so they never need
+Python.
 
 Run from anywhere, with SciPy installed (any venv will do):
 
     python3 -m venv /tmp/scipy-venv && /tmp/scipy-venv/bin/pip install scipy numpy
-    /tmp/scipy-venv/bin/python xtask/fixtures-gen/make_stats_fixtures.py
+    /tmp/scipy-venv/bin/python crates/vts-report/fixtures-gen/make_stats_fixtures.py
 
 Inputs are drawn from a fixed seed and rounded to a few decimals, and stored as decimal
 strings (Python's repr) so that Rust parses exactly the same doubles that NumPy used: the
@@ -171,7 +172,7 @@ def main():
     ]
 
     doc = {
-        "generator": "xtask/fixtures-gen/make_stats_fixtures.py",
+        "generator": "crates/vts-report/fixtures-gen/make_stats_fixtures.py",
         "scipy_version": scipy.__version__,
         "numpy_version": np.__version__,
         "wilcoxon": wil,

@@ -1,0 +1,158 @@
+//! The evaluation of one algorithm pooled over its seeds: per-task means, the tasks every seed
+//! solved, and the summary row of the report's evaluation table ([`EvalSummary`]).
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use serde::Serialize;
+use vts_run::EvalRow;
+
+use crate::runs::Run;
+use crate::stats::mean_sd;
+
+/// One column of the evaluation, averaged over seeds task by task: the `(task_id, mean)` pairs
+/// of the tasks every seed evaluated.
+pub fn per_task_means(runs: &[&Run], value: fn(&EvalRow) -> f64) -> BTreeMap<u64, f64> {
+    let evals: Vec<&Vec<EvalRow>> = runs.iter().filter_map(|r| r.eval.as_ref()).collect();
+    let mut sums: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
+    for e in &evals {
+        for row in e.iter() {
+            let s = sums.entry(row.task_id).or_insert((0.0, 0));
+            s.0 += value(row);
+            s.1 += 1;
+        }
+    }
+    sums.into_iter()
+        .filter(|(_, (_, n))| *n == evals.len())
+        .map(|(k, (s, n))| (k, s / n as f64))
+        .collect()
+}
+
+/// The tasks every evaluated run of `runs` solved: with several seeds, a task counts as solved
+/// by an algorithm only if each of its seeds reached the goal on it.
+pub fn solved_tasks(runs: &[&Run]) -> BTreeSet<u64> {
+    let evals: Vec<&Vec<EvalRow>> = runs.iter().filter_map(|r| r.eval.as_ref()).collect();
+    let mut solved: BTreeMap<u64, usize> = BTreeMap::new();
+    for row in evals.iter().flat_map(|e| e.iter()).filter(|r| r.success) {
+        *solved.entry(row.task_id).or_insert(0) += 1;
+    }
+    solved
+        .into_iter()
+        .filter(|&(_, n)| !evals.is_empty() && n == evals.len())
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// One algorithm's evaluation over the tasks, pooled over seeds: `success_rate` is the share of
+/// (seed, task) episodes that reached the goal.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalSummary {
+    /// The evaluated seeds.
+    pub seeds: usize,
+    /// The distinct tasks evaluated.
+    pub tasks: usize,
+    /// The share of (seed, task) episodes that reached the goal.
+    pub success_rate: f64,
+    /// The tasks every seed solved.
+    pub tasks_solved: usize,
+    /// The share of (seed, task) episodes that hit the obstacle.
+    pub crash_rate: f64,
+    /// The mean number of actions per episode.
+    pub energy_mean: f64,
+    /// The sample SD of the number of actions per episode.
+    pub energy_sd: f64,
+    /// The mean episode time, in seconds.
+    pub time_mean: f64,
+    /// The sample SD of the episode time, in seconds.
+    pub time_sd: f64,
+    /// The mean episode return (the algorithm's own reward).
+    pub return_mean: f64,
+    /// The mean episode return of the task reward alone.
+    pub task_return_mean: f64,
+}
+
+/// The evaluation of `runs` pooled over seeds, or `None` if none was evaluated.
+pub fn eval_summary(runs: &[&Run]) -> Option<EvalSummary> {
+    let rows: Vec<&EvalRow> = runs
+        .iter()
+        .filter_map(|r| r.eval.as_ref())
+        .flatten()
+        .collect();
+    if rows.is_empty() {
+        return None;
+    }
+    // Mean and SD of the finite values of one column.
+    let stat = |f: fn(&EvalRow) -> f64| {
+        let xs: Vec<f64> = rows
+            .iter()
+            .map(|r| f(r))
+            .filter(|x| x.is_finite())
+            .collect();
+        mean_sd(&xs)
+    };
+    let frac =
+        |f: fn(&EvalRow) -> bool| rows.iter().filter(|r| f(r)).count() as f64 / rows.len() as f64;
+    let (energy_mean, energy_sd) = stat(|r| r.energy);
+    let (time_mean, time_sd) = stat(|r| r.time_s);
+    Some(EvalSummary {
+        seeds: runs.iter().filter(|r| r.eval.is_some()).count(),
+        tasks: rows
+            .iter()
+            .map(|r| r.task_id)
+            .collect::<BTreeSet<_>>()
+            .len(),
+        success_rate: frac(|r| r.success),
+        tasks_solved: solved_tasks(runs).len(),
+        crash_rate: frac(|r| r.crash),
+        energy_mean,
+        energy_sd,
+        time_mean,
+        time_sd,
+        return_mean: stat(|r| r.episode_return).0,
+        task_return_mean: stat(|r| r.task_return).0,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runs::tests::run;
+
+    #[test]
+    fn per_task_means_average_over_seeds_on_the_tasks_every_seed_evaluated() {
+        let a = run("moseac", 0, 10, &[(0, true, 3.0, 1.0), (1, true, 5.0, 1.0)]);
+        let b = run("moseac", 1, 10, &[(0, true, 4.0, 1.0)]);
+        let means = per_task_means(&[&a, &b], |r| r.energy);
+        assert_eq!(means.into_iter().collect::<Vec<_>>(), [(0, 3.5)]);
+    }
+
+    #[test]
+    fn a_task_is_solved_only_if_every_seed_solved_it() {
+        let a = run("seac", 0, 10, &[(0, true, 3.0, 1.0), (1, true, 3.0, 1.0)]);
+        let b = run(
+            "seac",
+            1,
+            10,
+            &[(0, true, 3.0, 1.0), (1, false, 500.0, 25.0)],
+        );
+        assert_eq!(solved_tasks(&[&a, &b]), BTreeSet::from([0]));
+        assert!(solved_tasks(&[]).is_empty());
+    }
+
+    #[test]
+    fn summary_pools_seeds_and_counts_failures_at_their_cost() {
+        let a = run("seac", 0, 10, &[(0, true, 2.0, 1.0), (1, true, 4.0, 2.0)]);
+        let b = run("seac", 1, 10, &[(0, true, 3.0, 1.0), (1, false, 7.0, 3.0)]);
+        let s = eval_summary(&[&a, &b]).unwrap();
+        assert_eq!((s.seeds, s.tasks, s.tasks_solved), (2, 2, 1));
+        assert_eq!(s.success_rate, 0.75);
+        assert_eq!(s.crash_rate, 0.0);
+        // Energies 2, 4, 3, 7: mean 4, sample variance 14 / 3.
+        assert_eq!(s.energy_mean, 4.0);
+        assert!((s.energy_sd - (14.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        assert_eq!(s.time_mean, 1.75);
+        assert_eq!(s.task_return_mean, 45.0 * 3.0 / 4.0);
+        let mut unevaluated = run("seac", 2, 10, &[]);
+        unevaluated.eval = None;
+        assert!(eval_summary(&[&unevaluated]).is_none());
+    }
+}

@@ -1,0 +1,396 @@
+//! Figure 1: training curves of one metric against environment steps, the mean over seeds with
+//! its 95% band ([`mean_band`]), one colour per algorithm.
+
+use std::path::Path;
+
+use anyhow::{Result, bail};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use vts_plot::{FONT, render};
+use vts_run::MetricsRow;
+
+use super::palette::algorithm_colour;
+use super::style::{
+    AXIS_DESC_SIZE, Glyph, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps,
+    format_tick, padded,
+};
+use crate::stats::mean_var;
+
+/// The mean over seeds at one training step, with its 95% confidence band.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandPoint {
+    /// The environment step.
+    pub step: f64,
+    /// The mean over the seeds that have a finite value at this step.
+    pub mean: f64,
+    /// The mean minus 1.96 standard errors (equal to the mean with a single seed).
+    pub lo: f64,
+    /// The mean plus 1.96 standard errors (equal to the mean with a single seed).
+    pub hi: f64,
+    /// The number of seeds that contributed.
+    pub n: usize,
+}
+
+/// The mean and 95% band (mean ± 1.96 standard errors, with the sample standard deviation) of
+/// several seeds' `(step, value)` series, on the steps that all seeds share.
+///
+/// Seeds logged at different steps share fewer steps; when fewer than two steps are common, the
+/// seeds are linearly interpolated onto the steps of the first seed that lie inside every
+/// seed's range instead. Non-finite values are left out of the statistics at their step.
+pub fn mean_band(seeds: &[Vec<(f64, f64)>]) -> Vec<BandPoint> {
+    let mut sorted: Vec<Vec<(f64, f64)>> = seeds
+        .iter()
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            let mut s: Vec<(f64, f64)> = s.iter().copied().filter(|p| p.0.is_finite()).collect();
+            s.sort_by(|a, b| a.0.total_cmp(&b.0));
+            s
+        })
+        .filter(|s| !s.is_empty())
+        .collect();
+    if sorted.is_empty() {
+        return Vec::new();
+    }
+    let first = sorted.remove(0);
+    let others = sorted;
+    let lookup = |s: &[(f64, f64)], step: f64| -> Option<f64> {
+        s.binary_search_by(|p| p.0.total_cmp(&step))
+            .ok()
+            .map(|i| s[i].1)
+    };
+    let common: Vec<f64> = first
+        .iter()
+        .map(|p| p.0)
+        .filter(|&step| others.iter().all(|s| lookup(s, step).is_some()))
+        .collect();
+    let columns: Vec<(f64, Vec<f64>)> = if common.len() >= 2 || others.is_empty() {
+        common
+            .iter()
+            .map(|&step| {
+                let mut vals = vec![lookup(&first, step).unwrap_or(f64::NAN)];
+                vals.extend(others.iter().filter_map(|s| lookup(s, step)));
+                (step, vals)
+            })
+            .collect()
+    } else {
+        let lo = others.iter().map(|s| s[0].0).fold(first[0].0, f64::max);
+        let hi = others
+            .iter()
+            .map(|s| s[s.len() - 1].0)
+            .fold(first[first.len() - 1].0, f64::min);
+        first
+            .iter()
+            .filter(|p| p.0 >= lo && p.0 <= hi)
+            .map(|p| {
+                let mut vals = vec![p.1];
+                vals.extend(others.iter().map(|s| interpolate(s, p.0)));
+                (p.0, vals)
+            })
+            .collect()
+    };
+    columns
+        .into_iter()
+        .filter_map(|(step, vals)| {
+            let vals: Vec<f64> = vals.into_iter().filter(|v| v.is_finite()).collect();
+            let n = vals.len();
+            if n == 0 {
+                return None;
+            }
+            let (mean, var) = mean_var(&vals);
+            let half = if n >= 2 {
+                1.96 * (var / n as f64).sqrt()
+            } else {
+                0.0
+            };
+            Some(BandPoint {
+                step,
+                mean,
+                lo: mean - half,
+                hi: mean + half,
+                n,
+            })
+        })
+        .collect()
+}
+
+/// The linear interpolation of a series sorted by step at `step` (clamped to its ends).
+fn interpolate(s: &[(f64, f64)], step: f64) -> f64 {
+    match s.binary_search_by(|p| p.0.total_cmp(&step)) {
+        Ok(i) => s[i].1,
+        Err(0) => s[0].1,
+        Err(i) if i >= s.len() => s[s.len() - 1].1,
+        Err(i) => {
+            let (x0, y0) = s[i - 1];
+            let (x1, y1) = s[i];
+            y0 + (y1 - y0) * (step - x0) / (x1 - x0)
+        }
+    }
+}
+
+/// Which training metric a training-curve figure shows against environment steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Metric {
+    /// The average episode return, penalties included (the paper's Fig. 1a).
+    Return,
+    /// The average episode return of the task reward alone.
+    TaskReturn,
+    /// The average number of actions per episode, the paper's energy (Fig. 1b).
+    Energy,
+    /// The average episode duration in seconds.
+    Time,
+    /// The fraction of episodes that reached the goal.
+    SuccessRate,
+    /// The fraction of episodes that hit the obstacle.
+    CrashRate,
+}
+
+impl Metric {
+    /// The axis description of the metric, with its unit.
+    pub fn axis_label(self) -> &'static str {
+        match self {
+            Metric::Return => "average return",
+            Metric::TaskReturn => "average task return",
+            Metric::Energy => "actions per episode",
+            Metric::Time => "episode time (s)",
+            Metric::SuccessRate => "success rate (fraction of episodes)",
+            Metric::CrashRate => "crash rate (fraction of episodes)",
+        }
+    }
+
+    /// The figure title for the metric.
+    pub fn title(self) -> &'static str {
+        match self {
+            Metric::Return => "Average return during training",
+            Metric::TaskReturn => "Average task return during training",
+            Metric::Energy => "Energy (actions per episode) during training",
+            Metric::Time => "Episode time during training",
+            Metric::SuccessRate => "Success rate during training",
+            Metric::CrashRate => "Crash rate during training",
+        }
+    }
+
+    /// The value of the metric in one row of `metrics.csv`.
+    pub fn value(self, row: &MetricsRow) -> f64 {
+        match self {
+            Metric::Return => row.avg_return,
+            Metric::TaskReturn => row.avg_task_return,
+            Metric::Energy => row.avg_energy,
+            Metric::Time => row.avg_time_s,
+            Metric::SuccessRate => row.success_rate,
+            Metric::CrashRate => row.crash_rate,
+        }
+    }
+}
+
+/// One algorithm's training curve: its label and one `(step, value)` series per seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CurveSeries {
+    /// The algorithm's name, such as `moseac` or `sac-20hz`; it picks the colour.
+    pub label: String,
+    /// One series of `(environment step, value)` per seed.
+    pub seeds: Vec<Vec<(f64, f64)>>,
+}
+
+impl CurveSeries {
+    /// The curve of one metric from each seed's loaded `metrics.csv`.
+    pub fn from_metrics(
+        label: impl Into<String>,
+        runs: &[Vec<MetricsRow>],
+        metric: Metric,
+    ) -> Self {
+        CurveSeries {
+            label: label.into(),
+            seeds: runs
+                .iter()
+                .map(|rows| {
+                    rows.iter()
+                        .map(|r| (r.step as f64, metric.value(r)))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Draws training curves of one metric against environment steps, one colour per algorithm,
+/// writing `stem.svg` and `stem.png` (1000 × 600 px).
+///
+/// With more than one seed, the line is the mean over seeds and the shaded band is the mean ±
+/// 1.96 standard errors on the steps all seeds share (see [`mean_band`]); with one seed it is
+/// that seed's curve.
+pub fn training_curves(runs: &[CurveSeries], y: Metric, stem: &Path) -> Result<()> {
+    let bands: Vec<(usize, &CurveSeries, Vec<BandPoint>)> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i, r, mean_band(&r.seeds)))
+        .filter(|(_, _, b)| !b.is_empty())
+        .collect();
+    if bands.is_empty() {
+        bail!(
+            "no data to plot for {} (every series is empty)",
+            stem.display()
+        );
+    }
+    render(
+        stem,
+        (1000, 600),
+        |root| draw_training(root, &bands, y),
+        |root| draw_training(root, &bands, y),
+    )
+}
+
+/// Draws the training-curve figure on one backend.
+fn draw_training<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    bands: &[(usize, &CurveSeries, Vec<BandPoint>)],
+    metric: Metric,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let all = bands.iter().flat_map(|(_, _, b)| b.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in all {
+        x0 = x0.min(p.step);
+        x1 = x1.max(p.step);
+        y0 = y0.min(p.lo);
+        y1 = y1.max(p.hi);
+    }
+    let x0 = x0.min(0.0);
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    let (y0, y1) = padded(y0, y1, 0.05);
+
+    let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 - LEGEND_WIDTH);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(metric.title(), (FONT, TITLE_SIZE))
+        .margin(15)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let span = y1 - y0;
+    chart
+        .configure_mesh()
+        .x_desc("environment steps")
+        .y_desc(metric.axis_label())
+        .x_label_formatter(&|v| format_steps(*v))
+        .y_label_formatter(&|v| format_tick(*v, span))
+        .label_style((FONT, TICK_SIZE))
+        .axis_desc_style((FONT, AXIS_DESC_SIZE))
+        .max_light_lines(1)
+        .light_line_style(RGBColor(238, 238, 238))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .draw()?;
+
+    let mut entries = Vec::new();
+    let mut max_seeds = 0;
+    for (i, series, band) in bands {
+        let colour = algorithm_colour(&series.label, *i);
+        let seeds = band.iter().map(|p| p.n).max().unwrap_or(1);
+        max_seeds = max_seeds.max(seeds);
+        if seeds > 1 {
+            let mut poly: Vec<(f64, f64)> = band.iter().map(|p| (p.step, p.hi)).collect();
+            poly.extend(band.iter().rev().map(|p| (p.step, p.lo)));
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly,
+                colour.mix(0.2).filled(),
+            )))?;
+        }
+        chart.draw_series(LineSeries::new(
+            band.iter().map(|p| (p.step, p.mean)),
+            colour.stroke_width(2),
+        ))?;
+        let label = if seeds == 1 {
+            format!("{} (1 seed)", series.label)
+        } else {
+            format!("{} ({seeds} seeds)", series.label)
+        };
+        entries.push((
+            if seeds > 1 {
+                Glyph::Band(colour)
+            } else {
+                Glyph::Line(colour)
+            },
+            label,
+        ));
+    }
+    if max_seeds > 1 {
+        entries.push((Glyph::Note, String::new()));
+        entries.push((Glyph::Note, "line: mean over seeds".to_owned()));
+        entries.push((Glyph::Note, "band: 95% CI of the mean".to_owned()));
+        entries.push((Glyph::Note, "(mean ± 1.96 SE)".to_owned()));
+    }
+    draw_legend(&legend, 80, &entries)?;
+    root.present()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn band_of_known_series() {
+        let a = vec![(0.0, 1.0), (10.0, 2.0), (20.0, 5.0)];
+        let b = vec![(0.0, 3.0), (10.0, 4.0), (15.0, 9.0), (20.0, 5.0)];
+        let band = mean_band(&[a.clone(), b]);
+        // Step 15 is not shared.
+        assert_eq!(
+            band.iter().map(|p| p.step).collect::<Vec<_>>(),
+            vec![0.0, 10.0, 20.0]
+        );
+        // Values 1 and 3: mean 2, sample sd sqrt(2), standard error 1.
+        assert!((band[0].mean - 2.0).abs() < 1e-12);
+        assert!((band[0].lo - 0.04).abs() < 1e-12);
+        assert!((band[0].hi - 3.96).abs() < 1e-12);
+        assert_eq!(band[0].n, 2);
+        // Equal values: no spread.
+        assert_eq!((band[2].lo, band[2].hi), (5.0, 5.0));
+        // One seed: the band collapses onto the curve.
+        let one = mean_band(&[a]);
+        assert!(
+            one.iter()
+                .all(|p| p.lo == p.mean && p.hi == p.mean && p.n == 1)
+        );
+        // Seeds logged at different steps are interpolated.
+        let c = vec![(0.0, 0.0), (10.0, 10.0)];
+        let d = vec![(5.0, 5.0), (15.0, 15.0)];
+        let band = mean_band(&[c, d]);
+        assert_eq!(band.len(), 1);
+        assert_eq!((band[0].step, band[0].mean), (10.0, 10.0));
+    }
+
+    #[test]
+    fn a_curve_takes_one_metric_from_each_seeds_rows() {
+        let rows = vec![
+            MetricsRow {
+                step: 1000,
+                avg_energy: 4.0,
+                success_rate: 0.5,
+                ..MetricsRow::default()
+            },
+            MetricsRow {
+                step: 2000,
+                avg_energy: 3.0,
+                success_rate: 0.75,
+                ..MetricsRow::default()
+            },
+        ];
+        let c =
+            CurveSeries::from_metrics("seac", &[rows.clone(), rows[..1].to_vec()], Metric::Energy);
+        assert_eq!(c.label, "seac");
+        assert_eq!(
+            c.seeds,
+            vec![vec![(1000.0, 4.0), (2000.0, 3.0)], vec![(1000.0, 4.0)]]
+        );
+        assert_eq!(Metric::SuccessRate.value(&rows[1]), 0.75);
+        let empty = CurveSeries {
+            label: "seac".into(),
+            seeds: vec![Vec::new()],
+        };
+        let err = training_curves(&[empty], Metric::Return, Path::new("nowhere/empty"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("every series is empty"), "{err}");
+    }
+}

@@ -1,0 +1,215 @@
+//! The report of a results folder, rebuilt from its finished runs: [`build`] reads every
+//! `DIR/runs/<algo>__seed<k>/`, draws the figures into `DIR/figures/`, runs the paired
+//! statistics of MOSEAC against SEAC (the paper's Tables 3-5), and writes `DIR/report.md` and
+//! the headline numbers in `DIR/summary.json`.
+//!
+//! What the sections show is computed once, into a [`Report`] (module `context`); each section
+//! is then one module with one function from it to markdown, listed in [`SECTIONS`] in the order
+//! they appear, so a new section is one more module and one more entry there. The sections
+//! depend on the context and never on each other or on this module.
+//!
+//! The paired statistics are run twice: over every evaluation task ([`Basis::AllTasks`], failed
+//! tasks at their full cost) and over the tasks both algorithms solved ([`Basis::SolvedByBoth`],
+//! the basis of the paper's means: 3.12 actions with SD 0.42 leaves no room for a single
+//! 500-action timeout). The verdict rests on the first; why is argued at
+//! [`crate::paper::verdict`].
+//!
+//! Nothing missing stops the report: a figure that cannot be drawn, an algorithm that did not
+//! finish, or statistics that are undefined (all differences zero) is said so in the report.
+
+mod context;
+mod evaluation;
+mod figures;
+mod hyperparameters;
+mod notes;
+mod paper;
+mod statistics;
+mod summary;
+mod title;
+mod what_ran;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::manifest::{MANIFEST, Manifest};
+use crate::runs::{by_algo, load_runs};
+
+pub use context::{Provenance, Report};
+
+/// One section of the report: it appends its markdown, headings included, to the text so far.
+pub type Section = fn(&Report<'_>, &mut String);
+
+/// The sections of `report.md`, in order.
+pub const SECTIONS: [Section; 8] = [
+    title::write,
+    what_ran::write,
+    hyperparameters::write,
+    figures::write,
+    evaluation::write,
+    statistics::write,
+    paper::write,
+    notes::write,
+];
+
+/// The report's markdown: every section of [`SECTIONS`] in order.
+pub fn markdown(r: &Report<'_>) -> String {
+    let mut md = String::new();
+    for section in SECTIONS {
+        section(r, &mut md);
+    }
+    md
+}
+
+/// Checks that `dir` is a results folder (one holding `runs/`); the error names the argument
+/// `DIR` and what it accepts.
+pub fn check_results_dir(dir: &Path) -> Result<()> {
+    let shown = dir.display();
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "DIR {shown}: must be a results folder (the --out of `cargo xtask experiments`), \
+             but there is no folder there"
+        );
+    }
+    if !dir.join("runs").is_dir() {
+        anyhow::bail!(
+            "DIR {shown}: must be a results folder holding runs/ (the --out of `cargo xtask \
+             experiments`), but it has no runs/"
+        );
+    }
+    Ok(())
+}
+
+/// Rebuilds `<dir>/report.md`, `<dir>/summary.json` and `<dir>/figures/` from the runs under
+/// `<dir>/runs/`, returning the report's path. `vts` draws the example trajectories; without it
+/// the report says they were not drawn. `root` is the checkout whose commit the report names
+/// when the folder has no manifest.
+pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
+    let mut notes = Vec::new();
+    let manifest = match Manifest::load(dir) {
+        Ok(m) => m,
+        Err(e) => {
+            notes.push(format!("{MANIFEST}: {e:#}"));
+            None
+        }
+    };
+    let runs = load_runs(&dir.join("runs"), &mut notes)?;
+    let groups = by_algo(&runs);
+    let fig_dir = dir.join("figures");
+    std::fs::create_dir_all(&fig_dir)
+        .with_context(|| format!("cannot create {}", fig_dir.display()))?;
+    let figures = figures::draw(&groups, &fig_dir, vts);
+    let provenance = Provenance::of(manifest.as_ref(), root);
+    let report = Report::new(
+        dir,
+        manifest.as_ref(),
+        provenance,
+        &runs,
+        groups,
+        figures,
+        notes,
+    );
+    let path = dir.join("report.md");
+    std::fs::write(&path, markdown(&report))
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    let summary = dir.join("summary.json");
+    std::fs::write(&summary, summary::json(&report)?)
+        .with_context(|| format!("cannot write {}", summary.display()))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::context::tests::{manifest, report, runs};
+
+    #[test]
+    fn dir_must_be_a_results_folder() {
+        let scratch = std::env::temp_dir().join(format!("vts-report-dir-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        let err = |dir: PathBuf| format!("{:#}", check_results_dir(&dir).unwrap_err());
+        let missing = err(scratch.join("nowhere"));
+        assert!(
+            missing.starts_with("DIR ") && missing.contains("no folder there"),
+            "{missing}"
+        );
+        let no_runs = err(scratch.clone());
+        assert!(
+            no_runs.starts_with("DIR ") && no_runs.contains("has no runs/"),
+            "{no_runs}"
+        );
+        std::fs::create_dir_all(scratch.join("runs")).unwrap();
+        check_results_dir(&scratch).unwrap();
+        std::fs::remove_dir_all(&scratch).ok();
+    }
+
+    #[test]
+    fn the_markdown_has_every_section_in_order() {
+        let (runs, m) = (runs(3_000_000), manifest());
+        let md = markdown(&report(&runs, &m));
+        let headings = [
+            "# MOSEAC reproduction report",
+            "## What ran",
+            "### Runs",
+            "## Hyperparameters",
+            "## Figures",
+            "## Evaluation on the 300 tasks",
+            "## MOSEAC against SEAC on all 8 tasks (the paper's Tables 3-5)",
+            "## MOSEAC against SEAC on the 7 tasks both solved (the paper's basis)",
+            "## The paper beside this run",
+        ];
+        assert!(md.starts_with(headings[0]), "{md}");
+        let mut at = 0;
+        for h in &headings[1..] {
+            let found = md[at..]
+                .find(&format!("\n{h}\n"))
+                .unwrap_or_else(|| panic!("{h:?} missing or out of order:\n{md}"));
+            at += found + 1;
+        }
+        // No notes, no notes section; a budget at the paper's gives no budget box.
+        assert!(
+            !md.contains("## Notes") && !md.contains("> **Budget"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn build_writes_the_report_the_summary_and_the_figures_and_notes_what_it_cannot_read() {
+        let dir = std::env::temp_dir().join(format!("vts-report-build-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        for run in runs(12_000) {
+            let d = dir.join("runs").join(&run.name);
+            std::fs::create_dir_all(&d).unwrap();
+            let config = toml::to_string(run.config.as_ref().unwrap()).unwrap();
+            std::fs::write(d.join(vts_run::files::CONFIG), config).unwrap();
+            vts_run::Status::Finished.write(&d).unwrap();
+            let mut w = vts_run::MetricsWriter::create(&d.join(vts_run::files::METRICS)).unwrap();
+            for row in &run.metrics {
+                w.write(row).unwrap();
+            }
+            vts_run::write_eval(&d.join(vts_run::files::EVAL), run.eval.as_ref().unwrap()).unwrap();
+        }
+        std::fs::write(dir.join(MANIFEST), "not json").unwrap();
+        let path = build(Path::new("."), &dir, None).unwrap();
+        assert_eq!(path, dir.join("report.md"));
+        let md = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            md.contains("| profile | unknown (no experiments.json) |"),
+            "{md}"
+        );
+        assert!(md.contains("(when this report was built)"), "{md}");
+        assert!(
+            md.contains("## Notes\n\n- experiments.json: ") && md.contains("is not a manifest"),
+            "{md}"
+        );
+        assert!(md.contains("| seac | 1 | 8 | 0.875 | 7 |"), "{md}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["profile"], serde_json::Value::Null);
+        assert_eq!(summary["tasks_solved_by_both"], 7);
+        assert!(dir.join("figures/energy_raincloud.png").is_file());
+        assert!(dir.join("figures/training_return.svg").is_file());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

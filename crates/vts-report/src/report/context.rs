@@ -1,0 +1,278 @@
+//! What the report's sections show, computed once from the loaded runs ([`Report`]): the
+//! comparisons on both bases, each algorithm's pooled evaluation, the budget against the
+//! paper's, and where the runs were made ([`Provenance`]).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use crate::comparison::{Basis, Comparison, compare, moseac_and_seac, solved_by_both};
+use crate::evaluation::{EvalSummary, eval_summary};
+use crate::manifest::{self, Manifest};
+use crate::markdown::rate;
+use crate::paper::{PAPER_STEPS, SOLVED_RATE, verdict};
+use crate::runs::{Group, Run};
+
+/// A figure, drawn or not.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// What it shows, as its heading.
+    pub title: String,
+    /// The file to show, relative to the report.
+    pub file: String,
+    /// Why it is missing, if it is.
+    pub missing: Option<String>,
+}
+
+/// Where and from what the report was made: the commit and machine of the matrix when it has a
+/// manifest, else those of this build of the report.
+#[derive(Debug, Clone)]
+pub struct Provenance {
+    /// The workspace's commit.
+    pub commit: String,
+    /// The machine, in a few words.
+    pub machine: String,
+    /// When they were taken, as a phrase: "when the matrix started".
+    pub when: &'static str,
+}
+
+impl Provenance {
+    /// The matrix's provenance from its manifest, or else this checkout's (at `root`) now.
+    pub fn of(manifest: Option<&Manifest>, root: &Path) -> Provenance {
+        match manifest {
+            Some(m) => Provenance {
+                commit: m.commit.clone(),
+                machine: m.machine.clone(),
+                when: "when the matrix started",
+            },
+            None => Provenance {
+                commit: manifest::commit(root),
+                machine: manifest::machine(),
+                when: "when this report was built",
+            },
+        }
+    }
+}
+
+/// Everything the sections show, computed once from the loaded runs.
+pub struct Report<'a> {
+    /// The results folder.
+    pub dir: &'a Path,
+    /// What the matrix ran, if it left a manifest.
+    pub manifest: Option<&'a Manifest>,
+    /// Where the report's runs were made.
+    pub provenance: Provenance,
+    /// Every run folder, finished or not, in the paper's order.
+    pub runs: &'a [Run],
+    /// The finished runs by algorithm, in the paper's order.
+    pub groups: Vec<Group<'a>>,
+    /// The figures, drawn or not.
+    pub figures: Vec<Figure>,
+    /// What could not be read, one sentence each.
+    pub notes: Vec<String>,
+    /// Each evaluated algorithm's evaluation pooled over seeds.
+    pub evaluation: BTreeMap<String, EvalSummary>,
+    /// Energy, MOSEAC against SEAC, over all tasks: the verdict's basis.
+    pub energy: Comparison,
+    /// Time, MOSEAC against SEAC, over all tasks: the verdict's basis.
+    pub time: Comparison,
+    /// Energy over the tasks both solved: the paper's basis.
+    pub energy_solved: Comparison,
+    /// Time over the tasks both solved: the paper's basis.
+    pub time_solved: Comparison,
+    /// The number of tasks every seed of MOSEAC and of SEAC solved, if both were evaluated.
+    pub both_solved: Option<usize>,
+    /// Whether MOSEAC and SEAC both have finished and evaluated runs.
+    pub comparable: bool,
+    /// The largest configured budget, if it is below the paper's.
+    pub short_budget: Option<i64>,
+    /// Whether MOSEAC and SEAC both solve at least [`SOLVED_RATE`] of the tasks.
+    pub both_solve: bool,
+}
+
+impl<'a> Report<'a> {
+    /// Computes what the sections show from the runs of `dir` and their finished `groups`.
+    pub fn new(
+        dir: &'a Path,
+        manifest: Option<&'a Manifest>,
+        provenance: Provenance,
+        runs: &'a [Run],
+        groups: Vec<Group<'a>>,
+        figures: Vec<Figure>,
+        notes: Vec<String>,
+    ) -> Report<'a> {
+        let energy = compare(&groups, |r| r.energy, Basis::AllTasks);
+        let time = compare(&groups, |r| r.time_s, Basis::AllTasks);
+        let energy_solved = compare(&groups, |r| r.energy, Basis::SolvedByBoth);
+        let time_solved = compare(&groups, |r| r.time_s, Basis::SolvedByBoth);
+        let both_solved = solved_by_both(&groups);
+        let evaluation: BTreeMap<String, EvalSummary> = groups
+            .iter()
+            .filter_map(|(algo, rs)| Some((algo.clone(), eval_summary(rs)?)))
+            .collect();
+        let both_solve = ["moseac", "seac"].iter().all(|a| {
+            evaluation
+                .get(*a)
+                .is_some_and(|e| e.success_rate >= SOLVED_RATE)
+        });
+        // Without both algorithms there is no comparison to rest on, nor any tasks both solved.
+        let comparable = moseac_and_seac(&groups).is_ok();
+        let budgets: BTreeSet<i64> = runs.iter().filter_map(Run::total_steps).collect();
+        let short_budget = budgets
+            .iter()
+            .max()
+            .copied()
+            .filter(|&b| b < PAPER_STEPS as i64);
+        Report {
+            dir,
+            manifest,
+            provenance,
+            runs,
+            groups,
+            figures,
+            notes,
+            evaluation,
+            energy,
+            time,
+            energy_solved,
+            time_solved,
+            both_solved,
+            comparable,
+            short_budget,
+            both_solve,
+        }
+    }
+
+    /// An algorithm's share of (seed, task) evaluation episodes that reached the goal.
+    pub fn success_rate(&self, algo: &str) -> Option<f64> {
+        self.evaluation.get(algo).map(|e| e.success_rate)
+    }
+
+    /// Both success rates in words: "MOSEAC 97.7%, SEAC 97.0%".
+    pub fn rates(&self) -> String {
+        format!(
+            "MOSEAC {}, SEAC {}",
+            rate(self.success_rate("moseac")),
+            rate(self.success_rate("seac"))
+        )
+    }
+
+    /// The tasks of the all-task comparison in words: "all 300 tasks".
+    pub fn all_tasks(&self) -> String {
+        match &self.energy {
+            Comparison::Done { tasks, .. } => format!("all {tasks} tasks"),
+            Comparison::Missing { .. } => "all tasks".to_owned(),
+        }
+    }
+
+    /// The tasks of the solved-pairs comparison in words: "the 281 tasks both solved".
+    pub fn solved_tasks(&self) -> String {
+        match self.both_solved {
+            Some(k) => format!("the {k} tasks both solved"),
+            None => "the tasks both solved".to_owned(),
+        }
+    }
+
+    /// The verdict, with what it rests on when there is a comparison.
+    pub fn overall(&self) -> String {
+        if self.comparable {
+            format!(
+                "{} The verdict rests on the comparison over {}, crashed and timed-out \
+                 ones included, not on the tasks both solved.",
+                verdict(&self.energy, &self.time),
+                self.all_tasks()
+            )
+        } else {
+            verdict(&self.energy, &self.time).to_owned()
+        }
+    }
+
+    /// Whether the budget was below the paper's and the policies do not both solve
+    /// [`SOLVED_RATE`] of the tasks, so the report warns that the run is no evidence.
+    pub fn budget_warning(&self) -> bool {
+        self.short_budget.is_some() && !self.both_solve
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::manifest::{Preset, Profile, Setting};
+    use crate::runs::by_algo;
+    use crate::runs::tests::run;
+
+    /// A manifest of the quick profile for MOSEAC and SEAC.
+    pub(crate) fn manifest() -> Manifest {
+        Manifest {
+            profile: Profile::Quick,
+            preset: Preset::Paper,
+            settings: vec![
+                Setting {
+                    key: "--steps".into(),
+                    value: "12000".into(),
+                    note: "smoke scale".into(),
+                },
+                Setting {
+                    key: "--set train.eval_every".into(),
+                    value: "1000".into(),
+                    note: "between evaluations".into(),
+                },
+            ],
+            algos: vec!["moseac".into(), "seac".into()],
+            seeds: 1,
+            jobs: 2,
+            commit: "0123abc".into(),
+            machine: "a test machine".into(),
+            started_unix_s: 0,
+            wall_time_s: Some(61.0),
+            emitted: false,
+        }
+    }
+
+    /// A hand-made matrix: MOSEAC and SEAC, one seed each, on 8 tasks; MOSEAC one or two actions
+    /// and at least 0.1 s cheaper on every task, SEAC timed out on task 7; a budget of `steps`.
+    pub(crate) fn runs(steps: i64) -> Vec<Run> {
+        let m: Vec<_> = (0..8)
+            .map(|t| (t, true, 3.0 + (t % 3) as f64, 0.9 + 0.01 * t as f64))
+            .collect();
+        let s: Vec<_> = (0..8)
+            .map(|t| match t {
+                7 => (t, false, 500.0, 25.0),
+                _ => (t, true, 4.0 + (t % 3 + t % 2) as f64, 1.0 + 0.02 * t as f64),
+            })
+            .collect();
+        vec![run("moseac", 0, steps, &m), run("seac", 0, steps, &s)]
+    }
+
+    /// The report of `runs` in the folder `results` with the manifest `m` and no figures.
+    pub(crate) fn report<'a>(runs: &'a [Run], manifest: &'a Manifest) -> Report<'a> {
+        Report::new(
+            Path::new("results"),
+            Some(manifest),
+            Provenance::of(Some(manifest), Path::new(".")),
+            runs,
+            by_algo(runs),
+            Vec::new(),
+            Vec::new(),
+        )
+    }
+
+    #[test]
+    fn the_context_holds_both_comparisons_and_the_budget() {
+        let (runs, m) = (runs(12_000), manifest());
+        let r = report(&runs, &m);
+        assert!(r.comparable);
+        assert_eq!(r.both_solved, Some(7));
+        assert_eq!(r.all_tasks(), "all 8 tasks");
+        assert_eq!(r.solved_tasks(), "the 7 tasks both solved");
+        assert_eq!(r.rates(), "MOSEAC 100.0%, SEAC 87.5%");
+        assert_eq!(r.short_budget, Some(12_000));
+        assert!(!r.both_solve && r.budget_warning());
+        assert_eq!(r.provenance.when, "when the matrix started");
+        assert!(
+            r.overall().starts_with("This run supports both")
+                && r.overall().ends_with("over all 8 tasks, crashed and timed-out ones included, not on the tasks both solved."),
+            "{}",
+            r.overall()
+        );
+    }
+}

@@ -1,0 +1,162 @@
+//! `## The paper beside this run`: the paper's means, z and p next to this run's over the tasks
+//! both solved and over all tasks, then the verdict on each claim.
+
+use std::fmt::Write as _;
+
+use super::context::Report;
+use crate::comparison::Comparison;
+use crate::markdown::{f3, pval};
+use crate::paper::{PAPER, SOLVED_RATE, budget_fraction, claim_sentence, solved_sentence};
+
+/// The side-by-side table, why its rows differ, and the verdict in bullets.
+pub fn write(r: &Report<'_>, w: &mut String) {
+    let _ = writeln!(w, "## The paper beside this run\n");
+    table(r, w);
+    let _ = writeln!(
+        w,
+        "\nThe paper's means are over the tasks its policies solved (3.12 actions with SD 0.42 \
+         cannot include a single 500-action timeout), so the row to hold beside them is this \
+         run's tasks both solved; the all-task row counts every failure at its full cost, and the \
+         verdict below rests on it. The paper's p-values are one-sided, quoted as published (for \
+         energy, the normal approximation of its z = -1.823 would give 0.034); ours are the \
+         one-sided p of the Wilcoxon test above, SciPy's method.\n"
+    );
+    verdict(r, w);
+}
+
+/// The paper's rows, each followed by this run's over the tasks both solved and over all tasks.
+fn table(r: &Report<'_>, w: &mut String) {
+    let _ = writeln!(
+        w,
+        "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: |"
+    );
+    let solved_label = format!("this run, {}", r.solved_tasks());
+    let all_label = format!("this run, {}", r.all_tasks());
+    for (row, solved, all) in [
+        (&PAPER[0], &r.energy_solved, &r.energy),
+        (&PAPER[1], &r.time_solved, &r.time),
+    ] {
+        let _ = writeln!(
+            w,
+            "| {} | paper | {} ({}) | {} ({}) | {} | {} |",
+            row.quantity,
+            f3(row.moseac.0),
+            f3(row.moseac.1),
+            f3(row.seac.0),
+            f3(row.seac.1),
+            f3(row.z),
+            f3(row.p)
+        );
+        for (label, c) in [(&solved_label, solved), (&all_label, all)] {
+            match c {
+                Comparison::Done { stats: s, .. } => {
+                    let (a, b) = (&s.descriptives.a, &s.descriptives.b);
+                    let _ = writeln!(
+                        w,
+                        "| | {label} | {} ({}) | {} ({}) | {} | {} |",
+                        f3(a.mean),
+                        f3(a.sd),
+                        f3(b.mean),
+                        f3(b.sd),
+                        f3(s.wilcoxon.z),
+                        pval(s.wilcoxon.p_less)
+                    );
+                }
+                Comparison::Missing { .. } => {
+                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a |");
+                }
+            }
+        }
+    }
+}
+
+/// The overall verdict in bold, then one bullet per claim, the solved-pairs comparison, and
+/// what the budget means.
+fn verdict(r: &Report<'_>, w: &mut String) {
+    let _ = writeln!(w, "**{}**\n", r.overall());
+    let _ = writeln!(w, "- {}", claim_sentence("energy", &r.energy));
+    let _ = writeln!(w, "- {}", claim_sentence("time", &r.time));
+    if r.comparable {
+        let _ = writeln!(w, "- {}", solved_sentence(&r.energy_solved, &r.time_solved));
+    }
+    match r.short_budget {
+        Some(b) if r.both_solve => {
+            let _ = writeln!(
+                w,
+                "- The budget was {:.1}% of the paper's; both policies solve at least {:.0}% of the \
+                 tasks ({}).",
+                budget_fraction(b),
+                100.0 * SOLVED_RATE,
+                r.rates()
+            );
+        }
+        Some(_) => {
+            let _ = writeln!(
+                w,
+                "- The budget was smaller than the paper's and the policies do not both solve \
+                 {:.0}% of the tasks ({}), so neither outcome says much about the paper itself.",
+                100.0 * SOLVED_RATE,
+                r.rates()
+            );
+        }
+        None => {}
+    }
+    let _ = writeln!(w);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::context::tests::{manifest, report, runs};
+
+    fn section(r: &Report<'_>) -> String {
+        let mut md = String::new();
+        write(r, &mut md);
+        md
+    }
+
+    #[test]
+    fn the_papers_rows_stand_beside_this_runs_and_the_verdict_follows() {
+        let (runs, m) = (runs(12_000), manifest());
+        let md = section(&report(&runs, &m));
+        for line in [
+            "| energy (actions per task) | paper | 3.120 (0.424) | 3.193 (0.451) | -1.823 | 0.020 |\n\
+             | | this run, the 7 tasks both solved | 3.857 (0.900) | 5.286 (1.113) |",
+            "| | this run, all 8 tasks | 3.875 (0.835) | 67.125 (",
+            "| time (s per task) | paper | 0.905 (0.125) | 0.935 (0.127) | -2.669 | 0.004 |",
+            "**This run supports both of the paper's claims: MOSEAC uses significantly less energy \
+             and time than SEAC. The verdict rests on the comparison over all 8 tasks",
+            "- On energy this run **supports** the paper: MOSEAC is significantly lower (MOSEAC \
+             3.875 against SEAC 67.125 over 8 tasks, one-sided Wilcoxon p = 0.004).",
+            "- Over the 7 tasks both solved (the paper's basis), energy is MOSEAC 3.857 actions",
+            "- The budget was smaller than the paper's and the policies do not both solve 95% of \
+             the tasks (MOSEAC 100.0%, SEAC 87.5%), so neither outcome says much",
+        ] {
+            assert!(md.contains(line), "{line:?} missing:\n{md}");
+        }
+    }
+
+    #[test]
+    fn without_seac_the_rows_are_not_available_and_the_verdict_says_so() {
+        let runs = vec![runs(3_000_000).remove(0)];
+        let m = manifest();
+        let md = section(&report(&runs, &m));
+        assert!(
+            md.contains("| | this run, the tasks both solved | n/a | n/a | n/a | n/a |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| | this run, all tasks | n/a | n/a | n/a | n/a |"),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "**This run cannot test the paper's claims: MOSEAC and SEAC were not both trained \
+                 and evaluated.**"
+            ),
+            "{md}"
+        );
+        assert!(!md.contains("- Over the"), "{md}");
+        assert!(!md.contains("- The budget"), "{md}");
+    }
+}

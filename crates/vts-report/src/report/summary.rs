@@ -1,0 +1,127 @@
+//! `summary.json`: the report's headline numbers for scripts, one object.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::context::Report;
+use crate::comparison::Comparison;
+use crate::evaluation::EvalSummary;
+use crate::manifest::Profile;
+use crate::paper::{Outcome, outcome};
+
+/// The headline numbers of a report, written as `summary.json`.
+#[derive(Serialize)]
+pub struct Summary<'a> {
+    profile: Option<Profile>,
+    commit: &'a str,
+    machine: &'a str,
+    runs: Vec<RunSummary>,
+    evaluation: &'a BTreeMap<String, EvalSummary>,
+    moseac_vs_seac_energy: &'a Comparison,
+    moseac_vs_seac_time: &'a Comparison,
+    supports_paper_energy: Option<bool>,
+    supports_paper_time: Option<bool>,
+    /// MOSEAC's share of (seed, task) evaluation episodes that reached the goal.
+    moseac_success_rate: Option<f64>,
+    /// SEAC's share of (seed, task) evaluation episodes that reached the goal.
+    seac_success_rate: Option<f64>,
+    /// The tasks every seed of MOSEAC and every seed of SEAC solved.
+    tasks_solved_by_both: Option<usize>,
+    /// Energy over the tasks both solved (the paper's basis, not the verdict's).
+    moseac_vs_seac_energy_solved: &'a Comparison,
+    /// Time over the tasks both solved (the paper's basis, not the verdict's).
+    moseac_vs_seac_time_solved: &'a Comparison,
+    /// The comparison `supports_paper_*` rest on: always `all_tasks` (see
+    /// [`crate::paper::verdict`]).
+    verdict_basis: &'static str,
+    /// Whether the budget was below the paper's and the policies do not both solve
+    /// [`crate::paper::SOLVED_RATE`] of the tasks, so the report warns that the run is no
+    /// evidence.
+    budget_warning: bool,
+}
+
+/// One run's line in `summary.json`.
+#[derive(Serialize)]
+struct RunSummary {
+    name: String,
+    algo: String,
+    seed: Option<i64>,
+    status: String,
+    steps: Option<u64>,
+    total_steps: Option<i64>,
+    wall_time_s: Option<f64>,
+    evaluated_tasks: Option<usize>,
+}
+
+impl<'a> Summary<'a> {
+    /// The summary of a report.
+    pub fn of(r: &'a Report<'_>) -> Summary<'a> {
+        let runs = r
+            .runs
+            .iter()
+            .map(|run| {
+                let last = run.metrics.last();
+                RunSummary {
+                    name: run.name.clone(),
+                    algo: run.algo.clone(),
+                    seed: run.seed,
+                    status: run.status.label(),
+                    steps: last.map(|l| l.step),
+                    total_steps: run.total_steps(),
+                    wall_time_s: last.map(|l| l.wall_time_s),
+                    evaluated_tasks: run.eval.as_ref().map(Vec::len),
+                }
+            })
+            .collect();
+        Summary {
+            profile: r.manifest.map(|m| m.profile),
+            commit: &r.provenance.commit,
+            machine: &r.provenance.machine,
+            runs,
+            evaluation: &r.evaluation,
+            supports_paper_energy: outcome(&r.energy).map(Outcome::supports),
+            supports_paper_time: outcome(&r.time).map(Outcome::supports),
+            moseac_vs_seac_energy: &r.energy,
+            moseac_vs_seac_time: &r.time,
+            moseac_success_rate: r.success_rate("moseac"),
+            seac_success_rate: r.success_rate("seac"),
+            tasks_solved_by_both: r.both_solved,
+            moseac_vs_seac_energy_solved: &r.energy_solved,
+            moseac_vs_seac_time_solved: &r.time_solved,
+            verdict_basis: "all_tasks",
+            budget_warning: r.budget_warning(),
+        }
+    }
+}
+
+/// The summary of a report as `summary.json` holds it: pretty JSON and a newline.
+pub fn json(r: &Report<'_>) -> serde_json::Result<String> {
+    Ok(serde_json::to_string_pretty(&Summary::of(r))? + "\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::context::tests::{manifest, report, runs};
+
+    #[test]
+    fn the_summary_json_has_the_headline_numbers() {
+        let (runs, m) = (runs(12_000), manifest());
+        let v: serde_json::Value =
+            serde_json::from_str(&json(&report(&runs, &m)).unwrap()).unwrap();
+        assert_eq!(v["profile"], "quick");
+        assert_eq!(v["commit"], "0123abc");
+        assert_eq!(v["tasks_solved_by_both"], 7);
+        assert_eq!(v["supports_paper_energy"], true);
+        assert_eq!(v["verdict_basis"], "all_tasks");
+        assert_eq!(v["budget_warning"], true);
+        assert_eq!(v["seac_success_rate"], 0.875);
+        assert_eq!(v["moseac_vs_seac_energy"]["tasks"], 8);
+        assert_eq!(v["moseac_vs_seac_energy_solved"]["tasks"], 7);
+        assert_eq!(v["evaluation"]["seac"]["tasks_solved"], 7);
+        assert_eq!(v["runs"][1]["name"], "seac__seed0");
+        assert_eq!(v["runs"][1]["steps"], 12_000);
+        assert_eq!(v["runs"][1]["status"], "finished");
+    }
+}

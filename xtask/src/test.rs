@@ -1,0 +1,31 @@
+//! `cargo xtask test`: set up, then every test, clippy with `-D warnings` and `rustfmt --check`.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use crate::{cargo, repeat, setup};
+
+/// Runs `cargo xtask test [--repeat N]`.
+pub fn run(root: &Path, repeat: u32) -> Result<()> {
+    setup::run(root)?;
+    if repeat == 1 {
+        cargo::run(root, &["test", "--workspace"])?;
+    } else {
+        repeat::run(root, repeat)?;
+    }
+    cargo::run(
+        root,
+        &[
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ],
+    )?;
+    cargo::run(root, &["fmt", "--all", "--check"])?;
+    eprintln!("all tests, clippy and rustfmt passed");
+    Ok(())
+}
