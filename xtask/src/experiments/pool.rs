@@ -16,7 +16,11 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::{Budget, EVAL_PARTIAL, PlannedRun, RunStatus, Start, last_step};
+use vts_run::Status as RunStatus;
+use vts_run::files::EVAL_PARTIAL;
+
+use super::plan::{self, PlannedRun, Start, last_step};
+use super::profile::Budget;
 
 /// How often plain (non-terminal) progress lines are printed.
 const PLAIN_EVERY: Duration = Duration::from_secs(30);
@@ -132,9 +136,9 @@ fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -
             std::fs::create_dir_all(&run.dir)?;
             set(Phase::Training);
             let args = if run.start == Start::Fresh {
-                super::train_args(run.algo, run.seed, &run.dir, budget)
+                plan::train_args(run.algo, run.seed, &run.dir, budget)
             } else {
-                super::resume_args(&run.dir)
+                plan::resume_args(&run.dir)
             };
             let code = spawn(vts, &args, &log_path)?;
             match (code, RunStatus::read(&run.dir)) {
@@ -150,7 +154,7 @@ fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -
     }
     set(Phase::Evaluating);
     let partial = run.dir.join(EVAL_PARTIAL);
-    let code = spawn(vts, &super::eval_args(&run.dir, budget), &log_path)?;
+    let code = spawn(vts, &plan::eval_args(&run.dir, budget), &log_path)?;
     if code != Some(0) {
         bail!("vts eval {} (see {})", exit_text(code), log_path.display());
     }

@@ -15,7 +15,10 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use super::{Budget, PlannedRun, Profile};
+use vts_report::Profile;
+
+use super::plan::{self, PlannedRun};
+use super::profile::Budget;
 
 /// Quotes one argument for bash: single quotes, with each `'` written as `'\''`.
 fn quote(arg: &str) -> String {
@@ -107,11 +110,11 @@ fn script(
     }
     s.push_str(")\n\n# The vts train arguments of each run, as `cargo xtask experiments` passes them.\nTRAIN=(\n");
     for r in runs {
-        let args = super::train_args(r.algo, r.seed, &r.dir, budget);
+        let args = plan::train_args(r.algo, r.seed, &r.dir, budget);
         s.push_str(&format!("  {}\n", quote(&command_line(&args))));
     }
     s.push_str(")\n\n");
-    let eval = super::eval_args(Path::new("$dir"), budget);
+    let eval = plan::eval_args(Path::new("$dir"), budget);
     // `$dir` is expanded by bash, so these arguments are written unquoted but for the path.
     let eval_line = eval
         .iter()
@@ -218,20 +221,20 @@ mod tests {
 
     /// The script of a two-run matrix (MOSEAC and SEAC, seed 0) into `out`.
     fn two_runs(out: &Path, vts: &Path) -> String {
-        let runs: Vec<PlannedRun> = [super::super::Algo::Moseac, super::super::Algo::Seac]
+        let runs: Vec<PlannedRun> = [vts_run::Algo::Moseac, vts_run::Algo::Seac]
             .into_iter()
             .map(|algo| PlannedRun {
                 algo,
                 seed: 0,
-                dir: out.join("runs").join(super::super::run_name(algo, 0)),
-                start: super::super::Start::Fresh,
+                dir: out.join("runs").join(plan::run_name(algo, 0)),
+                start: plan::Start::Fresh,
             })
             .collect();
         script(
             out,
             vts,
             &runs,
-            &crate::experiments::budget(Profile::Quick),
+            &super::super::profile::budget(Profile::Quick),
             Profile::Quick,
         )
     }

@@ -1,0 +1,167 @@
+//! What each run of a matrix is and how it begins: its folder's name, the `vts` command lines
+//! that train, resume and evaluate it, and the plan read from what each folder holds.
+
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+
+use vts_run::Algo;
+use vts_run::Status as RunStatus;
+// `vts eval` writes to EVAL_PARTIAL first, renamed to EVAL once complete, so that an
+// interrupted evaluation is never taken for a finished one.
+use vts_run::files::{self, EVAL_PARTIAL};
+
+use super::profile::Budget;
+
+/// The run folder name of one algorithm and seed.
+pub fn run_name(algo: Algo, seed: u32) -> String {
+    format!("{}__seed{seed}", algo.name())
+}
+
+/// How a planned run begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Start {
+    /// Training and evaluation are both done.
+    Done,
+    /// Training finished; only the evaluation is missing.
+    EvalOnly,
+    /// An interrupted run with a checkpoint: `vts train --resume`.
+    Resume,
+    /// Nothing usable: a fresh `vts train`.
+    Fresh,
+}
+
+/// One run of the matrix.
+#[derive(Debug, Clone)]
+pub(super) struct PlannedRun {
+    /// The algorithm.
+    pub(super) algo: Algo,
+    /// The seed.
+    pub(super) seed: u32,
+    /// The run's folder.
+    pub(super) dir: PathBuf,
+    /// How it begins.
+    pub(super) start: Start,
+}
+
+impl PlannedRun {
+    /// The run's folder name.
+    pub(super) fn name(&self) -> String {
+        run_name(self.algo, self.seed)
+    }
+}
+
+/// The `vts train` arguments of a fresh run.
+pub(super) fn train_args(algo: Algo, seed: u32, dir: &Path, budget: &Budget) -> Vec<String> {
+    let mut args = vec![
+        "train".to_owned(),
+        "--algo".into(),
+        algo.name().into(),
+        "--seed".into(),
+        seed.to_string(),
+        "--steps".into(),
+        budget.steps.to_string(),
+        "--run-dir".into(),
+        dir.display().to_string(),
+        "--threads".into(),
+        "1".into(),
+        "--preset".into(),
+        budget.preset.to_string(),
+    ];
+    for (k, v) in &budget.overrides {
+        args.push("--set".into());
+        args.push(format!("{k}={v}"));
+    }
+    args
+}
+
+/// The `vts train` arguments that resume an interrupted run.
+pub(super) fn resume_args(dir: &Path) -> Vec<String> {
+    vec![
+        "train".into(),
+        "--resume".into(),
+        dir.display().to_string(),
+        "--threads".into(),
+        "1".into(),
+    ]
+}
+
+/// The `vts eval` arguments of a trained run.
+pub(super) fn eval_args(dir: &Path, budget: &Budget) -> Vec<String> {
+    vec![
+        "eval".into(),
+        "--run".into(),
+        dir.display().to_string(),
+        "--tasks".into(),
+        budget.eval_tasks.to_string(),
+        "--seed".into(),
+        budget.eval_seed.to_string(),
+        "--out".into(),
+        dir.join(EVAL_PARTIAL).display().to_string(),
+    ]
+}
+
+/// Decides how each run begins from what its folder holds.
+pub(super) fn plan(runs_dir: &Path, algos: &[Algo], seeds: u32) -> Vec<PlannedRun> {
+    let mut out = Vec::new();
+    for &algo in algos {
+        for seed in 0..seeds {
+            let dir = runs_dir.join(run_name(algo, seed));
+            let start = match RunStatus::read(&dir) {
+                RunStatus::Finished if dir.join(files::EVAL).exists() => Start::Done,
+                RunStatus::Finished => Start::EvalOnly,
+                // `vts train` keeps the checkpoint before the newest beside it, and resumes
+                // from that one if the newest is damaged or (after a crash between the renames
+                // of a write) missing.
+                _ if dir.join(files::CHECKPOINT).exists()
+                    || dir.join(files::PREVIOUS_CHECKPOINT).exists() =>
+                {
+                    Start::Resume
+                }
+                _ => Start::Fresh,
+            };
+            out.push(PlannedRun {
+                algo,
+                seed,
+                dir,
+                start,
+            });
+        }
+    }
+    out
+}
+
+/// The `step` of the last row of a `metrics.csv`, reading only the end of the file.
+pub(super) fn last_step(metrics: &Path) -> Option<u64> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(metrics).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = String::new();
+    f.read_to_string(&mut tail).ok()?;
+    tail.lines()
+        .rev()
+        .filter(|l| !l.trim().is_empty())
+        .find_map(|l| l.split(',').next()?.trim().parse().ok())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn last_step_reads_the_last_row() {
+        let dir = std::env::temp_dir().join(format!("xtask-last-step-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("metrics.csv");
+        assert_eq!(last_step(&f), None);
+        std::fs::write(&f, "step,wall_time_s\n").unwrap();
+        assert_eq!(last_step(&f), None);
+        let mut text = "step,wall_time_s\n".to_owned();
+        for i in 1..=500 {
+            text.push_str(&format!("{},{}.5\n", i * 1000, i));
+        }
+        std::fs::write(&f, text).unwrap();
+        assert_eq!(last_step(&f), Some(500_000));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
