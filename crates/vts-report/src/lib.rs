@@ -7,11 +7,12 @@
 //! of the paper's Tables 3-5 on two paired columns, with SciPy's conventions, and
 //! [`columns_report`] does it for two columns of a CSV file (`cargo xtask stats`).
 //!
-//! Inside, one module per concern, each depending only on those before it: `stats`
-//! (descriptives, Wilcoxon, Shapiro-Wilk), `figures` (curves, rainclouds, coefficient schedule,
-//! trajectory), `manifest`, `runs` and `evaluation` (the runs as loaded and pooled over seeds),
-//! `comparison` (MOSEAC against SEAC on a basis of tasks), `paper` (the paper's numbers and the
-//! verdicts on its claims), and `report` (one function per section).
+//! Inside, one module per concern, each depending only on those before it: `manifest` (what a
+//! matrix ran), `markdown` (how numbers are written), `stats` (descriptives, Wilcoxon,
+//! Shapiro-Wilk), `figures` (curves, rainclouds, coefficient schedule, trajectory), `runs` and
+//! `evaluation` (the runs as loaded and pooled over seeds), `comparison` (MOSEAC against SEAC on
+//! a basis of tasks), `paper` (the paper's numbers and the verdicts on its claims), and `report`
+//! (a context computed once, then one function per section).
 //!
 //! The design decision: this is a library, not part of the task runner, so that the numbers a
 //! reader quotes are unit-tested where they are computed; and it links no libtorch, so it builds

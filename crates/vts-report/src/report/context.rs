@@ -243,7 +243,7 @@ pub(crate) mod tests {
         vec![run("moseac", 0, steps, &m), run("seac", 0, steps, &s)]
     }
 
-    /// The report of `runs` in the folder `results` with the manifest `m` and no figures.
+    /// The report of `runs` in the folder `results` with `manifest` and no figures.
     pub(crate) fn report<'a>(runs: &'a [Run], manifest: &'a Manifest) -> Report<'a> {
         Report::new(
             Path::new("results"),

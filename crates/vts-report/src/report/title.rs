@@ -140,4 +140,29 @@ mod tests {
         assert!(!md.contains("no evidence"), "{md}");
         assert!(md.ends_with("See [the paper beside this run](#the-paper-beside-this-run).\n\n"));
     }
+
+    #[test]
+    fn a_small_budget_that_both_solve_is_a_plain_note() {
+        let (mut runs, m) = (runs(12_000), manifest());
+        let seac = runs[1].eval.as_mut().unwrap();
+        seac[7].success = true;
+        let mut md = String::new();
+        write(&report(&runs, &m), &mut md);
+        assert!(
+            md.contains(
+                "> **Budget.** These runs trained for at most 12000 environment steps each, 0.4% \
+                 of the paper's 3000000. Both policies solve at least 95% of the evaluation tasks \
+                 (MOSEAC 100.0%, SEAC 100.0%, pooled over seeds).\n"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "These policies trained for 12000 steps (0.4% of the paper's budget), and both \
+                 solve at least 95% of the evaluation tasks. See"
+            ),
+            "{md}"
+        );
+        assert!(!md.contains("warning"), "{md}");
+    }
 }
