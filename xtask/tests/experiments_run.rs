@@ -8,7 +8,8 @@ use std::process::{Command, Output};
 
 /// The fake `vts`: `train` writes config.toml, metrics.csv (a row per 1000 steps), a checkpoint
 /// and the status; `train --resume` continues from the last row; `eval` writes one row per task,
-/// MOSEAC lower in energy and time; `rollout` writes an empty SVG. `FAKE_VTS_FAIL=<algo>` makes
+/// MOSEAC lower in energy and time; `config` refuses the key `no.such`; `rollout` writes an
+/// empty SVG. `FAKE_VTS_FAIL=<algo>` makes
 /// training of that algorithm fail.
 const FAKE_VTS: &str = r#"#!/usr/bin/env bash
 set -eu
@@ -74,6 +75,12 @@ eval)
     }
   }' > "$out"
   ;;
+config)
+  for a in "$@"; do
+    case "$a" in no.such=*) echo "error: --set no.such: no such key" >&2; exit 2;; esac
+  done
+  echo 'algo = "fake"'
+  ;;
 rollout)
   svg=""
   while [ $# -gt 0 ]; do
@@ -103,11 +110,22 @@ fn fake_vts(dir: &Path) -> PathBuf {
 }
 
 fn experiments(out: &Path, vts: &Path, algos: &str, fail: Option<&str>) -> Output {
+    experiments_with(out, vts, algos, fail, &[])
+}
+
+fn experiments_with(
+    out: &Path,
+    vts: &Path,
+    algos: &str,
+    fail: Option<&str>,
+    extra: &[&str],
+) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_xtask"));
     cmd.args(["experiments", "--algos", algos, "--jobs", "2", "--out"])
         .arg(out)
         .arg("--vts")
         .arg(vts)
+        .args(extra)
         .env_remove("FAKE_VTS_FAIL");
     if let Some(a) = fail {
         cmd.env("FAKE_VTS_FAIL", a);
@@ -212,5 +230,85 @@ fn quick_matrix_trains_evaluates_reports_and_reruns_idempotently() {
     let report = read(&out.join("report.md"));
     assert!(report.contains("failed: fake failure of ctco"), "{report}");
     assert!(report.contains("This run supports both"), "{report}");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn a_sweep_runs_every_point_reports_its_sensitivity_and_refuses_a_bad_key_before_any_run() {
+    let root = temp_dir("experiments-sweep");
+    let vts = fake_vts(&root);
+    let out = root.join("results");
+    let sweep = ["--seeds", "2", "--sweep", "reward.psi=1e-3,1e-2"];
+
+    let o = experiments_with(&out, &vts, "moseac,seac", None, &sweep);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "stderr: {stderr}");
+    assert!(stderr.contains("x 2 sweep point(s) = 8 run(s)"), "{stderr}");
+    for (psi, algo, seed) in [("1e-3", "moseac", 0), ("1e-2", "seac", 1)] {
+        let run = out.join(format!("sweep/reward.psi={psi}/runs/{algo}__seed{seed}"));
+        let log = read(&run.join("stdout.log"));
+        // The point's value comes after the profile's own --set values.
+        let profile_at = log.find("--set train.eval_every=1000").expect(&log);
+        let point_at = log.find(&format!("--set reward.psi={psi}")).expect(&log);
+        assert!(profile_at < point_at, "{log}");
+        assert!(run.join("eval.csv").exists(), "{}", run.display());
+        assert!(
+            out.join(format!("sweep/reward.psi={psi}/report.md"))
+                .exists(),
+            "{psi}: the point's own report"
+        );
+    }
+    let report = read(&out.join("report.md"));
+    assert!(report.contains("## Sensitivity to reward.psi"), "{report}");
+    assert!(
+        report.contains("| reward.psi=1e-2 | seac | 2 | 100.0% [100.0%, 100.0%] |"),
+        "{report}"
+    );
+    for stem in ["sweep_success", "sweep_energy", "sweep_time"] {
+        assert!(out.join(format!("figures/{stem}.png")).exists(), "{stem}");
+    }
+    let summary = read(&out.join("summary.json"));
+    assert!(
+        summary.contains("\"point\": \"reward.psi=1e-3\""),
+        "{summary}"
+    );
+
+    // A rerun skips every finished run of every point.
+    let log = read(&out.join("sweep/reward.psi=1e-2/runs/moseac__seed1/stdout.log"));
+    let o = experiments_with(&out, &vts, "moseac,seac", None, &sweep);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read(&out.join("sweep/reward.psi=1e-2/runs/moseac__seed1/stdout.log")),
+        log
+    );
+
+    // A key `vts config` refuses stops the sweep before anything runs.
+    let bad = root.join("bad");
+    let o = experiments_with(&bad, &vts, "moseac", None, &["--sweep", "no.such=1,2"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        stderr.contains("--sweep: the point no.such=1 is not a valid moseac configuration")
+            && stderr.contains("no such key"),
+        "{stderr}"
+    );
+    assert!(!bad.join("sweep/no.such=1/runs/moseac__seed0").exists());
+
+    // --emit slurm writes one array task per point and seed.
+    let emitted = root.join("emitted");
+    let o = experiments_with(
+        &emitted,
+        &vts,
+        "moseac",
+        None,
+        &["--emit", "slurm", "--sweep", "reward.psi=1e-3,1e-2"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = read(&emitted.join("slurm.sh"));
+    assert!(script.contains("--array=0-1"), "{script}");
+    assert!(
+        script.contains("reward.psi=1e-3") && script.contains("reward.psi=1e-2"),
+        "{script}"
+    );
     std::fs::remove_dir_all(&root).ok();
 }

@@ -1,12 +1,15 @@
-//! `--sweep KEY=V1,V2,...`: the matrix repeated at every point of a grid of config values.
+//! A sweep's grid (`cargo xtask experiments --sweep KEY=V1,V2,...`): its axes as the manifest
+//! records them, its points, and the folder each point's runs live in.
 //!
-//! Each `--sweep` flag is one axis (a dotted key `vts train --set` accepts, and its values);
-//! several flags make the grid of every combination, in the order given. A point's runs live in
-//! `runs/<algo>__seed<k>__<key>=<value>...`, and each passes the point's values to `vts train`
-//! as `--set key=value`, after the profile's own, so a sweep may also move a value the profile
-//! sets.
+//! Each `--sweep` flag is one [`Axis`] (a dotted key `vts train --set` accepts, and its values);
+//! several flags make the [`grid`] of every combination, in the order given. A point's runs live
+//! in `sweep/<key>=<value>__.../runs/<algo>__seed<k>/` ([`point_dir`]), and each passes the
+//! point's values to `vts train` as `--set key=value`, after the profile's own, so a sweep may
+//! also move a value the profile sets. The runner plans and starts the runs; the report reads
+//! them back through the same layout.
 
 use std::fmt;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use anyhow::{Result, bail};
@@ -88,6 +91,16 @@ impl Point {
             .iter()
             .map(|(k, v)| format!("__{k}={v}"))
             .collect()
+    }
+}
+
+/// The folder, under the output folder, that holds the `runs/` of a point: the output folder
+/// itself for the plain matrix, `sweep/<key>=<value>__...` for a sweep's point.
+pub fn point_dir(out: &Path, point: &Point) -> PathBuf {
+    if point.sets.is_empty() {
+        out.to_owned()
+    } else {
+        out.join("sweep").join(&point.suffix()[2..])
     }
 }
 
