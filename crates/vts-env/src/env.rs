@@ -1,11 +1,12 @@
 //! The Newtonian kinematics environment: one step as `shared/spec/env.md` ("One step") defines it.
 
+use glam::DVec2;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use vts_core::{Action, DurationRange, Event, RewardParts, Step, StepError, VtsEnv};
 
 use crate::config::{Collision, ConfigError, EnvConfig};
-use crate::path::{Path, V2};
+use crate::path::{Path, clamp_each};
 use crate::task::Task;
 
 /// The length of an observation.
@@ -44,12 +45,17 @@ pub struct KinematicsEnv {
     /// mu * g, the friction deceleration in m/s^2 (spec, step 3).
     friction: f64,
     task: Task,
-    goal: V2,
-    obstacle: V2,
-    pos: V2,
-    vel: V2,
+    #[serde(with = "xy")]
+    goal: DVec2,
+    #[serde(with = "xy")]
+    obstacle: DVec2,
+    #[serde(with = "xy")]
+    pos: DVec2,
+    #[serde(with = "xy")]
+    vel: DVec2,
     last_duration: f64,
-    last_force: V2,
+    #[serde(with = "xy")]
+    last_force: DVec2,
     /// D_origin: the distance from the episode's start position to the goal, in metres, fixed at
     /// reset for the whole episode (spec, step 7; the published code's `original_dis`).
     origin_distance: f64,
@@ -75,12 +81,12 @@ impl KinematicsEnv {
             range,
             friction,
             task,
-            goal: V2::ZERO,
-            obstacle: V2::ZERO,
-            pos: V2::ZERO,
-            vel: V2::ZERO,
+            goal: DVec2::ZERO,
+            obstacle: DVec2::ZERO,
+            pos: DVec2::ZERO,
+            vel: DVec2::ZERO,
             last_duration: 0.0,
-            last_force: V2::ZERO,
+            last_force: DVec2::ZERO,
             origin_distance: 0.0,
             steps: 0,
             elapsed: 0.0,
@@ -102,12 +108,12 @@ impl KinematicsEnv {
             panic!("reset_to: {err}");
         }
         self.task = task;
-        self.goal = V2::from_array(task.goal);
-        self.obstacle = V2::from_array(task.obstacle);
-        self.pos = V2::from_array(task.agent);
-        self.vel = V2::ZERO;
+        self.goal = DVec2::from_array(task.goal);
+        self.obstacle = DVec2::from_array(task.obstacle);
+        self.pos = DVec2::from_array(task.agent);
+        self.vel = DVec2::ZERO;
         self.last_duration = 0.0;
-        self.last_force = V2::ZERO;
+        self.last_force = DVec2::ZERO;
         self.origin_distance = (self.pos - self.goal).length();
         self.steps = 0;
         self.elapsed = 0.0;
@@ -171,7 +177,7 @@ impl KinematicsEnv {
 
     /// Finds the first event on `path` within `[0, t]` and the agent's state after the step
     /// (spec, step 6). Returns the event, the position, the velocity and the elapsed time.
-    fn resolve(&self, path: &Path, v1: V2, t: f64) -> (Event, V2, V2, f64) {
+    fn resolve(&self, path: &Path, v1: DVec2, t: f64) -> (Event, DVec2, DVec2, f64) {
         let e = self.config.world_half_extent;
         let r = self.config.contact_radius;
         let exit = path.first_exit(e, t);
@@ -192,22 +198,31 @@ impl KinematicsEnv {
                     (None, None) => None,
                 };
                 if let Some((event, te)) = terminal {
-                    let pos = path.at(te).clamp(-e, e);
-                    let vel = path
-                        .velocity(te)
-                        .clamp(-self.config.max_speed, self.config.max_speed);
+                    let pos = clamp_each(path.at(te), -e, e);
+                    let max_speed = self.config.max_speed;
+                    let vel = clamp_each(path.velocity(te), -max_speed, max_speed);
                     return (event, pos, vel, te);
                 }
                 match exit {
-                    Some(x) => (Event::Wall, x.snap(path.at(x.t)).clamp(-e, e), V2::ZERO, t),
-                    None => (Event::None, end_point(path, v1, t).clamp(-e, e), v1, t),
+                    Some(x) => (
+                        Event::Wall,
+                        clamp_each(x.snap(path.at(x.t)), -e, e),
+                        DVec2::ZERO,
+                        t,
+                    ),
+                    None => (
+                        Event::None,
+                        clamp_each(end_point(path, v1, t), -e, e),
+                        v1,
+                        t,
+                    ),
                 }
             }
             Collision::Endpoint => {
                 // The published code: only the point where the step ends is checked.
                 let (wall, pos, vel) = match exit {
-                    Some(x) => (true, x.snap(path.at(x.t)).clamp(-e, e), V2::ZERO),
-                    None => (false, end_point(path, v1, t).clamp(-e, e), v1),
+                    Some(x) => (true, clamp_each(x.snap(path.at(x.t)), -e, e), DVec2::ZERO),
+                    None => (false, clamp_each(end_point(path, v1, t), -e, e), v1),
                 };
                 let event = if (pos - self.obstacle).length() <= r {
                     Event::Obstacle
@@ -226,8 +241,32 @@ impl KinematicsEnv {
 
 /// The end of a step without events, `x(T) = x0 + (v0 + v1) T / 2` (spec, step 5; the paper's
 /// D_aim, Appendix B, Newton kinematics formulas).
-fn end_point(path: &Path, v1: V2, t: f64) -> V2 {
+fn end_point(path: &Path, v1: DVec2, t: f64) -> DVec2 {
     path.x0 + (path.v0 + v1) * (0.5 * t)
+}
+
+/// A vector's serialised form, `{ x, y }`, as checkpoints written before the environment used
+/// `glam` hold it (glam's own serde form is the sequence `[x, y]`), so that they still load.
+mod xy {
+    use glam::DVec2;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    /// The struct the environment's vectors were serialised as, by its old name.
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename = "V2")]
+    struct Xy {
+        x: f64,
+        y: f64,
+    }
+
+    pub(super) fn serialize<S: Serializer>(v: &DVec2, s: S) -> Result<S::Ok, S::Error> {
+        Xy { x: v.x, y: v.y }.serialize(s)
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<DVec2, D::Error> {
+        let Xy { x, y } = Xy::deserialize(d)?;
+        Ok(DVec2::new(x, y))
+    }
 }
 
 impl VtsEnv for KinematicsEnv {
@@ -262,7 +301,7 @@ impl VtsEnv for KinematicsEnv {
         }
         let cfg = &self.config;
         let t = duration.clamp(cfg.t_min, cfg.t_max);
-        let force = V2::new(fx, fy).clamp(-cfg.max_force, cfg.max_force);
+        let force = clamp_each(DVec2::new(fx, fy), -cfg.max_force, cfg.max_force);
 
         // Step 2: free velocity.
         let v0 = self.vel;
@@ -274,10 +313,10 @@ impl VtsEnv for KinematicsEnv {
         let v1 = if speed > impulse {
             v_free * (1.0 - impulse / speed)
         } else {
-            V2::ZERO
+            DVec2::ZERO
         };
         // Step 4: speed limit per axis.
-        let v1 = v1.clamp(-cfg.max_speed, cfg.max_speed);
+        let v1 = clamp_each(v1, -cfg.max_speed, cfg.max_speed);
         // Step 5: constant acceleration within the step.
         let path = Path {
             x0: self.pos,
@@ -546,6 +585,23 @@ mod tests {
             "endpoint events happen at the end of the step"
         );
         assert!(env.position()[0].abs() < 0.05);
+    }
+
+    #[test]
+    fn vectors_serialise_as_x_y_tables_as_old_checkpoints_hold_them() {
+        let mut env = KinematicsEnv::new(EnvConfig::default()).unwrap();
+        env.reset(3);
+        env.step(&act(0.3, 60.0, -40.0)).unwrap();
+        let table: toml::Table = toml::from_str(&toml::to_string(&env).unwrap()).unwrap();
+        for key in ["goal", "obstacle", "pos", "vel", "last_force"] {
+            let v = table[key]
+                .as_table()
+                .unwrap_or_else(|| panic!("{key}: {}", table[key]));
+            let keys: Vec<&str> = v.keys().map(String::as_str).collect();
+            assert_eq!(keys, ["x", "y"], "{key}");
+        }
+        assert_eq!(table["pos"]["x"].as_float(), Some(env.position()[0]));
+        assert_eq!(table["vel"]["y"].as_float(), Some(env.velocity()[1]));
     }
 
     #[test]

@@ -1,70 +1,15 @@
 //! The geometry of one step: a constant-acceleration path and the first time it touches a disc
-//! or leaves the world. Plain `f64` maths, no allocation.
+//! or leaves the world. Plain `f64` maths on `glam::DVec2`, no allocation. The vectors stay inside
+//! the crate: the public API speaks `[f64; 2]`.
 
-use std::ops::{Add, Mul, Sub};
+use glam::DVec2;
 
-/// A 2-vector, private to the crate; the public API speaks `[f64; 2]`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub(crate) struct V2 {
-    pub(crate) x: f64,
-    pub(crate) y: f64,
-}
-
-impl V2 {
-    pub(crate) const ZERO: V2 = V2 { x: 0.0, y: 0.0 };
-
-    pub(crate) fn new(x: f64, y: f64) -> Self {
-        Self { x, y }
-    }
-
-    pub(crate) fn from_array(a: [f64; 2]) -> Self {
-        Self::new(a[0], a[1])
-    }
-
-    pub(crate) fn to_array(self) -> [f64; 2] {
-        [self.x, self.y]
-    }
-
-    pub(crate) fn dot(self, o: V2) -> f64 {
-        self.x * o.x + self.y * o.y
-    }
-
-    pub(crate) fn length_squared(self) -> f64 {
-        self.dot(self)
-    }
-
-    pub(crate) fn length(self) -> f64 {
-        self.length_squared().sqrt()
-    }
-
-    pub(crate) fn clamp(self, lo: f64, hi: f64) -> Self {
-        Self::new(self.x.clamp(lo, hi), self.y.clamp(lo, hi))
-    }
-
-    pub(crate) fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite()
-    }
-}
-
-impl Add for V2 {
-    type Output = V2;
-    fn add(self, o: V2) -> V2 {
-        V2::new(self.x + o.x, self.y + o.y)
-    }
-}
-
-impl Sub for V2 {
-    type Output = V2;
-    fn sub(self, o: V2) -> V2 {
-        V2::new(self.x - o.x, self.y - o.y)
-    }
-}
-
-impl Mul<f64> for V2 {
-    type Output = V2;
-    fn mul(self, s: f64) -> V2 {
-        V2::new(self.x * s, self.y * s)
-    }
+/// `v` with each component clamped to `[lo, hi]` by [`f64::clamp`], which keeps a NaN as NaN.
+/// `DVec2::clamp` would turn a NaN into `lo`, hiding a bug from the step's check that its state
+/// stays finite; the step refuses non-finite input, so on every value that reaches here the two
+/// agree.
+pub(crate) fn clamp_each(v: DVec2, lo: f64, hi: f64) -> DVec2 {
+    DVec2::new(v.x.clamp(lo, hi), v.y.clamp(lo, hi))
 }
 
 /// Root-finding stops when the bracket is this narrow, in seconds: far below the 1e-9 s to which
@@ -74,20 +19,20 @@ const TIME_TOL: f64 = 1e-13;
 /// The path of one step, `x(t) = x0 + v0 t + h t^2` with `h = a / 2`, for `t` in `[0, T]`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Path {
-    pub(crate) x0: V2,
-    pub(crate) v0: V2,
+    pub(crate) x0: DVec2,
+    pub(crate) v0: DVec2,
     /// Half the (constant) acceleration, in m/s^2.
-    pub(crate) h: V2,
+    pub(crate) h: DVec2,
 }
 
 impl Path {
     /// The position at time `t`.
-    pub(crate) fn at(&self, t: f64) -> V2 {
+    pub(crate) fn at(&self, t: f64) -> DVec2 {
         self.x0 + (self.v0 + self.h * t) * t
     }
 
     /// The velocity at time `t`.
-    pub(crate) fn velocity(&self, t: f64) -> V2 {
+    pub(crate) fn velocity(&self, t: f64) -> DVec2 {
         self.v0 + self.h * (2.0 * t)
     }
 
@@ -100,7 +45,7 @@ impl Path {
     /// end has `g <= 0` holds the crossing, found there by safeguarded Newton. Two cheap bounds
     /// reject most steps before that: the bounding box of the path's control points, and the
     /// distance to its chord minus the path's largest deviation from the chord.
-    pub(crate) fn first_contact(&self, p: V2, r: f64, t_end: f64) -> Option<f64> {
+    pub(crate) fn first_contact(&self, p: DVec2, r: f64, t_end: f64) -> Option<f64> {
         let d0 = self.x0 - p;
         let r2 = r * r;
         let (v, h) = (self.v0, self.h);
@@ -189,11 +134,11 @@ pub(crate) struct Exit {
 
 impl Exit {
     /// Puts `p` exactly on the boundary crossed (the crossing point is computed up to rounding).
-    pub(crate) fn snap(&self, p: V2) -> V2 {
+    pub(crate) fn snap(&self, p: DVec2) -> DVec2 {
         if self.x_axis {
-            V2::new(self.bound, p.y)
+            DVec2::new(self.bound, p.y)
         } else {
-            V2::new(p.x, self.bound)
+            DVec2::new(p.x, self.bound)
         }
     }
 }
@@ -223,7 +168,7 @@ fn upward_crossing(c: f64, b: f64, a: f64) -> Option<f64> {
 }
 
 /// The distance from the origin to the segment `[a, b]`.
-fn distance_to_segment(a: V2, b: V2) -> f64 {
+fn distance_to_segment(a: DVec2, b: DVec2) -> f64 {
     let ab = b - a;
     let len2 = ab.length_squared();
     let s = if len2 > 0.0 {
@@ -352,9 +297,9 @@ mod tests {
 
     fn line(x0: [f64; 2], v0: [f64; 2]) -> Path {
         Path {
-            x0: V2::from_array(x0),
-            v0: V2::from_array(v0),
-            h: V2::ZERO,
+            x0: DVec2::from_array(x0),
+            v0: DVec2::from_array(v0),
+            h: DVec2::ZERO,
         }
     }
 
@@ -362,30 +307,30 @@ mod tests {
     fn straight_line_hits_disc_at_the_analytic_time() {
         // From x = -1 at 1 m/s towards a disc of radius 0.1 at the origin: contact at t = 0.9.
         let p = line([-1.0, 0.0], [1.0, 0.0]);
-        let t = p.first_contact(V2::ZERO, 0.1, 2.0).unwrap();
+        let t = p.first_contact(DVec2::ZERO, 0.1, 2.0).unwrap();
         assert!((t - 0.9).abs() < 1e-12, "{t}");
-        assert!(p.first_contact(V2::ZERO, 0.1, 0.8).is_none());
+        assert!(p.first_contact(DVec2::ZERO, 0.1, 0.8).is_none());
     }
 
     #[test]
     fn curved_path_that_passes_and_returns_is_caught_once() {
         // Starts right of the disc moving right, decelerates, comes back through it.
         let p = Path {
-            x0: V2::new(0.2, 0.0),
-            v0: V2::new(1.0, 0.0),
-            h: V2::new(-1.0, 0.0),
+            x0: DVec2::new(0.2, 0.0),
+            v0: DVec2::new(1.0, 0.0),
+            h: DVec2::new(-1.0, 0.0),
         };
         // x(t) = 0.2 + t - t^2 reaches x = 0.05 (the disc's edge) when t^2 - t - 0.15 = 0.
         let expected = (1.0 + (1.0f64 + 0.6).sqrt()) / 2.0;
-        let t = p.first_contact(V2::ZERO, 0.05, 2.0).unwrap();
+        let t = p.first_contact(DVec2::ZERO, 0.05, 2.0).unwrap();
         assert!((t - expected).abs() < 1e-12, "{t} vs {expected}");
     }
 
     #[test]
     fn grazing_miss_and_hit() {
         let p = line([-1.0, 0.1], [1.0, 0.0]);
-        assert!(p.first_contact(V2::ZERO, 0.0999, 2.0).is_none());
-        assert!(p.first_contact(V2::ZERO, 0.1001, 2.0).is_some());
+        assert!(p.first_contact(DVec2::ZERO, 0.0999, 2.0).is_none());
+        assert!(p.first_contact(DVec2::ZERO, 0.1001, 2.0).is_some());
     }
 
     #[test]
@@ -393,11 +338,11 @@ mod tests {
         let p = line([0.0, 0.0], [2.0, 0.0]);
         let exit = p.first_exit(1.0, 1.0).unwrap();
         assert!((exit.t - 0.5).abs() < 1e-15);
-        assert_eq!(exit.snap(V2::new(0.3, 0.2)), V2::new(1.0, 0.2));
+        assert_eq!(exit.snap(DVec2::new(0.3, 0.2)), DVec2::new(1.0, 0.2));
         let p = line([0.0, 0.5], [0.0, -1.0]);
         let exit = p.first_exit(1.0, 2.0).unwrap();
         assert!((exit.t - 1.5).abs() < 1e-15);
-        assert_eq!(exit.snap(V2::new(0.0, -0.9)), V2::new(0.0, -1.0));
+        assert_eq!(exit.snap(DVec2::new(0.0, -0.9)), DVec2::new(0.0, -1.0));
         assert!(p.first_exit(1.0, 1.4).is_none());
     }
 
@@ -407,16 +352,16 @@ mod tests {
         assert!(p.first_exit(1.0, 1.0).is_none());
         // At rest on the wall, pushed outwards: exits at once.
         let p = Path {
-            x0: V2::new(1.0, 0.0),
-            v0: V2::ZERO,
-            h: V2::new(0.5, 0.0),
+            x0: DVec2::new(1.0, 0.0),
+            v0: DVec2::ZERO,
+            h: DVec2::new(0.5, 0.0),
         };
         assert_eq!(p.first_exit(1.0, 1.0).unwrap().t, 0.0);
         // At rest on the wall, pushed inwards: stays.
         let p = Path {
-            x0: V2::new(1.0, 0.0),
-            v0: V2::ZERO,
-            h: V2::new(-0.5, 0.0),
+            x0: DVec2::new(1.0, 0.0),
+            v0: DVec2::ZERO,
+            h: DVec2::new(-0.5, 0.0),
         };
         assert!(p.first_exit(1.0, 1.0).is_none());
     }
@@ -425,9 +370,9 @@ mod tests {
     fn parabola_that_peeks_out_and_returns_exits() {
         // x(t) = 0.9 + t - t^2 peaks at 1.15 at t = 0.5 and is back at 0.9 at t = 1.
         let p = Path {
-            x0: V2::new(0.9, 0.0),
-            v0: V2::new(1.0, 0.0),
-            h: V2::new(-1.0, 0.0),
+            x0: DVec2::new(0.9, 0.0),
+            v0: DVec2::new(1.0, 0.0),
+            h: DVec2::new(-1.0, 0.0),
         };
         let t = p.first_exit(1.0, 1.0).unwrap().t;
         // 0.9 + t - t^2 = 1  =>  t = (1 - sqrt(0.6)) / 2.
@@ -443,14 +388,14 @@ mod tests {
         for _ in 0..2000 {
             // Paths that curve strongly (h up to 200 m/s^2 over short steps, or turning back).
             let t_end = u(0.01, 1.0);
-            let v0 = V2::new(u(-2.0, 2.0), u(-2.0, 2.0));
-            let v1 = V2::new(u(-2.0, 2.0), u(-2.0, 2.0));
+            let v0 = DVec2::new(u(-2.0, 2.0), u(-2.0, 2.0));
+            let v1 = DVec2::new(u(-2.0, 2.0), u(-2.0, 2.0));
             let path = Path {
-                x0: V2::new(u(-0.5, 0.5), u(-0.5, 0.5)),
+                x0: DVec2::new(u(-0.5, 0.5), u(-0.5, 0.5)),
                 v0,
                 h: (v1 - v0) * (0.5 / t_end),
             };
-            let p = V2::new(u(-0.8, 0.8), u(-0.8, 0.8));
+            let p = DVec2::new(u(-0.8, 0.8), u(-0.8, 0.8));
             let r = u(0.01, 0.2);
             let found = path.first_contact(p, r, t_end);
             const N: usize = 20_000;
