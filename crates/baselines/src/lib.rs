@@ -1,17 +1,28 @@
 //! One training loop for MOSEAC and the four algorithms the paper compares it with: SAC at a fixed
 //! 20 Hz and 60 Hz, SEAC and CTCO.
 //!
-//! - [`Algo`] (from `vts-run`, which owns the run directory's names): the registry;
-//!   [`paper_config`] loads `configs/<name>.toml`, which holds every value of a [`RunConfig`] as
-//!   the paper gives it.
-//! - [`Preset`]: `paper` (that file) or `published` (the authors' code as it ran, laid over it
-//!   with [`merge`]); [`Preset::config`] gives an algorithm's configuration under either.
-//! - [`Trainer`]: Algorithm 1 of the paper (act, step, store, update every `k_update` steps with
-//!   as many gradient steps, scheduler check), checkpoints that resume bit for bit, evaluation.
-//! - [`ActionConfig`], [`RewardConfig`]: what separates the algorithms. MOSEAC is the variable
-//!   action with `moseac-sched`'s reward; SEAC the same action with [`SeacConfig`]'s linear
-//!   reward; fixed-rate SAC a force held for 1/20 or 1/60 s with the task reward; CTCO an option of
-//!   radial-basis force profiles run as base steps ([`rbf_profile`], [`base_steps`]).
+//! Each noun owns its configuration section, the checks of that section and what it does, in a
+//! module of its own:
+//!
+//! - `run`: [`RunConfig`], a whole `configs/<algo>.toml`, which parses the file and checks each
+//!   section by asking its owner; the training loop's own `[train]` section ([`LoopConfig`]); and
+//!   [`Algo`] (from `vts-run`, which owns the run directory's names), the registry.
+//! - `action` and `reward`: what separates the algorithms, [`ActionConfig`] (`[action]`) and
+//!   [`RewardConfig`] (`[reward]`), with [`Reward`], the scheme a run trains under. MOSEAC is the
+//!   variable action with `moseac-sched`'s reward; SEAC the same action with [`SeacConfig`]'s
+//!   linear reward; fixed-rate SAC a force held for 1/20 or 1/60 s with the task reward; CTCO an
+//!   option of radial-basis force profiles run as base steps ([`rbf_profile`], [`base_steps`], in
+//!   `decision`, which executes one decision of any of them).
+//! - `preset`: where the values come from. [`paper_config`] loads `configs/<name>.toml`, which
+//!   holds every value of a [`RunConfig`] as the paper gives it; a [`Preset`] is `paper` (that
+//!   file) or `published` (the authors' code as it ran, laid over it with [`merge`]), and
+//!   [`Preset::config`] gives an algorithm's configuration under either.
+//! - `error`: [`ConfigError`], why a configuration cannot run, one enum for every section and
+//!   layer. It wraps a section's own [`vts_core::ConfigError`] with the section's name, so each
+//!   message names the key by its dotted path (`sac.tau`, `reward.t_min`) and what is valid.
+//! - `trainer`: [`Trainer`], Algorithm 1 of the paper (act, step, store, update every `k_update`
+//!   steps with as many gradient steps, scheduler check), checkpoints that resume bit for bit,
+//!   evaluation.
 //!
 //! The design decision a newcomer asks about: the algorithms are configurations of one loop, not
 //! five programs. Everything they share (the learner, replay, the schedule of updates, evaluation,
@@ -30,15 +41,18 @@
 //! println!("success rate {}", baselines::EvalSummary::of(&results).success_rate);
 //! ```
 
-mod config;
+mod action;
 mod decision;
+mod error;
+mod preset;
 mod reward;
+mod run;
 mod trainer;
 
-pub use config::{
-    ActionConfig, Algo, ConfigError, LoopConfig, OptionReward, Preset, RewardConfig, RunConfig,
-    SeacConfig, Truncation, Warmup, merge, paper_config, paper_toml,
-};
+pub use action::{ActionConfig, OptionReward};
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
-pub use reward::Reward;
+pub use error::ConfigError;
+pub use preset::{Preset, merge, paper_config, paper_toml};
+pub use reward::{Reward, RewardConfig, SeacConfig};
+pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
 pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer};

@@ -1,19 +1,101 @@
-use moseac_sched::MoseacScheduler;
+//! The reward of each algorithm: its configuration ([`RewardConfig`], the `[reward]` section,
+//! with SEAC's [`SeacConfig`]) and the scheme a run trains under ([`Reward`], with its state).
+
+use moseac_sched::{MoseacConfig, MoseacScheduler};
 use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
+use vts_env::EnvConfig;
 
-use crate::config::SeacConfig;
+/// The reward the learner trains on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum RewardConfig {
+    /// MOSEAC's adaptive reward (Definitions 1-5).
+    Moseac(MoseacConfig),
+    /// SEAC's linear reward.
+    Seac(SeacConfig),
+    /// The environment's task reward alone.
+    Task {},
+}
+
+impl RewardConfig {
+    /// Checks the reward and how it fits the environment `env` (MOSEAC's t_min must be the
+    /// env's); the error names the key relative to `[reward]`.
+    pub fn validate(&self, env: &EnvConfig) -> Result<(), vts_core::ConfigError> {
+        match self {
+            RewardConfig::Moseac(m) => {
+                m.validate()?;
+                if m.t_min != env.t_min {
+                    return Err(vts_core::ConfigError::new(
+                        "t_min",
+                        &format!("equal to env.t_min ({}) seconds", env.t_min),
+                        m.t_min,
+                    ));
+                }
+                Ok(())
+            }
+            RewardConfig::Seac(s) => s.validate(),
+            RewardConfig::Task {} => Ok(()),
+        }
+    }
+}
+
+/// SEAC's linear reward (Wang and Beltrame, 2024): `w_task * R_t - w_energy - w_time * T` on
+/// every step, T the commanded duration in seconds.
+///
+/// SEAC is sensitive to these weights; the defaults (MOSEAC's initial alpha_eps for the energy
+/// weight, the published SEAC code's time gain) are not tuned for this environment.
+///
+/// ```
+/// use baselines::SeacConfig;
+/// use vts_core::{RewardParts, RewardScheme};
+/// let r = SeacConfig::default();
+/// let p = RewardParts { task_reward: 0.3, duration: 0.5, elapsed: 0.5, terminal: false };
+/// assert!((r.reward(&p) - (0.3 - 0.1 - 0.5)).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SeacConfig {
+    /// Weight of the task reward (dimensionless).
+    pub w_task: f64,
+    /// Penalty per action (the energy cost), in reward units.
+    pub w_energy: f64,
+    /// Penalty per second of commanded duration, in reward units per second.
+    pub w_time: f64,
+}
+
+impl Default for SeacConfig {
+    fn default() -> Self {
+        Self {
+            w_task: 1.0,
+            w_energy: 0.1,
+            w_time: 1.0,
+        }
+    }
+}
+
+impl SeacConfig {
+    /// Checks the weights as a reward: the task reward weighted up, the two costs taken away.
+    /// A non-positive `w_task` leaves nothing to learn or inverts the task, and a negative cost
+    /// pays the agent for more or longer actions, the opposite of what SEAC's penalties are for
+    /// (Wang and Beltrame, 2024). The error names the key relative to `[reward]`.
+    pub fn validate(&self) -> Result<(), vts_core::ConfigError> {
+        use vts_core::ConfigError as E;
+        if !(self.w_task.is_finite() && self.w_task > 0.0) {
+            return Err(E::new("w_task", "a finite number > 0", self.w_task));
+        }
+        for (key, v) in [("w_energy", self.w_energy), ("w_time", self.w_time)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(E::new(key, "a finite number >= 0", v));
+            }
+        }
+        Ok(())
+    }
+}
 
 impl RewardScheme for SeacConfig {
     fn reward(&self, p: &RewardParts) -> f64 {
         self.w_task * p.task_reward - self.w_energy - self.w_time * p.duration
-    }
-    fn on_episode_end(&mut self, _episode: &EpisodeStats) {}
-    fn on_update_tick(&mut self, _tick: &UpdateTick) -> bool {
-        false
-    }
-    fn gauges(&self) -> Vec<(&'static str, f64)> {
-        Vec::new()
     }
 }
 
@@ -30,6 +112,16 @@ pub enum Reward {
 }
 
 impl Reward {
+    /// A fresh scheme of `config` (MOSEAC's scheduler at its initial alphas); the error names
+    /// the key relative to `[reward]`.
+    pub fn new(config: RewardConfig) -> Result<Self, vts_core::ConfigError> {
+        Ok(match config {
+            RewardConfig::Moseac(m) => Reward::Moseac(MoseacScheduler::new(m)?),
+            RewardConfig::Seac(s) => Reward::Seac(s),
+            RewardConfig::Task {} => Reward::Task,
+        })
+    }
+
     fn scheme(&self) -> Option<&dyn RewardScheme> {
         match self {
             Reward::Moseac(m) => Some(m),

@@ -1,6 +1,8 @@
+//! [`Trainer`]: the training loop of every algorithm (Algorithm 1 of the paper), its checkpoints
+//! and its evaluation.
+
 use std::path::Path;
 
-use moseac_sched::MoseacScheduler;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use sac::{ReplayBuffer, Sac, UpdateStats};
@@ -9,7 +11,7 @@ use vts_core::{EpisodeStats, Event, RewardScheme, Transition, UpdateTick, VtsEnv
 use vts_env::{KinematicsEnv, Task};
 
 use crate::decision::{Outcome, execute};
-use crate::{ActionConfig, Reward, RewardConfig, RunConfig, Warmup};
+use crate::{ActionConfig, Reward, RunConfig, Warmup};
 
 /// What can stop training.
 #[derive(Debug, thiserror::Error)]
@@ -160,7 +162,7 @@ fn env_for(config: &RunConfig) -> Result<KinematicsEnv, crate::ConfigError> {
         let per_option = (config.env.t_max / dt).ceil() as u32 + 1;
         env_cfg.max_steps = config.env.max_steps.saturating_mul(per_option);
     }
-    KinematicsEnv::new(env_cfg).map_err(|e| crate::ConfigError(format!("env.{e}")))
+    KinematicsEnv::new(env_cfg).map_err(crate::ConfigError::section("env"))
 }
 
 impl Trainer {
@@ -170,13 +172,7 @@ impl Trainer {
         let obs_dim = config.env_obs_dim();
         let agent = Sac::new(obs_dim, config.action_dim(), &config.sac, config.seed)?;
         let buffer = ReplayBuffer::new(obs_dim, config.action_dim(), config.sac.buffer_capacity);
-        let reward = match config.reward {
-            RewardConfig::Moseac(m) => Reward::Moseac(
-                MoseacScheduler::new(m).map_err(|e| crate::ConfigError(format!("reward.{e}")))?,
-            ),
-            RewardConfig::Seac(s) => Reward::Seac(s),
-            RewardConfig::Task {} => Reward::Task,
-        };
+        let reward = Reward::new(config.reward).map_err(crate::ConfigError::section("reward"))?;
         let mut env = env_for(&config)?;
         // The loop's generator is seeded apart from the learner's (which uses `seed` itself).
         let mut rng = Pcg64::seed_from_u64(config.seed ^ 0x9E37_79B9_7F4A_7C15);
@@ -466,13 +462,6 @@ fn reset(env: &mut KinematicsEnv, rng: &mut Pcg64, tasks: &[Task]) -> Vec<f64> {
         env.reset(rng.random()).0
     } else {
         env.reset_to(tasks[rng.random_range(0..tasks.len())])
-    }
-}
-
-impl RunConfig {
-    /// The observation length of the environment (11).
-    pub fn env_obs_dim(&self) -> usize {
-        11
     }
 }
 

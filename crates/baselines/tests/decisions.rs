@@ -16,13 +16,6 @@ impl RewardScheme for TaskReward {
     fn reward(&self, p: &vts_core::RewardParts) -> f64 {
         p.task_reward
     }
-    fn on_episode_end(&mut self, _: &vts_core::EpisodeStats) {}
-    fn on_update_tick(&mut self, _: &vts_core::UpdateTick) -> bool {
-        false
-    }
-    fn gauges(&self) -> Vec<(&'static str, f64)> {
-        Vec::new()
-    }
 }
 
 fn env() -> KinematicsEnv {

@@ -87,6 +87,6 @@ fn published_fixed_rate_agents_train_on_the_adaptive_reward() {
 
 #[test]
 fn a_bad_preset_name_lists_the_valid_ones() {
-    let err = "code".parse::<Preset>().unwrap_err();
+    let err = "code".parse::<Preset>().unwrap_err().to_string();
     assert!(err.contains("paper") && err.contains("published"), "{err}");
 }

@@ -57,7 +57,7 @@ fn toml_value(text: &str) -> Value {
 fn refusal(table: &Table) -> Option<String> {
     RunConfig::from_toml(&toml::to_string(table).unwrap())
         .err()
-        .map(|e| e.0)
+        .map(|e| e.to_string())
 }
 
 /// One out-of-range case: setting `set` to each of `bad` is refused, naming `names` (the key at

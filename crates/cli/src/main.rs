@@ -114,7 +114,7 @@ fn parse_algo(s: &str) -> Result<Algo, String> {
 }
 
 /// Parses `--preset`, naming the valid presets on a bad one.
-fn parse_preset(s: &str) -> Result<baselines::Preset, String> {
+fn parse_preset(s: &str) -> Result<baselines::Preset, baselines::ConfigError> {
     s.parse()
 }
 

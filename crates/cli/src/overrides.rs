@@ -12,7 +12,7 @@ use toml::{Table, Value};
 
 /// Merges `over` into `base` ([`baselines::merge`]), as an `anyhow` error.
 fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
-    baselines::merge(base, over, path).map_err(|e| anyhow::anyhow!(e.0))
+    Ok(baselines::merge(base, over, path)?)
 }
 
 /// Parses the value of `--set key=value` as TOML, or as a bare string (`surface=ice`).
@@ -50,7 +50,7 @@ pub fn resolve(
     sets: &[String],
     extra: &[(&str, Value)],
 ) -> Result<RunConfig> {
-    let mut table = preset.table(algo).map_err(|e| anyhow::anyhow!(e.0))?;
+    let mut table = preset.table(algo)?;
     if let Some(file) = file {
         let text = std::fs::read_to_string(file)
             .with_context(|| format!("reading --config {}", file.display()))?;
@@ -69,7 +69,7 @@ pub fn resolve(
         set(&mut table, key, value.clone())?;
     }
     let text = toml::to_string(&table).expect("a TOML table serialises");
-    let cfg = RunConfig::from_toml(&text).map_err(anyhow::Error::msg)?;
+    let cfg = RunConfig::from_toml(&text)?;
     if cfg.algo != algo {
         bail!(
             "algo = {:?} in the configuration, but --algo {algo}",

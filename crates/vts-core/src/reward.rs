@@ -73,34 +73,45 @@ pub struct UpdateTick {
 /// Turns a step's [`RewardParts`] into the reward a learner trains on, and may adapt itself as
 /// training goes (MOSEAC's scheduler does).
 ///
+/// Only [`reward`](RewardScheme::reward) must be written; the hooks a fixed scheme has no use for
+/// (learning from episodes and update points, gauges to log) do nothing by default.
+///
 /// ```
-/// use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
+/// use vts_core::{RewardParts, RewardScheme};
 ///
 /// /// Pays the task reward minus a cost per second.
 /// struct TimeCost(f64);
 ///
 /// impl RewardScheme for TimeCost {
 ///     fn reward(&self, p: &RewardParts) -> f64 { p.task_reward - self.0 * p.elapsed }
-///     fn on_episode_end(&mut self, _episode: &EpisodeStats) {}
-///     fn on_update_tick(&mut self, _tick: &UpdateTick) -> bool { false }
 ///     fn gauges(&self) -> Vec<(&'static str, f64)> { vec![("time_cost", self.0)] }
 /// }
 ///
-/// let s = TimeCost(1.0);
+/// let mut s = TimeCost(1.0);
 /// let r = s.reward(&RewardParts { task_reward: 0.5, duration: 0.2, elapsed: 0.2, terminal: false });
 /// assert!((r - 0.3).abs() < 1e-12);
+/// // A fixed scheme never changes itself at an update point.
+/// let tick = vts_core::UpdateTick { env_steps: 3000, episodes: 12, gradient_steps: 500 };
+/// assert!(!s.on_update_tick(&tick));
 /// ```
 pub trait RewardScheme {
     /// The shaped reward of one step.
     fn reward(&self, parts: &RewardParts) -> f64;
 
-    /// Called by the training loop when an episode ends (terminated or truncated).
-    fn on_episode_end(&mut self, episode: &EpisodeStats);
+    /// Called by the training loop when an episode ends (terminated or truncated). The default
+    /// does nothing, for a scheme that does not learn from episodes.
+    fn on_episode_end(&mut self, _episode: &EpisodeStats) {}
 
     /// Called by the training loop at each update point, after the gradient steps. Returns whether
-    /// the scheme changed itself (so that the loop can log it).
-    fn on_update_tick(&mut self, tick: &UpdateTick) -> bool;
+    /// the scheme changed itself (so that the loop can log it). The default changes nothing and
+    /// returns `false`.
+    fn on_update_tick(&mut self, _tick: &UpdateTick) -> bool {
+        false
+    }
 
-    /// Named values worth logging (MOSEAC: `alpha_m`, `alpha_eps`); empty for a fixed scheme.
-    fn gauges(&self) -> Vec<(&'static str, f64)>;
+    /// Named values worth logging (MOSEAC: `alpha_m`, `alpha_eps`). The default is none, for a
+    /// fixed scheme.
+    fn gauges(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
 }

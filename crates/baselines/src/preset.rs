@@ -1,0 +1,159 @@
+//! Where a run's values come from: the shipped `configs/<algo>.toml` ([`paper_toml`]), the
+//! [`Preset`]s laid over them, and [`merge`], which lays one TOML layer over another.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+use crate::run::{Algo, RunConfig};
+
+/// `configs/<algo>.toml`: the `paper` preset of `algo`, every key written out.
+pub fn paper_toml(algo: Algo) -> &'static str {
+    match algo {
+        Algo::Moseac => include_str!("../../../configs/moseac.toml"),
+        Algo::Seac => include_str!("../../../configs/seac.toml"),
+        Algo::Ctco => include_str!("../../../configs/ctco.toml"),
+        Algo::Sac20Hz => include_str!("../../../configs/sac-20hz.toml"),
+        Algo::Sac60Hz => include_str!("../../../configs/sac-60hz.toml"),
+    }
+}
+
+/// The `paper` preset of `algo` as a configuration: [`Preset::Paper`]`.config(algo)`, which
+/// cannot fail for the shipped files.
+///
+/// ```
+/// use baselines::{Algo, paper_config};
+/// let cfg = paper_config(Algo::Moseac);
+/// assert_eq!((cfg.algo, cfg.sac.actor_lr), (Algo::Moseac, 3e-5));
+/// ```
+pub fn paper_config(algo: Algo) -> RunConfig {
+    RunConfig::from_toml(paper_toml(algo)).expect("the shipped presets are valid")
+}
+
+/// Where a run's values come from: the paper as written, or the authors' published code as it
+/// ran. A preset is a set of config switches laid over `configs/<algo>.toml` (which is the
+/// `paper` preset); `docs/algorithms.md` lists every switch with both values and their sources.
+///
+/// ```
+/// use baselines::{Algo, Preset};
+/// let p: Preset = "published".parse().unwrap();
+/// let cfg = p.config(Algo::Moseac).unwrap();
+/// assert_eq!(cfg.sac.actor_lr, 2e-4);
+/// assert_eq!(Preset::Paper.config(Algo::Moseac).unwrap(), baselines::paper_config(Algo::Moseac));
+/// assert!("code".parse::<Preset>().unwrap_err().to_string().contains("published"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's tables and definitions as written (`configs/<algo>.toml`).
+    #[default]
+    Paper,
+    /// What the authors' code (github alpaficia/MOSEAC) ran, where it differs from the paper
+    /// (`configs/published/<algo>.toml` over the paper preset).
+    Published,
+}
+
+impl Preset {
+    /// Both presets, the default first.
+    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Published];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::Published => "published",
+        }
+    }
+
+    /// The switches this preset lays over `configs/<algo>.toml`, as TOML (empty for `paper`).
+    pub fn overlay_toml(self, algo: Algo) -> &'static str {
+        match (self, algo) {
+            (Preset::Paper, _) => "",
+            (Preset::Published, Algo::Moseac) => {
+                include_str!("../../../configs/published/moseac.toml")
+            }
+            (Preset::Published, Algo::Seac) => include_str!("../../../configs/published/seac.toml"),
+            (Preset::Published, Algo::Ctco) => include_str!("../../../configs/published/ctco.toml"),
+            (Preset::Published, Algo::Sac20Hz) => {
+                include_str!("../../../configs/published/sac-20hz.toml")
+            }
+            (Preset::Published, Algo::Sac60Hz) => {
+                include_str!("../../../configs/published/sac-60hz.toml")
+            }
+        }
+    }
+
+    /// `algo`'s configuration under this preset, as a TOML table (for further layering).
+    pub fn table(self, algo: Algo) -> Result<toml::Table, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(paper_toml(algo)).expect("the shipped presets are valid TOML");
+        let in_preset = |error| ConfigError::Preset {
+            preset: self.name(),
+            error: Box::new(error),
+        };
+        let over: toml::Table =
+            toml::from_str(self.overlay_toml(algo)).map_err(|e| in_preset(ConfigError::Toml(e)))?;
+        merge(&mut table, over, "").map_err(in_preset)?;
+        Ok(table)
+    }
+
+    /// `algo`'s full configuration under this preset.
+    pub fn config(self, algo: Algo) -> Result<RunConfig, ConfigError> {
+        let table = self.table(algo)?;
+        RunConfig::from_toml(&toml::to_string(&table).expect("a TOML table serialises"))
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = ConfigError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| ConfigError::UnknownPreset {
+                name: s.to_owned(),
+                valid: Preset::ALL.iter().map(|p| p.name()).collect(),
+            })
+    }
+}
+
+/// Merges the TOML table `over` into `base`, key by key; `path` is the dotted path of `base`
+/// (empty at the top). A section whose `kind` changes (switching `[reward]` from `moseac` to
+/// `task`, say) is replaced whole, since the old kind's keys would not belong to the new one. A key
+/// `base` does not have is an error naming it and the valid keys.
+pub fn merge(base: &mut toml::Table, over: toml::Table, path: &str) -> Result<(), ConfigError> {
+    use toml::Value;
+    for (key, value) in over {
+        let full = if path.is_empty() {
+            key.clone()
+        } else {
+            format!("{path}.{key}")
+        };
+        match (base.get_mut(&key), value) {
+            (Some(Value::Table(b)), Value::Table(o)) => {
+                if o.get("kind").is_some_and(|k| Some(k) != b.get("kind")) {
+                    *b = o;
+                } else {
+                    merge(b, o, &full)?;
+                }
+            }
+            (Some(slot), value) => *slot = value,
+            (None, _) => {
+                return Err(ConfigError::UnknownKey {
+                    key: full,
+                    table: path.to_owned(),
+                    valid: base.keys().cloned().collect(),
+                });
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,272 @@
+//! The run's configuration ([`RunConfig`], a whole `configs/<algo>.toml`) and the training loop's
+//! own section ([`LoopConfig`], `[train]`): parsing and checking the whole, each section by its
+//! owner.
+
+use serde::{Deserialize, Serialize};
+use vts_env::EnvConfig;
+pub use vts_run::Algo;
+
+use crate::action::ActionConfig;
+use crate::error::ConfigError;
+use crate::reward::RewardConfig;
+
+/// What a time-limit cut stores in the replay buffer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Truncation {
+    /// Not terminal: the target bootstraps from the next state (only reaching the goal or the
+    /// obstacle ends the world).
+    #[default]
+    Bootstrap,
+    /// Terminal, as the published code stores it (`main.py`: `dead = terminated or truncated`).
+    Terminal,
+}
+
+impl Truncation {
+    /// Whether the replay buffer stores a transition as terminal (no bootstrap), given whether
+    /// the episode `terminated` (goal or obstacle) or was `truncated` (the time limit).
+    ///
+    /// ```
+    /// use baselines::Truncation;
+    /// assert!(!Truncation::Bootstrap.stored_terminal(false, true));
+    /// assert!(Truncation::Terminal.stored_terminal(false, true));
+    /// assert!(Truncation::Bootstrap.stored_terminal(true, false));
+    /// ```
+    pub fn stored_terminal(self, terminated: bool, truncated: bool) -> bool {
+        match self {
+            Truncation::Bootstrap => terminated,
+            Truncation::Terminal => terminated || truncated,
+        }
+    }
+}
+
+/// How the random actions of the warm-up (`train.random_steps`) are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Warmup {
+    /// Every policy output uniform in [-1, 1]: durations uniform over [t_min, t_max], forces over
+    /// [-max_force, max_force].
+    #[default]
+    Uniform,
+    /// As the published code draws them from its environment's action space, Box(-6, 6)
+    /// (`main.py`, `t < start_steps`): forces uniform in [-6, 6] N, and a duration of
+    /// max(t_min, |U(-6, 6)| / 100) seconds, so in [0.01, 0.06] s (a sixth of them exactly
+    /// t_min). The first output is the duration when the action has one.
+    Published,
+}
+
+/// The training loop's schedule (Algorithm 1 of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    /// Environment steps (decisions) of uniformly random actions at the start (5 * max_steps).
+    /// Any count: 0 acts on the policy from the first step, and a count past `total_steps` acts
+    /// at random throughout.
+    pub random_steps: u64,
+    /// Environment steps before the first gradient step (5 * max_steps). Any count: the first
+    /// update comes after at least one stored transition (sampling is with replacement), and a
+    /// count past `total_steps` trains nothing, as a short smoke run may want.
+    pub learning_starts: u64,
+    /// Environment steps between update blocks (k_update), at least 1.
+    pub update_every: u64,
+    /// Gradient steps per update block (update_every of them: one per environment step), at
+    /// least 1: with none the policy never learns.
+    pub gradient_steps: u64,
+    /// Divide the observation's last-force components by max_force, so every input is O(1).
+    pub normalize_obs: bool,
+    /// Environment steps between evaluations, at least 1.
+    pub eval_every: u64,
+    /// Episodes per evaluation (deterministic policy, fixed tasks), at least 1.
+    pub eval_episodes: usize,
+    /// Seed of the tasks evaluations run on.
+    pub eval_seed: u64,
+    /// Environment steps between checkpoints, at least 1.
+    pub checkpoint_every: u64,
+    /// Train on these explicit tasks, drawn uniformly at each reset; empty means a fresh random
+    /// task every episode (the paper's setting). Every point finite and inside the world.
+    pub tasks: Vec<vts_env::Task>,
+    /// What a time-limit cut stores: `bootstrap` or `terminal`.
+    pub truncation: Truncation,
+    /// How the warm-up's random actions are drawn: `uniform` or `published`.
+    pub warmup: Warmup,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        Self {
+            random_steps: 2500,
+            learning_starts: 2500,
+            update_every: 50,
+            gradient_steps: 50,
+            normalize_obs: true,
+            eval_every: 1000,
+            eval_episodes: 5,
+            eval_seed: 1_000_003,
+            checkpoint_every: 10_000,
+            tasks: Vec::new(),
+            truncation: Truncation::Bootstrap,
+            warmup: Warmup::Uniform,
+        }
+    }
+}
+
+impl LoopConfig {
+    /// Checks the schedule's counts; the error names the key relative to `[train]`. The explicit
+    /// `tasks` need the environment, so [`RunConfig::validate`] checks them.
+    pub fn validate(&self) -> Result<(), vts_core::ConfigError> {
+        for (key, v) in [
+            ("update_every", self.update_every),
+            ("gradient_steps", self.gradient_steps),
+            ("eval_every", self.eval_every),
+            ("checkpoint_every", self.checkpoint_every),
+        ] {
+            if v == 0 {
+                return Err(vts_core::ConfigError::new(key, "an integer >= 1", 0));
+            }
+        }
+        if self.eval_episodes == 0 {
+            return Err(vts_core::ConfigError::new(
+                "eval_episodes",
+                "an integer >= 1",
+                0,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Everything one training run needs: `configs/<algo>.toml` holds one of these in full.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The algorithm this configuration is a preset of (names the run).
+    pub algo: Algo,
+    /// Seeds the learner, the exploration, the replay sampling and the training tasks.
+    pub seed: u64,
+    /// Environment steps (decisions) to train for, at least 1.
+    pub total_steps: u64,
+    /// The environment.
+    pub env: EnvConfig,
+    /// The learner.
+    pub sac: sac::SacConfig,
+    /// The training loop.
+    #[serde(default)]
+    pub train: LoopConfig,
+    /// The reward.
+    pub reward: RewardConfig,
+    /// The action parameterisation.
+    pub action: ActionConfig,
+}
+
+/// A TOML error as one line naming the dotted key of the value at fault (`sac.batch_size:
+/// invalid value: integer `-1`, expected an integer >= 0`). The text is often not the user's
+/// (`vts train` writes the merged layers out again), so its line numbers would mislead.
+fn toml_error(text: &str, e: toml::de::Error) -> ConfigError {
+    let message = e
+        .message()
+        .trim()
+        .replace("expected usize", "expected an integer >= 0")
+        .replace("expected u64", "expected an integer >= 0")
+        .replace("expected u32", "expected an integer in [0, 4294967295]")
+        .replace("expected f64", "expected a number");
+    match e.span().and_then(|span| key_at(text, span.start)) {
+        Some(key) => ConfigError::Parse { key, message },
+        None => ConfigError::Toml(e),
+    }
+}
+
+/// The dotted key whose value holds byte `offset` of `text`: the last `[table]` header before
+/// it and the key of its line, or the table itself when the offset is on its header (serde
+/// reports a tagged section's errors there, as `[reward]`). `None` for any other line.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let header = |l: &str| {
+        l.trim()
+            .strip_prefix('[')
+            .and_then(|h| h.split(']').next())
+            .map(|h| h.trim_start_matches('[').trim().to_owned())
+            .filter(|h| !h.is_empty())
+    };
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    if let Some(table) = header(line) {
+        return Some(table);
+    }
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('#') {
+        return None;
+    }
+    Some(match text[..line_start].lines().rev().find_map(header) {
+        Some(table) => format!("{table}.{key}"),
+        None => key.to_owned(),
+    })
+}
+
+impl RunConfig {
+    /// Parses and validates a complete configuration. A value of the wrong type (a negative
+    /// count, a word where a number belongs) is an error naming its dotted key, as
+    /// [`RunConfig::validate`]'s are.
+    ///
+    /// ```
+    /// use baselines::{Algo, RunConfig};
+    /// let text = baselines::paper_toml(Algo::Moseac).replace("max_steps = 500", "max_steps = -1");
+    /// let err = RunConfig::from_toml(&text).unwrap_err().to_string();
+    /// assert!(err.starts_with("env.max_steps: invalid value: integer `-1`"), "{err}");
+    /// ```
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let cfg: RunConfig = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every section and how they fit together; the error names the first bad key by its
+    /// full dotted path (`sac.tau`, `env.t_min`, `reward.psi`), its valid range and the value
+    /// given.
+    ///
+    /// ```
+    /// use baselines::Algo;
+    /// let mut cfg = baselines::paper_config(Algo::Moseac);
+    /// cfg.sac.tau = 1.5;
+    /// assert_eq!(cfg.validate().unwrap_err().to_string(), "sac.tau must be in (0, 1], got 1.5");
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.total_steps == 0 {
+            return Err(ConfigError::TopLevel(vts_core::ConfigError::new(
+                "total_steps",
+                "an integer >= 1 (environment steps)",
+                0,
+            )));
+        }
+        self.env.validate().map_err(ConfigError::section("env"))?;
+        self.sac.validate().map_err(ConfigError::section("sac"))?;
+        self.train
+            .validate()
+            .map_err(ConfigError::section("train"))?;
+        for (index, task) in self.train.tasks.iter().enumerate() {
+            task.validate(&self.env)
+                .map_err(|error| ConfigError::Task { index, error })?;
+        }
+        self.reward
+            .validate(&self.env)
+            .map_err(ConfigError::section("reward"))?;
+        self.action
+            .validate(&self.env)
+            .map_err(ConfigError::section("action"))
+    }
+
+    /// The number of policy outputs for this action parameterisation.
+    pub fn action_dim(&self) -> usize {
+        self.action.dim()
+    }
+
+    /// The observation length of the environment (11).
+    pub fn env_obs_dim(&self) -> usize {
+        11
+    }
+
+    /// The configuration as TOML, every value written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a RunConfig serialises to TOML")
+    }
+}
