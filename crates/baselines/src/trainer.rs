@@ -288,6 +288,15 @@ impl Trainer {
         self.config.train.checkpoint_every = checkpoint_every;
     }
 
+    /// Sets the threads of the learner's updates ([`sac::SacConfig::threads`]), in its
+    /// configuration and in this run's. No file keeps the count, so a resumed run is on one
+    /// thread until this sets it again; an error names the key when `threads` is out of range.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), TrainError> {
+        self.agent.set_threads(threads)?;
+        self.config.sac.threads = threads;
+        Ok(())
+    }
+
     /// Whether the configured number of steps has been reached.
     pub fn finished(&self) -> bool {
         self.state.env_steps >= self.config.total_steps

@@ -17,7 +17,6 @@ fn tiny(algo: Algo, steps: u64) -> RunConfig {
 
 #[test]
 fn every_algorithm_trains_and_evaluates() {
-    sac::set_threads(1);
     for algo in Algo::ALL {
         let mut trainer = Trainer::new(tiny(algo, 2000)).unwrap();
         let mut updates = 0;

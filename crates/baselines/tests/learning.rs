@@ -17,7 +17,6 @@ use vts_env::Task;
 
 #[test]
 fn sac_20hz_learns_to_reach_a_goal() {
-    sac::set_threads(1);
     let tasks = vec![
         Task {
             agent: [0.0, 0.0],

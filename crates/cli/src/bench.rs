@@ -134,7 +134,10 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let mut sgemm = [0.0; 2];
     for (i, threads) in [1usize, 2].into_iter().enumerate() {
         sgemm[i] = sgemm_gflops(threads, s);
-        sac::set_threads(threads);
+        let cfg = SacConfig {
+            threads,
+            ..cfg.clone()
+        };
         let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
         update[i] = 1e3
             * time(s, || {
@@ -142,7 +145,6 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 black_box(agent.update(&batch).expect("finite losses"));
             });
     }
-    sac::set_threads(1);
     let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
     let obs: Vec<f32> = (0..11).map(|i| i as f32 * 0.1 - 0.5).collect();
     let act_us = 1e6

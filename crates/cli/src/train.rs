@@ -193,7 +193,6 @@ fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
 
 /// `vts train`.
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
-    sac::set_threads(args.threads);
     let (mut trainer, dir, wall_offset, _lock, fallback) = if let Some(dir) = &args.resume {
         let ckpt = dir.join(CHECKPOINT);
         if !ckpt.exists() && !sac::previous_checkpoint(&ckpt).exists() {
@@ -276,6 +275,10 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         MetricsWriter::create(&dir.join(METRICS))?;
         (trainer, dir, 0.0, lock, None)
     };
+    // After config.toml is written, and on a resume too: the thread count is this process's
+    // choice for its machine, not part of the run, so neither config.toml nor the checkpoint
+    // keeps it (see `sac::SacConfig::threads`) and a resume takes `--threads` afresh.
+    trainer.set_threads(args.threads).map_err(Failure::input)?;
 
     let bar = std::io::stderr().is_terminal();
     init_logging(&dir, bar).map_err(Failure::run)?;
@@ -424,7 +427,6 @@ fn run(
 
 /// `vts eval`.
 pub fn eval(args: EvalArgs) -> Result<(), Failure> {
-    sac::set_threads(args.threads);
     let ckpt = args
         .checkpoint
         .clone()
@@ -437,6 +439,7 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     }
     let _lock = rundir::lock(&args.run, Access::Read)?;
     let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
+    trainer.set_threads(args.threads).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
     let out = args.out.clone().unwrap_or_else(|| args.run.join(EVAL));

@@ -36,7 +36,10 @@ fn update(c: &mut Criterion) {
     let mut buf = filled_buffer();
     let mut rng = Pcg64::seed_from_u64(0);
     for threads in [1, 2] {
-        sac::set_threads(threads);
+        let cfg = SacConfig {
+            threads,
+            ..cfg.clone()
+        };
         let mut agent = Sac::new(11, 3, &cfg, 0).unwrap();
         c.bench_function(&format!("sac update, {threads} thread(s)"), |b| {
             b.iter(|| {

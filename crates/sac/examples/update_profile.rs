@@ -2,12 +2,14 @@
 use rand::SeedableRng;
 use vts_core::Transition;
 fn main() {
-    sac::set_threads(std::env::var("THREADS").map_or(1, |s| s.parse().unwrap()));
     if std::env::var_os("DEFAULT_MALLOC").is_none() {
         sac::tune_allocator();
     }
     let n: usize = std::env::var("N").map_or(200, |s| s.parse().unwrap());
-    let cfg = sac::SacConfig::default();
+    let cfg = sac::SacConfig {
+        threads: std::env::var("THREADS").map_or(1, |s| s.parse().unwrap()),
+        ..sac::SacConfig::default()
+    };
     let mut agent = sac::Sac::new(11, 3, &cfg, 0).unwrap();
     let mut buf = sac::ReplayBuffer::new(11, 3, 5000);
     for i in 0..5000 {

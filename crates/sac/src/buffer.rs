@@ -1,3 +1,5 @@
+//! The replay buffer, [`ReplayBuffer`], and the batches it samples ([`Batch`]).
+
 use rand::RngExt;
 use rand_pcg::Pcg64;
 use tch::Tensor;

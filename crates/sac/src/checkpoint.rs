@@ -17,10 +17,9 @@ use std::path::{Path, PathBuf};
 
 use rand_pcg::Pcg64;
 use serde::{Deserialize, Serialize};
-use tch::Tensor;
 
-use crate::adam::ScalarAdam;
-use crate::flat::to_host;
+use crate::agent::{SacState, StateError};
+use crate::nn::ScalarAdam;
 use crate::{ReplayBuffer, Sac, SacConfig, SacError};
 
 const MAGIC: &[u8; 8] = b"VTSCKPT\0";
@@ -92,27 +91,19 @@ pub fn save_checkpoint(
     extra: &serde_json::Value,
 ) -> Result<(), SacError> {
     let io = |e: std::io::Error| SacError::Checkpoint(format!("writing {}: {e}", path.display()));
-    let tensors = [
-        &agent.actor,
-        &agent.critic,
-        &agent.critic_target,
-        &agent.actor_opt.m,
-        &agent.actor_opt.v,
-        &agent.critic_opt.m,
-        &agent.critic_opt.v,
-    ];
-    let blobs: Vec<Vec<f32>> = tensors.iter().map(|t| to_host(t)).collect();
+    let state = agent.to_state();
+    let blobs: Vec<Vec<f32>> = state.tensors.into();
     let (rows, next) = buffer.raw();
     let header = Header {
-        config: agent.config.clone(),
-        obs_dim: agent.obs_dim,
-        action_dim: agent.action_dim,
-        updates: agent.updates,
-        log_alpha: agent.log_alpha,
-        alpha_opt: agent.alpha_opt,
-        actor_opt_step: agent.actor_opt.step,
-        critic_opt_step: agent.critic_opt.step,
-        rng: agent.rng.clone(),
+        config: state.config,
+        obs_dim: state.obs_dim,
+        action_dim: state.action_dim,
+        updates: state.updates,
+        log_alpha: state.log_alpha,
+        alpha_opt: state.alpha_opt,
+        actor_opt_step: state.actor_opt_step,
+        critic_opt_step: state.critic_opt_step,
+        rng: state.rng,
         buffer_capacity: buffer.capacity(),
         buffer_next: next,
         blobs: blobs.iter().map(Vec::len).chain([rows.len()]).collect(),
@@ -222,35 +213,26 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
         .map(|&n| floats.by_ref().take(n).collect())
         .collect();
 
-    let mut agent = Sac::new(header.obs_dim, header.action_dim, &header.config, 0)?;
     let rows = blobs.pop().expect("8 blobs");
-    let device = agent.device;
-    let targets: [&mut Tensor; 7] = [
-        &mut agent.actor,
-        &mut agent.critic,
-        &mut agent.critic_target,
-        &mut agent.actor_opt.m,
-        &mut agent.actor_opt.v,
-        &mut agent.critic_opt.m,
-        &mut agent.critic_opt.v,
-    ];
-    for (t, values) in targets.into_iter().zip(&blobs) {
-        if t.numel() != values.len() {
-            return Err(corrupt(format!(
-                "a tensor of {} values where the network needs {}",
-                values.len(),
-                t.numel()
-            )));
-        }
-        tch::no_grad(|| t.copy_(&Tensor::from_slice(values).to_device(device)));
-    }
-    agent.updates = header.updates;
-    agent.log_alpha = header.log_alpha;
-    agent.alpha_opt = header.alpha_opt;
-    agent.actor_opt.step = header.actor_opt_step;
-    agent.critic_opt.step = header.critic_opt_step;
-    agent.rng = header.rng;
-    agent.host_actor = None;
+    let tensors: [Vec<f32>; 7] = blobs.try_into().expect("7 blobs besides the rows");
+    let agent = Sac::from_state(SacState {
+        config: header.config,
+        obs_dim: header.obs_dim,
+        action_dim: header.action_dim,
+        updates: header.updates,
+        log_alpha: header.log_alpha,
+        alpha_opt: header.alpha_opt,
+        actor_opt_step: header.actor_opt_step,
+        critic_opt_step: header.critic_opt_step,
+        rng: header.rng,
+        tensors,
+    })
+    .map_err(|e| match e {
+        StateError::Invalid(e) => e,
+        StateError::Size { got, want } => corrupt(format!(
+            "a tensor of {got} values where the network needs {want}"
+        )),
+    })?;
     let buffer = ReplayBuffer::from_raw(
         header.obs_dim,
         header.action_dim,

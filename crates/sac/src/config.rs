@@ -1,3 +1,6 @@
+//! The learner's configuration, [`SacConfig`] (the paper's Appendix C as defaults), with the
+//! temperature's setting ([`Entropy`]) and the device ([`Device`]).
+
 use serde::{Deserialize, Serialize};
 use vts_core::ConfigError;
 
@@ -106,6 +109,20 @@ pub struct SacConfig {
     pub adam_eps: f64,
     /// Where the networks live.
     pub device: Device,
+    /// Threads for [`Sac::update`](crate::Sac::update), from 1 to [`SacConfig::MAX_THREADS`].
+    /// One runs everything in turn on the caller's thread and repeats a run bit for bit. Two or
+    /// more split each batch between two threads, each with half of them for libtorch's own
+    /// operations: faster, with numbers that differ from one thread's in the last bits, and not
+    /// guaranteed to repeat bit for bit. Building the learner sets libtorch's thread count on
+    /// the calling thread to its share.
+    ///
+    /// It is how this process runs, not what the run is, so no file keeps it: a configuration
+    /// file cannot set it (`threads` is an unknown key there), a written configuration and a
+    /// checkpoint leave it out, and a loaded one comes back with 1. Whoever starts or resumes a
+    /// run sets it (`vts train --threads`, or [`Sac::set_threads`](crate::Sac::set_threads)),
+    /// for the machine it runs on.
+    #[serde(skip)]
+    pub threads: usize,
 }
 
 impl Default for SacConfig {
@@ -129,11 +146,15 @@ impl Default for SacConfig {
             adam_beta2: 0.999,
             adam_eps: 1e-8,
             device: Device::Cpu,
+            threads: 1,
         }
     }
 }
 
 impl SacConfig {
+    /// The most threads [`SacConfig::threads`] may ask for.
+    pub const MAX_THREADS: usize = 64;
+
     /// Checks every value; the error names the first bad key (relative to this section, such as
     /// `entropy.auto.lr`), its valid range and the value given.
     ///
@@ -250,6 +271,12 @@ impl SacConfig {
             "adam_eps",
             "a finite number > 0",
             self.adam_eps,
+        )?;
+        check(
+            (1..=Self::MAX_THREADS).contains(&self.threads),
+            "threads",
+            &format!("an integer from 1 to {} (threads)", Self::MAX_THREADS),
+            self.threads,
         )
     }
 }

@@ -6,19 +6,27 @@
 //! - [`ReplayBuffer`]: one preallocated contiguous `f32` array; [`Batch`] is a sample as tensors.
 //! - [`save_checkpoint`] / [`load_checkpoint`]: everything needed to resume a run bit for bit,
 //!   written atomically.
-//! - [`SacConfig`]: the paper's Appendix C as defaults.
+//! - [`SacConfig`]: the paper's Appendix C as defaults, and the update's thread count.
+//!
+//! Where things are: `agent/update.rs` is the update, read top to bottom (TD target, critic
+//! step, actor step, temperature step, Polyak), down to each gradient; `agent.rs` the learner's
+//! state, acting and its state for the checkpoint; `nn/` the networks' arithmetic (flat
+//! parameters, forward and backward passes, host loops, Adam); `executor.rs` the update's two
+//! threads; `checkpoint.rs` the file format.
 //!
 //! The design decisions a newcomer asks about:
 //! - Each network keeps all its parameters in one flat tensor, and this crate owns its Adam. One
 //!   flat tensor makes Adam, the Polyak update and the checkpoint one operation per network, and
 //!   owning Adam puts its moments in our checkpoint (tch's optimiser cannot save them).
 //! - The update does not use autograd. The three small MLPs have a fixed structure, so their
-//!   backward passes are written out (`passes.rs`) on buffers allocated once, the weight
-//!   gradients landing in views of one flat gradient tensor; the tests check every gradient
-//!   against autograd. This halved the time libtorch spent outside the matrix products.
+//!   backward passes are written out (`nn/passes.rs`, and the policy's and losses' in
+//!   `agent/update.rs`) on buffers allocated once, the weight gradients landing in views of one
+//!   flat gradient tensor; the tests check every gradient against autograd. This halved the
+//!   time libtorch spent outside the matrix products.
 //! - All randomness (initial weights, policy noise, replay sampling) comes from seeded Rust
 //!   generators, never from libtorch's global generator, so one seed fixes a run, and one thread
-//!   repeats it bit for bit (two are faster, see [`set_threads`]).
+//!   repeats it bit for bit (two are faster, see [`SacConfig::threads`]). The thread count is
+//!   the learner's own, not a global: each [`Sac`] owns its update's threads.
 //!
 //! ```
 //! use sac::{ReplayBuffer, Sac, SacConfig};
@@ -40,16 +48,12 @@
 //! assert!(stats.critic_loss.is_finite());
 //! ```
 
-mod adam;
 mod agent;
 mod buffer;
 mod checkpoint;
 mod config;
-mod flat;
-mod host;
-mod passes;
-mod shard;
-mod worker;
+mod executor;
+mod nn;
 
 pub use agent::{Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
@@ -85,17 +89,6 @@ pub enum SacError {
         /// What is wrong with it.
         why: String,
     },
-}
-
-/// Sets the threads of [`Sac::update`] (call it once, before training, on the thread that
-/// trains). One thread runs everything in turn and repeats a run bit for bit. Two or more split
-/// each batch between two threads, each with half of `n` for libtorch's own operations: faster,
-/// with numbers that differ from one thread's in the last bits, and not guaranteed to repeat bit
-/// for bit (see [`Sac::update`]).
-pub fn set_threads(n: usize) {
-    let n = n.max(1);
-    worker::THREADS.store(n, std::sync::atomic::Ordering::Relaxed);
-    tch::set_num_threads(worker::intra_op_threads(n) as i32);
 }
 
 /// Serde helpers that store a [`rand_pcg::Pcg64`] as a string: its 128-bit state does not fit a

@@ -34,7 +34,6 @@ fn train(agent: &mut Sac, buffer: &mut ReplayBuffer, rng: &mut Pcg64, steps: usi
 
 #[test]
 fn a_resumed_run_repeats_an_uninterrupted_one() {
-    sac::set_threads(1);
     let cfg = SacConfig {
         hidden: vec![32, 32],
         batch_size: 8,
@@ -137,7 +136,6 @@ fn updates_in(path: &std::path::Path) -> u64 {
 
 #[test]
 fn the_previous_checkpoint_stays_until_the_new_one_is_durable() {
-    sac::set_threads(1);
     let cfg = SacConfig {
         hidden: vec![8],
         batch_size: 4,

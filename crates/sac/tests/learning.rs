@@ -26,7 +26,6 @@ fn greedy_return(agent: &mut Sac, x0: f32) -> f32 {
 
 #[test]
 fn sac_steers_a_point_mass_to_the_origin() {
-    sac::set_threads(1);
     let cfg = SacConfig {
         hidden: vec![64, 64],
         batch_size: 64,

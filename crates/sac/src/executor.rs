@@ -1,65 +1,117 @@
-//! A second thread for the update, so that on two cores each half of the batch runs on its own.
+//! The update's threads: the batch on one thread, or split between two.
 //!
-//! On two threads the update splits the batch into two shards (`crate::shard`): the first runs
-//! on the caller's thread and the second on this worker, each with its own libtorch (and MKL)
-//! threads. That keeps both cores busy through the small operations between the matrix products
-//! too, which libtorch's intra-op threads would leave to one core.
+//! [`Executor`] belongs to the learner (`Sac`) and holds its thread budget
+//! ([`SacConfig::threads`](crate::SacConfig::threads)). On one thread everything runs in turn on
+//! the caller's. On two or more the update splits the batch into two shards
+//! (`crate::agent::update`): the first runs on the caller's thread and the second on a worker
+//! thread, each with its own libtorch (and MKL) threads, and the elementwise steps (gradient
+//! sums, Adam, Polyak) split in halves the same way. That keeps both cores busy through the
+//! small operations between the matrix products too, which libtorch's intra-op threads would
+//! leave to one core.
 
 use std::any::Any;
-use std::sync::atomic::AtomicUsize;
 use std::sync::mpsc;
-
-/// Threads for the update, as set by [`crate::set_threads`]: 1 runs the whole batch on the
-/// caller's thread; 2 or more split it between two threads, each with half of them for libtorch.
-pub(crate) static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// libtorch threads per update thread for a thread budget of `threads`.
 pub(crate) fn intra_op_threads(threads: usize) -> usize {
     (threads / 2).max(1)
 }
 
-/// Runs elementwise work over `0..n` (the split changes no bit): `f(job(0, n))` here without a
-/// worker, else `f(job(0, n / 2))` here and `f(job(n / 2, n - n / 2))` on `worker`.
-pub(crate) fn on_halves<T: Send + 'static>(
-    worker: Option<&Worker>,
-    n: i64,
-    job: impl Fn(i64, i64) -> T,
-    f: fn(T),
-) {
-    match worker {
-        Some(worker) if n >= 2 => {
-            let _ = worker.join(f, job(0, n / 2), job(n / 2, n - n / 2));
+/// Runs the update's work on the caller's thread alone, or on it and a worker thread.
+#[derive(Debug)]
+pub(crate) struct Executor {
+    /// The thread budget: 1 runs everything here; 2 or more use a worker as well.
+    threads: usize,
+    /// The second thread, started the first time a batch splits.
+    worker: Option<Worker>,
+}
+
+impl Executor {
+    /// An executor for a budget of `threads` (at least 1). It sets the calling thread's libtorch
+    /// thread count to its share of the budget ([`intra_op_threads`]): this is the thread that
+    /// is to update.
+    pub(crate) fn new(threads: usize) -> Self {
+        let threads = threads.max(1);
+        tch::set_num_threads(intra_op_threads(threads) as i32);
+        Self {
+            threads,
+            worker: None,
         }
-        _ => f(job(0, n)),
+    }
+
+    /// The row blocks `(start, len)` a batch of `rows` splits into: two halves with a budget of
+    /// two threads or more (once there are two rows), the whole batch otherwise. The first split
+    /// in two starts the worker thread.
+    pub(crate) fn split(&mut self, rows: i64) -> Vec<(i64, i64)> {
+        if self.threads < 2 || rows < 2 {
+            return vec![(0, rows)];
+        }
+        if self.worker.is_none() {
+            self.worker = Some(Worker::start(intra_op_threads(self.threads)));
+        }
+        vec![(0, rows / 2), (rows / 2, rows - rows / 2)]
+    }
+
+    /// Runs `f` on each job, in order; with two jobs and a worker, the second on the worker.
+    pub(crate) fn on_shards<T, R>(&self, f: fn(T) -> R, jobs: Vec<T>) -> Vec<R>
+    where
+        T: Send + 'static,
+        R: Send + 'static,
+    {
+        match (&self.worker, <[T; 2]>::try_from(jobs)) {
+            (Some(worker), Ok([a, b])) => {
+                let (a, b) = worker.join(f, a, b);
+                vec![a, b]
+            }
+            (_, Ok(two)) => two.into_iter().map(f).collect(),
+            (_, Err(jobs)) => jobs.into_iter().map(f).collect(),
+        }
+    }
+
+    /// Runs elementwise work over `0..n`, whose split changes no bit: `f(part(0, n))` here
+    /// without a worker, else `f(part(0, n / 2))` here and `f(part(n / 2, n - n / 2))` on the
+    /// worker.
+    pub(crate) fn on_halves<T: Send + 'static>(
+        &self,
+        n: i64,
+        part: impl Fn(i64, i64) -> T,
+        f: fn(T),
+    ) {
+        match &self.worker {
+            Some(worker) if n >= 2 => {
+                let _ = worker.join(f, part(0, n / 2), part(n / 2, n - n / 2));
+            }
+            _ => f(part(0, n)),
+        }
     }
 }
 
 type Job = Box<dyn FnOnce() -> Box<dyn Any + Send> + Send>;
 
 /// The worker thread: it runs one job at a time and sends back its result.
-pub(crate) struct Worker {
+struct Worker {
     jobs: mpsc::Sender<Job>,
     results: mpsc::Receiver<std::thread::Result<Box<dyn Any + Send>>>,
-    /// The thread budget it was started for.
-    threads: usize,
+    /// The libtorch threads it runs with.
+    intra_op_threads: usize,
 }
 
 impl std::fmt::Debug for Worker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Worker")
-            .field("threads", &self.threads)
+            .field("intra_op_threads", &self.intra_op_threads)
             .finish()
     }
 }
 
 impl Worker {
-    /// Starts the worker for a budget of `threads`.
-    pub(crate) fn start(threads: usize) -> Self {
+    /// Starts the worker with `intra_op_threads` libtorch threads, the count the caller's
+    /// thread has (libtorch and MKL keep it per thread; setting the same count on the worker
+    /// leaves the global one unchanged).
+    fn start(intra_op_threads: usize) -> Self {
         let (jobs, inbox) = mpsc::channel::<Job>();
         let (outbox, results) = mpsc::channel();
-        // The caller's libtorch thread count (set by `set_threads`), which libtorch and MKL keep
-        // per thread; setting the same count on the worker leaves the global one unchanged.
-        let intra = tch::get_num_threads();
+        let intra = intra_op_threads as i32;
         std::thread::Builder::new()
             .name("sac-update".into())
             .spawn(move || {
@@ -77,18 +129,13 @@ impl Worker {
         Self {
             jobs,
             results,
-            threads,
+            intra_op_threads,
         }
-    }
-
-    /// The thread budget it was started for.
-    pub(crate) fn threads(&self) -> usize {
-        self.threads
     }
 
     /// Runs `f(here)` on this thread and `f(there)` on the worker, and returns both results.
     /// A panic in either job is raised here, once both have finished.
-    pub(crate) fn join<T, R>(&self, f: fn(T) -> R, here: T, there: T) -> (R, R)
+    fn join<T, R>(&self, f: fn(T) -> R, here: T, there: T) -> (R, R)
     where
         T: Send + 'static,
         R: Send + 'static,
@@ -142,7 +189,7 @@ mod tests {
 
     #[test]
     fn joins_both_results_in_order() {
-        let w = Worker::start(2);
+        let w = Worker::start(1);
         let (a, b) = w.join(|x: u64| x * 10, 1, 2);
         assert_eq!((a, b), (10, 20));
         // The worker stays up for the next job.
@@ -151,7 +198,7 @@ mod tests {
 
     #[test]
     fn a_panic_on_the_worker_reaches_the_caller() {
-        let w = Worker::start(2);
+        let w = Worker::start(1);
         let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             w.join(
                 |x: u32| {

@@ -3,7 +3,7 @@
 //! Keeping all of a network's weights in a single contiguous tensor makes the optimiser, the
 //! Polyak update and the checkpoint one operation per network instead of one per layer: Adam is
 //! a few tensor ops whatever the depth, and saving is one copy. The layers are views into the
-//! flat tensor, made once ([`FlatMlp::net`]); the passes in `crate::passes` run on them.
+//! flat tensor, made once ([`FlatMlp::net`]); the passes in `super::passes` run on them.
 
 use rand::RngExt;
 use rand_pcg::Pcg64;
@@ -29,10 +29,6 @@ pub(crate) struct FlatMlp {
     ensemble: Option<i64>,
     numel: i64,
 }
-
-/// The views of one autograd forward pass (the tests' reference implementation).
-#[cfg(test)]
-pub(crate) struct Views(Vec<(Tensor, Tensor)>);
 
 impl FlatMlp {
     /// Lays out a network with the given layer widths (`sizes[0]` inputs, `sizes.last()` outputs).
@@ -113,7 +109,7 @@ impl FlatMlp {
 
     /// The layers of one network in `flat` (a parameter tensor or a gradient of this layout) as
     /// views made once: of member `m` for an ensemble, of the network otherwise.
-    pub(crate) fn net(&self, flat: &Tensor, member: Option<i64>) -> crate::passes::Net {
+    pub(crate) fn net(&self, flat: &Tensor, member: Option<i64>) -> super::passes::Net {
         debug_assert_eq!(member.is_some(), self.ensemble.is_some());
         let layers = self
             .layer_views(flat)
@@ -123,36 +119,7 @@ impl FlatMlp {
                 None => (w, b),
             })
             .collect();
-        crate::passes::Net::new(layers)
-    }
-
-    /// Views of each layer into `flat` (pass `flat.detach()` to stop gradients at the weights),
-    /// taken afresh for each autograd forward pass.
-    #[cfg(test)]
-    pub(crate) fn views(&self, flat: &Tensor) -> Views {
-        Views(self.layer_views(flat))
-    }
-
-    /// The forward pass through autograd, the tests' reference for `crate::passes`. Input
-    /// `[B, in]`; output `[B, out]`, or `[k, B, out]` for an ensemble (the input is shared by its
-    /// members).
-    #[cfg(test)]
-    pub(crate) fn forward(&self, views: &Views, x: &Tensor) -> Tensor {
-        match self.ensemble {
-            None => Self::chain(
-                views
-                    .0
-                    .iter()
-                    .map(|(w, b)| (w.shallow_clone(), b.shallow_clone())),
-                x,
-            ),
-            Some(k) => {
-                let outs: Vec<Tensor> = (0..k)
-                    .map(|m| Self::chain(views.0.iter().map(|(w, b)| (w.get(m), b.get(m))), x))
-                    .collect();
-                Tensor::stack(&outs, 0)
-            }
-        }
+        super::passes::Net::new(layers)
     }
 
     /// The forward pass for one input on the host, from `params` (a copy of the flat tensor),
@@ -174,19 +141,6 @@ impl FlatMlp {
                 out.iter_mut().for_each(|o| *o = o.max(0.0));
             }
             h = out;
-        }
-        h
-    }
-
-    #[cfg(test)]
-    fn chain(layers: impl ExactSizeIterator<Item = (Tensor, Tensor)>, x: &Tensor) -> Tensor {
-        let last = layers.len() - 1;
-        let mut h = x.shallow_clone();
-        for (i, (w, b)) in layers.enumerate() {
-            h = b.addmm(&h, &w);
-            if i < last {
-                h = h.relu();
-            }
         }
         h
     }

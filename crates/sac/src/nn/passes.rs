@@ -8,11 +8,11 @@
 //! into views of one flat gradient tensor per network, so Adam still sees one tensor.
 //!
 //! The autograd version these passes replace is kept as the reference in the tests
-//! (`agent::tests`), which check the gradients against it.
+//! (`agent::tests::reference`), which check the gradients against it.
 
 use tch::{Kind, Tensor};
 
-use crate::host;
+use super::host;
 
 /// One network's weights `[in, out]`, their transposes and biases `[out]`: views into a flat
 /// tensor, made once. The flat tensor must only ever be changed in place (Adam, Polyak, loading a

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
-use crate::worker::{Worker, on_halves};
+use super::host;
 
 /// Adam's moments and step count for one flat parameter tensor (Kingma and Ba, 2014, with
 /// PyTorch's formulation of the bias correction).
@@ -31,55 +31,94 @@ impl Adam {
         }
     }
 
-    /// One step on `param` from its gradient `grad`, split in two halves between this thread
-    /// and `worker` when there is one (the step is elementwise: the split changes no bit).
+    /// Counts one more step and returns it, to run on `param` from its gradient `grad`:
+    /// [`AdamStep::run`] on the whole, or on parts ([`AdamStep::part`]) that may run on
+    /// different threads, since every element's step is its own.
     ///
-    /// On the CPU it is one fused loop over the four arrays, in `f32` as libtorch computes
+    /// On the CPU the step is one fused loop over the four arrays, in `f32` as libtorch computes
     /// ([`adam_loop`]); elsewhere, tensor operations. The loop replaced six libtorch operations,
     /// six passes over memory, that took about 11% of an update.
-    pub(crate) fn step(&mut self, param: &mut Tensor, grad: &Tensor, worker: Option<&Worker>) {
+    pub(crate) fn step(&mut self, param: &Tensor, grad: &Tensor) -> AdamStep {
         self.step += 1;
         let t = self.step as i32;
-        let bc1 = 1.0 - self.beta1.powi(t);
-        let bc2 = 1.0 - self.beta2.powi(t);
-        let four = [&*param, grad, &self.m, &self.v];
-        if !crate::host::fits(&[&*param, &self.m, &self.v], &[grad]) {
-            self.tensor_step(param, grad, bc1, bc2);
-            return;
+        AdamStep {
+            tensors: [param, grad, &self.m, &self.v].map(Tensor::shallow_clone),
+            fused: host::fits(&[param, &self.m, &self.v], &[grad]),
+            lr: self.lr,
+            beta1: self.beta1,
+            beta2: self.beta2,
+            eps: self.eps,
+            bc1: 1.0 - self.beta1.powi(t),
+            bc2: 1.0 - self.beta2.powi(t),
         }
-        // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam, with
-        // m = beta1 m + (1 - beta1) g and v = beta2 v + (1 - beta2) g^2.
-        let c = [
-            self.beta1 as f32,
-            self.beta2 as f32,
-            (self.lr / bc1) as f32,
-            bc2.sqrt() as f32,
-            self.eps as f32,
-        ];
-        let part = |start, len| (four.map(|t| t.narrow(0, start, len)), c);
-        on_halves(worker, param.numel() as i64, part, fused_step);
-    }
-
-    /// The same step as tensor operations, for devices other than the CPU.
-    fn tensor_step(&mut self, param: &mut Tensor, grad: &Tensor, bc1: f64, bc2: f64) {
-        let _ = self.m.lerp_(grad, 1.0 - self.beta1);
-        let _ = self.v.lerp_(&grad.square(), 1.0 - self.beta2);
-        let denom = (self.v.sqrt() / bc2.sqrt()) + self.eps;
-        let _ = param.addcdiv_(&(&self.m * (-self.lr / bc1)), &denom);
     }
 }
 
-/// [`adam_loop`] over `[param, grad, m, v]` (CPU tensors that `crate::host::fits`).
-fn fused_step((t, c): ([Tensor; 4], [f32; 5])) {
-    let [p, g, m, v] = &t;
-    #[allow(unsafe_code)]
-    // SAFETY: `on_halves` gives each thread its own half of the four arrays, disjoint from the
-    // other's, and nothing else reads or writes the parameters, moments or gradient while the
-    // optimiser steps (the passes that read them have ended).
-    let ran = unsafe {
-        crate::host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c))
-    };
-    debug_assert!(ran.is_some(), "the caller checked that the tensors fit");
+/// One step of [`Adam`] on `[param, grad, m, v]` (or on the same range of each), with its
+/// constants: `bc1` and `bc2` are the bias corrections `1 - beta^t` of step `t`.
+#[derive(Debug)]
+pub(crate) struct AdamStep {
+    tensors: [Tensor; 4],
+    /// Whether the step runs as the fused loop on the host (the tensors are CPU `f32` arrays
+    /// that `host::fits`).
+    fused: bool,
+    lr: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    bc1: f64,
+    bc2: f64,
+}
+
+impl AdamStep {
+    /// The number of parameters it steps.
+    pub(crate) fn len(&self) -> i64 {
+        self.tensors[0].numel() as i64
+    }
+
+    /// Whether it may be split into parts ([`AdamStep::part`]): the fused loop may, without
+    /// changing a bit; the tensor operations of other devices run whole.
+    pub(crate) fn splits(&self) -> bool {
+        self.fused
+    }
+
+    /// The same step on parameters `[start, start + len)` alone.
+    pub(crate) fn part(&self, start: i64, len: i64) -> Self {
+        Self {
+            tensors: self.tensors.each_ref().map(|t| t.narrow(0, start, len)),
+            ..*self
+        }
+    }
+
+    /// Changes the parameters and moments in place.
+    pub(crate) fn run(self) {
+        let [p, g, m, v] = &self.tensors;
+        if !self.fused {
+            // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam, with
+            // m = beta1 m + (1 - beta1) g and v = beta2 v + (1 - beta2) g^2.
+            let _ = m.shallow_clone().lerp_(g, 1.0 - self.beta1);
+            let _ = v.shallow_clone().lerp_(&g.square(), 1.0 - self.beta2);
+            let denom = (v.sqrt() / self.bc2.sqrt()) + self.eps;
+            let _ = p
+                .shallow_clone()
+                .addcdiv_(&(m * (-self.lr / self.bc1)), &denom);
+            return;
+        }
+        let c = [
+            self.beta1 as f32,
+            self.beta2 as f32,
+            (self.lr / self.bc1) as f32,
+            self.bc2.sqrt() as f32,
+            self.eps as f32,
+        ];
+        #[allow(unsafe_code)]
+        // SAFETY: a step's parts cover disjoint ranges, so two threads running two parts never
+        // touch the same element, and nothing else reads or writes the parameters, moments or
+        // gradient while the optimiser steps (the passes that read them have ended).
+        let ran =
+            unsafe { host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c)) };
+        debug_assert!(ran.is_some(), "`step` checked that the tensors fit");
+    }
 }
 
 /// Moments below this (2^-100) are flushed to zero.
@@ -154,15 +193,19 @@ mod tests {
             })
             .collect();
         let init: Vec<f32> = (0..257).map(|i| (i as f32 * 0.11).cos()).collect();
-        let (mut p1, mut p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
+        let (p1, p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
         let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
         let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
         for g in &grads {
             let g = Tensor::from_slice(g);
-            a1.step(&mut p1, &g, None);
-            a2.step += 1;
-            let t = a2.step as i32;
-            a2.tensor_step(&mut p2, &g, 1.0 - 0.9f64.powi(t), 1.0 - 0.999f64.powi(t));
+            let fused = a1.step(&p1, &g);
+            assert!(fused.splits(), "CPU f32 tensors take the fused loop");
+            fused.run();
+            let tensor_ops = AdamStep {
+                fused: false,
+                ..a2.step(&p2, &g)
+            };
+            tensor_ops.run();
         }
         let (x, y) = (host(&p1), host(&p2));
         assert_ne!(x, init, "the steps moved nothing");
@@ -175,13 +218,18 @@ mod tests {
     fn a_step_split_between_two_threads_changes_no_bit() {
         let init: Vec<f32> = (0..1001).map(|i| (i as f32 * 0.3).sin()).collect();
         let grad = Tensor::from_slice(&init.iter().map(|x| x * x - 0.3).collect::<Vec<_>>());
-        let (mut p1, mut p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
+        let (p1, p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
         let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
         let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
-        let worker = Worker::start(2);
         for _ in 0..3 {
-            a1.step(&mut p1, &grad, None);
-            a2.step(&mut p2, &grad, Some(&worker));
+            a1.step(&p1, &grad).run();
+            let step = a2.step(&p2, &grad);
+            let n = step.len();
+            let (here, there) = (step.part(0, n / 2), step.part(n / 2, n - n / 2));
+            std::thread::scope(|s| {
+                s.spawn(move || there.run());
+                here.run();
+            });
         }
         assert_ne!(host(&p1), init);
         assert_eq!(host(&p1), host(&p2));
@@ -191,19 +239,13 @@ mod tests {
     #[test]
     fn no_subnormal_ever_enters_the_moments() {
         // Gradients whose squares (and moments, as they decay) would be subnormal.
-        let mut p = Tensor::from_slice(&[1.0f32, -1.0, 0.5, 2.0]);
+        let p = Tensor::from_slice(&[1.0f32, -1.0, 0.5, 2.0]);
         let mut adam = Adam::new(&p, 1e-3, 0.9, 0.999, 1e-8);
-        adam.step(
-            &mut p,
-            &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]),
-            None,
-        );
+        adam.step(&p, &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]))
+            .run();
+        let zero = Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu));
         for _ in 0..800 {
-            adam.step(
-                &mut p,
-                &Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu)),
-                None,
-            );
+            adam.step(&p, &zero).run();
         }
         for x in host(&adam.m).into_iter().chain(host(&adam.v)) {
             assert!(!x.is_subnormal(), "{x:e}");
