@@ -6,6 +6,7 @@
 mod bench;
 mod experiments;
 mod figures;
+mod py;
 mod python;
 mod repeat;
 mod report;
@@ -62,6 +63,8 @@ enum Task {
     /// Run the `--emit slurm` script under a local one-node Slurm: a two-run matrix, one task
     /// stopped as at the time limit and one killed, resubmitted, compared and reported.
     SlurmCheck(slurm_check::Args),
+    /// Build the Python package vts-env (crates/vts-env-py, a Gymnasium environment) and install it into .venv.
+    Py,
 }
 
 fn main() {
@@ -93,6 +96,7 @@ fn run(task: Task) -> Result<()> {
         Task::Report(args) => report::run(&root, args),
         Task::Bench(args) => bench::run(&root, args),
         Task::SlurmCheck(args) => slurm_check::run(&root, args),
+        Task::Py => py::run(&root),
     }
 }
 
@@ -112,6 +116,7 @@ fn test(root: &Path, repeat: u32) -> Result<()> {
     } else {
         repeat::run(root, repeat)?;
     }
+    py::test(root)?;
     cargo(
         root,
         &[

@@ -1,0 +1,121 @@
+//! `cargo xtask py`: the Python package of `crates/vts-env-py` (vts-env as a Gymnasium
+//! environment), built into a wheel by maturin and installed into `.venv`; and its Python tests,
+//! which `cargo xtask test` runs.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+use crate::python;
+
+/// The crate of the Python package, relative to the workspace root.
+const CRATE: &str = "crates/vts-env-py";
+/// Where maturin puts the wheel, relative to the workspace root (maturin's own default).
+const WHEELS: &str = "target/wheels";
+
+/// `cargo xtask py`: makes `.venv` (with `python/requirements.txt`, which holds maturin), then
+/// builds the package and installs it there.
+pub fn run(root: &Path) -> Result<()> {
+    let python = python::run(root)?;
+    install(root, &python)
+}
+
+/// Builds the wheel (release build, one wheel for CPython 3.10 and later) and installs it into
+/// the environment of `python`, replacing an earlier build; the installed package is what a user
+/// gets from `pip install crates/vts-env-py`.
+fn install(root: &Path, python: &Path) -> Result<()> {
+    let out = root.join(WHEELS);
+    // Only this build's wheel is left to install.
+    for wheel in wheels(&out)? {
+        std::fs::remove_file(&wheel).with_context(|| format!("removing {}", wheel.display()))?;
+    }
+    let maturin = python.with_file_name("maturin");
+    let mut build = Command::new(&maturin);
+    build
+        .args(["build", "--release", "--manifest-path"])
+        .arg(root.join(CRATE).join("Cargo.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--interpreter")
+        .arg(python)
+        .current_dir(root);
+    status(&mut build, "maturin build")?;
+    let found = wheels(&out)?;
+    let [wheel] = found.as_slice() else {
+        bail!(
+            "maturin build left no single vts_env wheel in {}",
+            out.display()
+        );
+    };
+    let mut pip = Command::new(python);
+    pip.args([
+        "-m",
+        "pip",
+        "install",
+        "--no-deps",
+        "--force-reinstall",
+        "--disable-pip-version-check",
+        "--quiet",
+    ])
+    .arg(wheel);
+    status(&mut pip, "pip install")?;
+    eprintln!(
+        "py: installed {} into {}",
+        wheel.display(),
+        python.display()
+    );
+    Ok(())
+}
+
+/// Builds and installs the package, builds the `vts` binary, and runs the package's tests
+/// (`crates/vts-env-py/tests`, pytest) with the binary's path in `VTS_BIN` for the comparison
+/// with `vts rollout`.
+pub fn test(root: &Path) -> Result<()> {
+    let python = python::run(root)?;
+    install(root, &python)?;
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut build = Command::new(cargo);
+    build
+        .args(["build", "--package", "cli", "--bin", "vts"])
+        .current_dir(root);
+    status(&mut build, "cargo build --package cli --bin vts")?;
+    let mut pytest = Command::new(&python);
+    pytest
+        .args(["-m", "pytest"])
+        .arg(root.join(CRATE).join("tests"))
+        .env("VTS_BIN", root.join("target/debug/vts"))
+        .current_dir(root.join(CRATE));
+    status(&mut pytest, "the Python tests of vts-env-py (pytest)")
+}
+
+/// The `vts_env` wheels in `dir` (none if `dir` does not exist).
+fn wheels(dir: &Path) -> Result<Vec<PathBuf>> {
+    if !dir.exists() {
+        return Ok(Vec::new());
+    }
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry?.path();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
+        if name.starts_with("vts_env-") && name.ends_with(".whl") {
+            found.push(path);
+        }
+    }
+    Ok(found)
+}
+
+/// Runs `command`, failing with `what` when it cannot start or exits unsuccessfully.
+fn status(command: &mut Command, what: &str) -> Result<()> {
+    eprintln!("$ {what}");
+    let status = command
+        .status()
+        .with_context(|| format!("starting {what}"))?;
+    if !status.success() {
+        bail!("{what} failed ({status})");
+    }
+    Ok(())
+}
