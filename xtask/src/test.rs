@@ -1,10 +1,11 @@
-//! `cargo xtask test`: set up (libtorch and the tests' Python packages), then every test, clippy with `-D warnings` and `rustfmt --check`.
+//! `cargo xtask test`: set up (libtorch and the tests' Python packages), then every test (the
+//! Python package's pytest suite too), clippy with `-D warnings` and `rustfmt --check`.
 
 use std::path::Path;
 
 use anyhow::Result;
 
-use crate::{cargo, python, repeat, setup};
+use crate::{cargo, py, python, repeat, setup};
 
 /// Runs `cargo xtask test [--repeat N]`.
 pub fn run(root: &Path, repeat: u32) -> Result<()> {
@@ -15,6 +16,7 @@ pub fn run(root: &Path, repeat: u32) -> Result<()> {
     } else {
         repeat::run(root, repeat)?;
     }
+    py::test(root)?;
     cargo::run(
         root,
         &[
