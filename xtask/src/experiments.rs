@@ -11,6 +11,9 @@
 //! `eval.csv` is missing), an interrupted run with a checkpoint is resumed with
 //! `vts train --resume`, and the rest start afresh. One failed run is reported and the others go
 //! on. `--emit slurm` writes a job-array script instead of running anything.
+//!
+//! `--sweep KEY=V1,V2,...` repeats the matrix at every point of a grid of config values, each
+//! point in a folder of its own ([`vts_report::sweep`]); the report is then the sweep's.
 
 mod plan;
 mod pool;
