@@ -4,8 +4,8 @@ MOSEAC code's Python environment the same ways.
 
     .venv/bin/python crates/vts-env-py/bench/step.py [--steps 100000] [--published DIR]
 
-DIR is a checkout of the published code (github.com/alpaficia/MOSEAC); nothing of it is kept
-here. Its environment imports pygame for rendering only, so a stand-in module is used when pygame
+DIR is a checkout of the published code (github.com/alpaficia/MOSEAC), or just its `envs` folder
+inside DIR (`git archive HEAD envs | tar -x -C DIR` in a clone); nothing of it is kept here. Its environment imports pygame for rendering only, so a stand-in module is used when pygame
 is not installed (rendering is never called). Each loop steps random actions in the action
 ranges, drawn before the clock starts, and resets when an episode ends. A benchmark, not a test:
 the figures depend on the machine and its load.
@@ -58,6 +58,7 @@ def main():
     rows = []
     native = vts_env.NativeKinematicsEnv()
     seeds = iter(range(10**9))
+
     def measure(name, env, reset, actions):
         rows.append((name, per_step(env.step, reset, actions, args.repeats)))
 
