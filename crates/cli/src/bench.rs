@@ -48,57 +48,165 @@ struct Figures {
     act_us: f64,
     env_step_us: f64,
     train_steps_per_s: f64,
+    train_steps_per_s_2t: f64,
+    train_speedup_2t: f64,
+}
+
+/// How many calls of `f` take about `seconds` (at least one), from a warm-up of that length.
+fn calls_in(seconds: f64, f: &mut impl FnMut()) -> u64 {
+    let warm = Instant::now();
+    let mut calls = 0u64;
+    while warm.elapsed().as_secs_f64() < seconds || calls < 3 {
+        f();
+        calls += 1;
+    }
+    ((calls as f64 / warm.elapsed().as_secs_f64()) * seconds).max(1.0) as u64
+}
+
+/// Seconds per call of `calls` calls of `f`.
+fn slice(calls: u64, f: &mut impl FnMut()) -> f64 {
+    let t = Instant::now();
+    for _ in 0..calls {
+        f();
+    }
+    t.elapsed().as_secs_f64() / calls as f64
+}
+
+/// The median of `xs`.
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    (xs[(n - 1) / 2] + xs[n / 2]) / 2.0
 }
 
 /// Runs `f` repeatedly for about `seconds` after a short warm-up; returns seconds per call (the
 /// median of ten slices, which shrugs off a slice disturbed by another process).
 fn time(seconds: f64, mut f: impl FnMut()) -> f64 {
-    let warm = Instant::now();
-    let mut calls = 0u64;
-    while warm.elapsed().as_secs_f64() < seconds * 0.2 || calls < 3 {
-        f();
-        calls += 1;
-    }
-    let per_slice = ((calls as f64 / (seconds * 0.2)) * seconds / 10.0).max(1.0) as u64;
-    let mut slices: Vec<f64> = (0..10)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..per_slice {
-                f();
-            }
-            t.elapsed().as_secs_f64() / per_slice as f64
-        })
-        .collect();
-    slices.sort_by(f64::total_cmp);
-    (slices[4] + slices[5]) / 2.0
+    let calls = calls_in(seconds * 0.2, &mut f);
+    let per_slice = (calls as f64 / 0.2 / 10.0).max(1.0) as u64;
+    median((0..10).map(|_| slice(per_slice, &mut f)).collect())
 }
 
-/// The rate of 256x256x256 sgemm on `threads` threads, in GFLOP/s. For two it is the better of
-/// MKL splitting each product over two threads and two threads multiplying at once, one libtorch
-/// thread each (the way `Sac::update` uses two threads): the most the two cores give.
-fn sgemm_gflops(threads: usize, seconds: f64) -> f64 {
-    let flop = 2.0 * 256f64.powi(3);
-    let rate = move |seconds: f64| {
-        let a = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
-        let b = Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
-        let c = Tensor::zeros([256, 256], (Kind::Float, tch::Device::Cpu));
-        flop / time(seconds, || {
-            let _ = black_box(a.mm_out(&c, &b));
-        }) / 1e9
-    };
-    tch::set_num_threads(threads as i32);
-    let split = rate(seconds);
-    if threads < 2 {
-        return split;
+/// Rounds of alternating slices in [`against`].
+const ROUNDS: usize = 10;
+
+/// Seconds per call of `work` and of each of the `limits` bounding it, timed in alternating
+/// slices for about `seconds` in all (a slice of each limit, then one of the work, ten rounds),
+/// so that the figures of one round see the same state of a machine shared with others. A limit
+/// is given a number of calls to time and returns its seconds per call.
+fn against(
+    seconds: f64,
+    mut work: impl FnMut(),
+    limits: &mut [&mut dyn FnMut(u64) -> f64],
+) -> Vec<(f64, Vec<f64>)> {
+    let share = seconds / (ROUNDS * (limits.len() + 1)) as f64;
+    let work_calls = (calls_in(share * 2.0, &mut work) / 2).max(1);
+    let limit_calls: Vec<u64> = limits
+        .iter_mut()
+        .map(|f| ((share / f(3)).max(1.0)) as u64)
+        .collect();
+    (0..ROUNDS)
+        .map(|_| {
+            let lim = limits
+                .iter_mut()
+                .zip(&limit_calls)
+                .map(|(f, &n)| f(n))
+                .collect();
+            (slice(work_calls, &mut work), lim)
+        })
+        .collect()
+}
+
+/// 256x256 operands for the sgemm limit.
+struct Product {
+    a: Tensor,
+    b: Tensor,
+    c: Tensor,
+}
+
+impl Product {
+    fn new() -> Self {
+        let t = || Tensor::randn([256, 256], (Kind::Float, tch::Device::Cpu));
+        Self {
+            a: t(),
+            b: t(),
+            c: t(),
+        }
     }
-    tch::set_num_threads(1);
-    let other = std::thread::spawn(move || {
+
+    /// Seconds per product over `n` products.
+    fn time(&self, n: u64) -> f64 {
+        slice(n, &mut || {
+            let _ = black_box(self.a.mm_out(&self.c, &self.b));
+        })
+    }
+}
+
+/// The floating-point operations of one 256x256x256 product.
+const PRODUCT_FLOP: f64 = 2.0 * 256.0 * 256.0 * 256.0;
+
+/// The update on `threads` threads against the sgemm limit of as many cores: returns the
+/// update's milliseconds and the limit's GFLOP/s (medians over the rounds), and the median over
+/// the rounds of the update's fraction of the limit, each round's update against its own limit.
+///
+/// For two threads the limit is the better of MKL splitting each product over both cores and
+/// two threads multiplying at once with one libtorch thread each (the way `Sac::update` uses
+/// two threads): the most the two cores give.
+fn update_against_sgemm(
+    threads: usize,
+    seconds: f64,
+    buf: &mut ReplayBuffer,
+    rng: &mut Pcg64,
+) -> Result<(f64, f64, f64), Failure> {
+    let cfg = SacConfig {
+        threads,
+        ..SacConfig::default()
+    };
+    let flop = sac::update_flops(11, 3, &cfg.hidden, cfg.batch_size);
+    // Built here, it sets this thread's libtorch threads to its share (one per update thread).
+    let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
+    let work = || {
+        let batch = buf.sample(cfg.batch_size, rng, tch::Device::Cpu);
+        black_box(agent.update(&batch).expect("finite losses"));
+    };
+    let here = Product::new();
+    let mut one = |n| here.time(n);
+    let mut split = |n| {
+        tch::set_num_threads(2);
+        let t = here.time(n);
         tch::set_num_threads(1);
-        rate(seconds)
-    });
-    let here = rate(seconds);
-    let together = here + other.join().expect("the sgemm thread finishes");
-    split.max(together)
+        t
+    };
+    let mut other = Some(Product::new());
+    // Seconds per product with both threads multiplying: a call is two products.
+    let mut together = |n| {
+        let p = other.take().expect("the other thread's operands are back");
+        let there = std::thread::spawn(move || {
+            tch::set_num_threads(1);
+            let t = p.time(n);
+            (p, t)
+        });
+        let t = here.time(n);
+        let (p, t_there) = there.join().expect("the sgemm thread finishes");
+        other = Some(p);
+        t.max(t_there) / 2.0
+    };
+    let rounds = if threads < 2 {
+        against(seconds, work, &mut [&mut one])
+    } else {
+        against(seconds, work, &mut [&mut split, &mut together])
+    };
+    // Seconds per product at the limit: the faster way, in each round.
+    let product_s = |lim: &[f64]| lim.iter().copied().fold(f64::INFINITY, f64::min);
+    let fraction = median(
+        rounds
+            .iter()
+            .map(|(w, lim)| flop / PRODUCT_FLOP * product_s(lim) / w)
+            .collect(),
+    );
+    let update_ms = 1e3 * median(rounds.iter().map(|r| r.0).collect());
+    let gflops = PRODUCT_FLOP / median(rounds.iter().map(|r| product_s(&r.1)).collect()) / 1e9;
+    Ok((update_ms, gflops, fraction))
 }
 
 fn filled_buffer(obs_dim: usize, act_dim: usize) -> ReplayBuffer {
@@ -132,19 +240,13 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let flop = sac::update_flops(11, 3, &cfg.hidden, cfg.batch_size);
     let mut update = [0.0; 2];
     let mut sgemm = [0.0; 2];
+    let mut fraction = [0.0; 2];
     for (i, threads) in [1usize, 2].into_iter().enumerate() {
-        sgemm[i] = sgemm_gflops(threads, s);
-        let cfg = SacConfig {
-            threads,
-            ..cfg.clone()
-        };
-        let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
-        update[i] = 1e3
-            * time(s, || {
-                let batch = buf.sample(cfg.batch_size, &mut rng, tch::Device::Cpu);
-                black_box(agent.update(&batch).expect("finite losses"));
-            });
+        // Twice the time of a figure: the update and its limit share it.
+        (update[i], sgemm[i], fraction[i]) =
+            update_against_sgemm(threads, 2.0 * s, &mut buf, &mut rng)?;
     }
+    tch::set_num_threads(1);
     let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
     let obs: Vec<f32> = (0..11).map(|i| i as f32 * 0.1 - 0.5).collect();
     let act_us = 1e6
@@ -178,38 +280,22 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             k += 1;
         });
 
-    // Training throughput of one MOSEAC run on one thread, past learning_starts: every
-    // environment step, its share of the updates, evaluations included.
-    let mut run = baselines::paper_config(Algo::Moseac);
-    run.train.random_steps = 300;
-    run.train.learning_starts = 300;
-    run.sac.buffer_capacity = 100_000;
-    let mut trainer = Trainer::new(run).map_err(Failure::run)?;
-    while trainer.env_steps() < 300 {
-        trainer.step()?;
-    }
-    let tasks = trainer.eval_tasks();
-    let n = ((s * 150.0) as u64).max(100) / 50 * 50;
-    let t = Instant::now();
-    for _ in 0..n {
-        let r = trainer.step()?;
-        if r.env_steps % trainer.config().train.eval_every == 0 {
-            trainer.evaluate(&tasks)?;
-        }
-    }
-    let train_steps_per_s = n as f64 / t.elapsed().as_secs_f64();
+    let train_steps_per_s = train_throughput(1, s)?;
+    let train_steps_per_s_2t = train_throughput(2, s)?;
 
     let f = Figures {
         update_ms_1t: update[0],
         update_ms_2t: update[1],
         sgemm_gflops_1t: sgemm[0],
         sgemm_gflops_2t: sgemm[1],
-        limit_fraction_1t: (flop / (sgemm[0] * 1e9)) / (update[0] / 1e3),
-        limit_fraction_2t: (flop / (sgemm[1] * 1e9)) / (update[1] / 1e3),
+        limit_fraction_1t: fraction[0],
+        limit_fraction_2t: fraction[1],
         update_gflop: flop / 1e9,
         act_us,
         env_step_us,
         train_steps_per_s,
+        train_steps_per_s_2t,
+        train_speedup_2t: train_steps_per_s_2t / train_steps_per_s,
     };
     if args.json {
         println!("{}", serde_json::to_string(&f).expect("figures serialise"));
@@ -223,7 +309,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             (2, f.update_ms_2t, f.sgemm_gflops_2t, f.limit_fraction_2t),
         ] {
             println!(
-                "  {t} thread(s): {u:.2} ms; sgemm {g:.0} GFLOP/s, so the limit is {:.2} ms: {:.0}% of it",
+                "  {t} thread(s): {u:.2} ms; sgemm {g:.0} GFLOP/s, a limit of {:.2} ms; {:.0}% of the limit (median of the rounds)",
                 f.update_gflop / g * 1e3,
                 100.0 * l
             );
@@ -231,9 +317,35 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         println!("action selection (one observation): {:.1} us", f.act_us);
         println!("environment step: {:.3} us", f.env_step_us);
         println!(
-            "training throughput, one run, one thread: {:.0} env steps/s",
-            f.train_steps_per_s
+            "training throughput, one MOSEAC run: {:.0} env steps/s on one thread, {:.0} on two: {:.2}x",
+            f.train_steps_per_s, f.train_steps_per_s_2t, f.train_speedup_2t
         );
     }
     Ok(())
+}
+
+/// Training throughput of one MOSEAC run (`vts train`'s loop, the paper's config) on `threads`
+/// update threads, past learning_starts: env steps per second, every environment step with its
+/// share of the updates, evaluations included.
+fn train_throughput(threads: usize, seconds: f64) -> Result<f64, Failure> {
+    let mut run = baselines::paper_config(Algo::Moseac);
+    run.train.random_steps = 300;
+    run.train.learning_starts = 300;
+    run.sac.buffer_capacity = 100_000;
+    let mut trainer = Trainer::new(run).map_err(Failure::run)?;
+    // As `vts train --threads`.
+    trainer.set_threads(threads).map_err(Failure::run)?;
+    while trainer.env_steps() < 300 {
+        trainer.step()?;
+    }
+    let tasks = trainer.eval_tasks();
+    let n = ((seconds * 150.0) as u64).max(100) / 50 * 50;
+    let t = Instant::now();
+    for _ in 0..n {
+        let r = trainer.step()?;
+        if r.env_steps % trainer.config().train.eval_every == 0 {
+            trainer.evaluate(&tasks)?;
+        }
+    }
+    Ok(n as f64 / t.elapsed().as_secs_f64())
 }

@@ -68,6 +68,18 @@ impl Executor {
         }
     }
 
+    /// Runs work that splits into parts without changing a bit: `f(part(0, 1))` here without a
+    /// worker, else `f(part(0, 2))` here and `f(part(1, 2))` on the worker, `part(i, k)` being
+    /// the `i`-th of `k` parts (see [`half`]).
+    pub(crate) fn on_parts<T: Send + 'static>(&self, part: impl Fn(usize, usize) -> T, f: fn(T)) {
+        match &self.worker {
+            Some(worker) => {
+                let _ = worker.join(f, part(0, 2), part(1, 2));
+            }
+            None => f(part(0, 1)),
+        }
+    }
+
     /// Runs elementwise work over `0..n`, whose split changes no bit: `f(part(0, n))` here
     /// without a worker, else `f(part(0, n / 2))` here and `f(part(n / 2, n - n / 2))` on the
     /// worker.
@@ -83,6 +95,16 @@ impl Executor {
             }
             _ => f(part(0, n)),
         }
+    }
+}
+
+/// The `i`-th of `k` (1 or 2) row blocks `(start, len)` of `0..n`: the whole, or its halves.
+pub(crate) fn half(n: i64, i: usize, k: usize) -> (i64, i64) {
+    match (i, k) {
+        (0, 1) => (0, n),
+        (0, 2) => (0, n / 2),
+        (1, 2) => (n / 2, n - n / 2),
+        _ => unreachable!("part {i} of {k}"),
     }
 }
 

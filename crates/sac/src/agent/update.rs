@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use super::Sac;
-use crate::executor::Executor;
-use crate::nn::{AdamStep, FlatMlp, Net, Pass, backward, forward};
+use crate::executor::{Executor, half};
+use crate::nn::{AdamStep, FlatMlp, Net, Pass, backward, forward, gemm, host};
 use crate::{Batch, Entropy, SacError};
 
 /// The losses and temperature of one gradient step, for logging.
@@ -67,12 +67,15 @@ impl Sac {
             .into_iter()
             .unzip();
         let critic_loss = finite("critic loss", update, &sum(losses))?;
-        if let Some(spare) = self.scratch.spare.as_ref().filter(|_| shards.len() > 1) {
-            elementwise(&self.exec, add, &self.critic_grad, &spare.critic_grad, 1.0);
-        }
+        // The second shard's gradient, if any, is added inside Adam's loop.
+        let more = self.second_gradients(shards.len());
         adam(
             &self.exec,
-            self.critic_opt.step(&self.critic, &self.critic_grad),
+            self.critic_opt.step(
+                &self.critic,
+                &self.critic_grad,
+                more.as_ref().map(|[_, critic]| critic),
+            ),
         );
 
         // Actor step, through the updated critics: the gradient of mean(alpha log pi(a | s) -
@@ -80,12 +83,11 @@ impl Sac {
         let (losses, logps): (Vec<Tensor>, Vec<Tensor>) =
             self.exec.on_shards(actor_phase, shards).into_iter().unzip();
         let actor_loss = finite("actor loss", update, &sum(losses))?;
-        if let Some(spare) = self.scratch.spare.as_ref().filter(|_| logps.len() > 1) {
-            elementwise(&self.exec, add, &self.actor_grad, &spare.actor_grad, 1.0);
-        }
-        adam(
-            &self.exec,
-            self.actor_opt.step(&self.actor, &self.actor_grad),
+        let more = self.second_gradients(logps.len());
+        let actor_step = self.actor_opt.step(
+            &self.actor,
+            &self.actor_grad,
+            more.as_ref().map(|[actor, _]| actor),
         );
 
         // Temperature step: d/d(log alpha) of -log_alpha * (log pi + eta) is -(mean log pi + eta).
@@ -99,9 +101,14 @@ impl Sac {
                     .delta(grad, lr, c.adam_beta1, c.adam_beta2, c.adam_eps);
         }
 
-        // Polyak update of the target critics: target += tau * (critic - target).
-        let tau = self.config.tau;
-        elementwise(&self.exec, lerp, &self.critic_target, &self.critic, tau);
+        // Polyak update of the target critics: target += tau * (critic - target). It runs with
+        // the actor's Adam step, which it does not depend on: one join of the threads for both.
+        let polyak = Polyak {
+            target: self.critic_target.shallow_clone(),
+            critic: self.critic.shallow_clone(),
+            tau: self.config.tau,
+        };
+        adam_and_polyak(&self.exec, actor_step, polyak);
         self.updates = update;
         Ok(UpdateStats {
             critic_loss,
@@ -150,8 +157,11 @@ pub(super) fn sample(
 ) -> PolicySample {
     forward(actor, obs, pass);
     let a_dim = head.action_dim;
-    let mean = pass.out.narrow(1, 0, a_dim);
     let raw_log_std = pass.out.narrow(1, a_dim, a_dim);
+    if let Some(pi) = sample_rows(head, &pass.out, eps, &raw_log_std) {
+        return pi;
+    }
+    let mean = pass.out.narrow(1, 0, a_dim);
     let log_std = raw_log_std.clamp(head.log_std_min, head.log_std_max);
     let std = log_std.exp();
     let u = &mean + &std * eps;
@@ -170,12 +180,75 @@ pub(super) fn sample(
     }
 }
 
-/// Both critics (`nets`) on `work.critic_in`: `[2, B]`.
-fn critics(nets: &[Net; 2], work: &mut Workspace) -> Tensor {
-    let q = [0, 1].map(|m| {
+/// [`sample`]'s head as one loop over the rows on the CPU, from the actor's output `out`
+/// (`[B, 2A]`: means, then raw log-stds): the same arithmetic in `f32`, in place of some twenty
+/// libtorch operations. `None` off the CPU.
+fn sample_rows(
+    head: Head,
+    out: &Tensor,
+    eps: &Tensor,
+    raw_log_std: &Tensor,
+) -> Option<PolicySample> {
+    if out.device() != tch::Device::Cpu {
+        return None;
+    }
+    let (rows, a) = (eps.size()[0], head.action_dim);
+    let like = (Kind::Float, tch::Device::Cpu);
+    let (action, std, log_prob) = (
+        Tensor::empty([rows, a], like),
+        Tensor::empty([rows, a], like),
+        Tensor::empty([rows], like),
+    );
+    let (lo, hi) = (head.log_std_min as f32, head.log_std_max as f32);
+    let a = a as usize;
+    #[allow(unsafe_code)]
+    // SAFETY: the outputs are new tensors of this call; `out` is this shard's own pass buffer
+    // and `eps` its noise, which no other thread writes.
+    unsafe {
+        host::with_slices(
+            [&action, &std, &log_prob],
+            [out, eps],
+            |[action, std, log_prob], [out, eps]| {
+                for (r, lp) in log_prob.iter_mut().enumerate() {
+                    let (o, e) = (&out[2 * a * r..][..2 * a], &eps[a * r..][..a]);
+                    let (act, sd) = (&mut action[a * r..][..a], &mut std[a * r..][..a]);
+                    let (mut gauss, mut log_det) = (0f32, 0f32);
+                    for j in 0..a {
+                        let log_std = o[a + j].clamp(lo, hi);
+                        sd[j] = log_std.exp();
+                        let u = o[j] + sd[j] * e[j];
+                        gauss += e[j] * e[j] * -0.5 - log_std - LOG_SQRT_2PI as f32;
+                        log_det += (softplus(-2.0 * u) + u - LN_2 as f32) * -2.0;
+                        act[j] = u.tanh();
+                    }
+                    *lp = gauss - log_det;
+                }
+            },
+        )
+    }?;
+    Some(PolicySample {
+        action,
+        log_prob,
+        raw_log_std: raw_log_std.shallow_clone(),
+        std,
+    })
+}
+
+/// `log(1 + e^x)` as libtorch's `softplus` (beta 1, threshold 20) computes it in `f32`.
+fn softplus(x: f32) -> f32 {
+    if x > 20.0 { x } else { x.exp().ln_1p() }
+}
+
+/// Both critics (`nets`) on `work.critic_in`, their values left in `work.critic[m].out`.
+fn forward_critics(nets: &[Net; 2], work: &mut Workspace) {
+    for m in 0..2 {
         forward(&nets[m], &work.critic_in, &mut work.critic[m]);
-        work.critic[m].out.squeeze_dim(-1)
-    });
+    }
+}
+
+/// The critics' values of the last [`forward_critics`], stacked: `[2, B]`.
+fn stacked(work: &Workspace) -> Tensor {
+    let q = [0, 1].map(|m| work.critic[m].out.squeeze_dim(-1));
     Tensor::stack(&q, 0)
 }
 
@@ -199,8 +272,10 @@ pub(super) fn target(s: &mut Shard) -> Tensor {
         &mut s.work.actor,
     );
     let _ = Tensor::cat_out(&s.work.critic_in, &[&s.batch.next_obs, &next.action], 1);
-    let q_next = critics(&s.nets.target, &mut s.work);
-    td_target(&s.batch, &q_next, &next.log_prob, s.alpha)
+    forward_critics(&s.nets.target, &mut s.work);
+    let q_next = [&s.work.critic[0].out, &s.work.critic[1].out];
+    td_target_rows(&s.batch, q_next, &next.log_prob, s.alpha)
+        .unwrap_or_else(|| td_target(&s.batch, &stacked(&s.work), &next.log_prob, s.alpha))
 }
 
 /// The clipped double-Q target `r + discount * mask * (min_k Q'_k - alpha * log pi)`, from the
@@ -211,6 +286,44 @@ pub(super) fn td_target(batch: &Batch, q_next: &Tensor, next_logp: &Tensor, alph
     &batch.reward + &batch.discount * &batch.mask * (min_q - next_logp * alpha)
 }
 
+/// [`td_target`] as one loop over the rows on the CPU, from each target critic's `[B, 1]`
+/// output; `None` off the CPU.
+fn td_target_rows(
+    batch: &Batch,
+    q_next: [&Tensor; 2],
+    next_logp: &Tensor,
+    alpha: f64,
+) -> Option<Tensor> {
+    let y = Tensor::empty_like(next_logp);
+    let alpha = alpha as f32;
+    let [q0, q1] = q_next;
+    let read = [
+        &batch.reward,
+        &batch.discount,
+        &batch.mask,
+        q0,
+        q1,
+        next_logp,
+    ];
+    #[allow(unsafe_code)]
+    // SAFETY: `y` is new; the rest is this shard's batch rows, pass outputs and sample, which
+    // no other thread writes.
+    unsafe {
+        host::with_slices([&y], read, |[y], [r, d, mask, q0, q1, logp]| {
+            for (i, y) in y.iter_mut().enumerate() {
+                // As `amin`, a NaN in either critic wins.
+                let min_q = if q0[i].is_nan() || q0[i] < q1[i] {
+                    q0[i]
+                } else {
+                    q1[i]
+                };
+                *y = r[i] + d[i] * mask[i] * (min_q - logp[i] * alpha);
+            }
+        })
+    }?;
+    Some(y)
+}
+
 /// The critic step's gradient on the shard toward targets `y`, written into
 /// `nets.critic_grad`; returns the shard's share of the loss (both critics' squared errors summed
 /// over its rows, times `scale`).
@@ -219,10 +332,12 @@ pub(super) fn critic_gradient(s: &mut Shard, y: &Tensor) -> Tensor {
     let [l0, l1] = [0, 1].map(|m| {
         let (net, pass) = (&s.nets.critic[m], &mut s.work.critic[m]);
         forward(net, &s.work.critic_in, pass);
-        let diff = pass.out.squeeze_dim(-1) - y;
-        let sq = diff.square().sum(Kind::Float) * s.scale;
         // d loss / d q = 2 (q - y) / B.
-        let d_out = (diff * (2.0 * s.scale)).unsqueeze(1);
+        let (sq, d_out) = squared_error_rows(&pass.out, y, s.scale).unwrap_or_else(|| {
+            let diff = pass.out.squeeze_dim(-1) - y;
+            let sq = diff.square().sum(Kind::Float) * s.scale;
+            (sq, (diff * (2.0 * s.scale)).unsqueeze(1))
+        });
         let _ = backward(
             net,
             &s.work.critic_in,
@@ -235,6 +350,29 @@ pub(super) fn critic_gradient(s: &mut Shard, y: &Tensor) -> Tensor {
     l0 + l1
 }
 
+/// One critic's share of the loss, `scale * sum (q - y)^2`, and its gradient with respect to the
+/// critic's output `q` (`[B, 1]`), `2 scale (q - y)`, as one loop over the rows on the CPU;
+/// `None` off the CPU.
+fn squared_error_rows(q: &Tensor, y: &Tensor, scale: f64) -> Option<(Tensor, Tensor)> {
+    let d_q = Tensor::empty_like(q);
+    let two_scale = (2.0 * scale) as f32;
+    #[allow(unsafe_code)]
+    // SAFETY: `d_q` is new; `q` is this shard's pass output and `y` its target, which no other
+    // thread writes.
+    let sum = unsafe {
+        host::with_slices([&d_q], [q, y], |[d_q], [q, y]| {
+            let mut sum = 0f64;
+            for ((d, &q), &y) in d_q.iter_mut().zip(q).zip(y) {
+                let diff = q - y;
+                sum += f64::from(diff * diff);
+                *d = diff * two_scale;
+            }
+            sum
+        })
+    }?;
+    Some((Tensor::from(sum * scale), d_q))
+}
+
 // Actor step.
 
 /// The actor phase on one shard, with the critics as they are now: the actor loss's gradient
@@ -245,32 +383,50 @@ pub(super) fn actor_phase(mut s: Shard) -> (Tensor, Tensor) {
     let obs = &s.batch.obs;
     let pi = sample(&s.nets.actor, s.head, obs, &s.eps_now, &mut s.work.actor);
     let _ = Tensor::cat_out(&s.work.critic_in, &[obs, &pi.action], 1);
-    let q = critics(&s.nets.critic, &mut s.work);
-    let q_min = q.amin(0, false);
+    forward_critics(&s.nets.critic, &mut s.work);
     let (alpha, scale) = (s.alpha, s.scale);
-    let loss = (&pi.log_prob * alpha - &q_min).sum(Kind::Float) * scale;
-
     // d loss / d q_k = -1/B for the smaller critic, split evenly on a tie (as autograd's amin).
-    let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
-    let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
-    let [d0, d1] = [0, 1].map(|m| {
-        let d_out = d_q.get(m as i64).unsqueeze(1);
-        let net = &s.nets.critic[m];
-        let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], &d_out, None);
-        d_first.mm(&s.nets.critic_action_rows_t[m])
+    let q = [&s.work.critic[0].out, &s.work.critic[1].out];
+    let (loss, d_q) = twin_min_rows(q, &pi.log_prob, alpha, scale).unwrap_or_else(|| {
+        let q = stacked(&s.work);
+        let q_min = q.amin(0, false);
+        let loss = (&pi.log_prob * alpha - &q_min).sum(Kind::Float) * scale;
+        let on_min = q.eq_tensor(&q_min.unsqueeze(0)).to_kind(Kind::Float);
+        let d_q = &on_min / on_min.sum_dim_intlist(0, true, Kind::Float) * -scale;
+        (loss, [0, 1].map(|m| d_q.get(m).unsqueeze(1)))
     });
-    let d_action = d0 + d1;
+    let d_action = Tensor::empty_like(&pi.action);
+    for m in 0..2 {
+        let net = &s.nets.critic[m];
+        let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], &d_q[m], None);
+        #[allow(unsafe_code)]
+        // SAFETY: `d_action` is this call's own; `d_first` is this shard's pass buffer and the
+        // weights are not written while passes run.
+        unsafe {
+            gemm::mm(&d_action, &d_first, &s.nets.critic_action_rows_t[m], m > 0);
+        }
+    }
 
     // Through a = tanh(u) and log pi: d a / d u = 1 - a^2, and d log pi / d u = 2 a (the
     // Jacobian term's derivative); u = mean + std eps, and log pi has -log std besides.
-    let a = &pi.action;
-    let d_u = d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale);
-    let d_log_std = &d_u * &s.eps_now * &pi.std - alpha * scale;
     // The clamp passes gradient where lo <= raw <= hi, as autograd's clamp.
-    let (lo, hi) = (s.head.log_std_min, s.head.log_std_max);
-    let inside = pi.raw_log_std.ge(lo).logical_and(&pi.raw_log_std.le(hi));
-    let d_raw = d_log_std * inside;
-    let d_out = Tensor::cat(&[&d_u, &d_raw], 1);
+    let d_out = head_backward_rows(
+        &pi,
+        &s.work.actor.out,
+        &d_action,
+        &s.eps_now,
+        s.head,
+        alpha * scale,
+    )
+    .unwrap_or_else(|| {
+        let a = &pi.action;
+        let d_u = &d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale);
+        let d_log_std = &d_u * &s.eps_now * &pi.std - alpha * scale;
+        let (lo, hi) = (s.head.log_std_min, s.head.log_std_max);
+        let inside = pi.raw_log_std.ge(lo).logical_and(&pi.raw_log_std.le(hi));
+        let d_raw = d_log_std * inside;
+        Tensor::cat(&[&d_u, &d_raw], 1)
+    });
     let _ = backward(
         &s.nets.actor,
         obs,
@@ -279,6 +435,85 @@ pub(super) fn actor_phase(mut s: Shard) -> (Tensor, Tensor) {
         Some(&s.nets.actor_grad),
     );
     (loss, pi.log_prob)
+}
+
+/// The actor loss's share, `scale * sum (alpha log pi - min_k Q_k)`, and its gradient with
+/// respect to each critic's output (`[B, 1]` each: `-scale` on the smaller, halved on a tie), as
+/// one loop over the rows on the CPU; `None` off the CPU.
+fn twin_min_rows(
+    q: [&Tensor; 2],
+    log_prob: &Tensor,
+    alpha: f64,
+    scale: f64,
+) -> Option<(Tensor, [Tensor; 2])> {
+    let d_q = [0, 1].map(|m| Tensor::empty_like(q[m]));
+    let (alpha_f, neg) = (alpha as f32, -scale as f32);
+    #[allow(unsafe_code)]
+    // SAFETY: the gradients are new; the critics' outputs and the log-probabilities are this
+    // shard's own buffers, which no other thread writes.
+    let sum = unsafe {
+        host::with_slices(
+            [&d_q[0], &d_q[1]],
+            [q[0], q[1], log_prob],
+            |[d0, d1], [q0, q1, lp]| {
+                let mut sum = 0f64;
+                for i in 0..lp.len() {
+                    let (a, b) = (q0[i], q1[i]);
+                    // As autograd's amin: the gradient goes to the smaller value, half to each on a
+                    // tie (and, as `eq`, to neither of two NaNs).
+                    let (min, on0, on1) = match a.partial_cmp(&b) {
+                        Some(std::cmp::Ordering::Less) => (a, 1.0, 0.0),
+                        Some(std::cmp::Ordering::Greater) => (b, 0.0, 1.0),
+                        Some(std::cmp::Ordering::Equal) => (a, 0.5, 0.5),
+                        None => (f32::NAN, f32::NAN, f32::NAN),
+                    };
+                    sum += f64::from(lp[i] * alpha_f - min);
+                    d0[i] = on0 * neg;
+                    d1[i] = on1 * neg;
+                }
+                sum
+            },
+        )
+    }?;
+    let [d0, d1] = d_q;
+    Some((Tensor::from(sum * scale), [d0, d1]))
+}
+
+/// The gradient with respect to the actor's output (`[B, 2A]`: means, then raw log-stds) from
+/// the gradient `d_action` with respect to the sampled action, through the squashing, the
+/// sample and the clamp, plus the log-probability's own terms (`alpha_scale` is `alpha / B`);
+/// one loop over the rows on the CPU, `None` off it.
+fn head_backward_rows(
+    pi: &PolicySample,
+    out: &Tensor,
+    d_action: &Tensor,
+    eps: &Tensor,
+    head: Head,
+    alpha_scale: f64,
+) -> Option<Tensor> {
+    let d_out = Tensor::empty_like(out);
+    let a = head.action_dim as usize;
+    let (lo, hi) = (head.log_std_min as f32, head.log_std_max as f32);
+    let (two_as, as_) = ((2.0 * alpha_scale) as f32, alpha_scale as f32);
+    let read = [&pi.action, &pi.std, out, d_action, eps];
+    #[allow(unsafe_code)]
+    // SAFETY: `d_out` is new; the rest is this shard's sample, pass output, gradient and
+    // noise, which no other thread writes.
+    unsafe {
+        host::with_slices([&d_out], read, |[d_out], [act, std, out, d_a, eps]| {
+            for (r, d) in d_out.chunks_exact_mut(2 * a).enumerate() {
+                for j in 0..a {
+                    let (i, raw) = (a * r + j, out[2 * a * r + a + j]);
+                    let d_u = d_a[i] * (1.0 - act[i] * act[i]) + act[i] * two_as;
+                    let d_log_std = d_u * eps[i] * std[i] - as_;
+                    let inside = f32::from(u8::from(lo <= raw && raw <= hi));
+                    d[j] = d_u;
+                    d[a + j] = d_log_std * inside;
+                }
+            }
+        })
+    }?;
+    Some(d_out)
 }
 
 // The steps between the phases: losses, gradient sums, Adam, Polyak.
@@ -319,21 +554,47 @@ fn adam(exec: &Executor, step: AdamStep) {
     }
 }
 
-/// `f((a, b, x))`, an in-place elementwise change of the flat tensor `a` from `b`, split in
-/// halves between the threads when there are two (no bit changes).
-fn elementwise(exec: &Executor, f: fn((Tensor, Tensor, f64)), a: &Tensor, b: &Tensor, x: f64) {
-    let part = |start, len| (a.narrow(0, start, len), b.narrow(0, start, len), x);
-    exec.on_halves(a.numel() as i64, part, f);
+/// The Polyak update `target += tau * (critic - target)` of the flat target critics, or of the
+/// same range of both.
+struct Polyak {
+    target: Tensor,
+    critic: Tensor,
+    tau: f64,
 }
 
-/// `a += b`.
-fn add((mut a, b, _): (Tensor, Tensor, f64)) {
-    let _ = a.g_add_(&b);
+impl Polyak {
+    /// The same update on the `i`-th of `k` parts of the parameters.
+    fn part(&self, i: usize, k: usize) -> Self {
+        let (start, len) = half(self.target.numel() as i64, i, k);
+        Self {
+            target: self.target.narrow(0, start, len),
+            critic: self.critic.narrow(0, start, len),
+            tau: self.tau,
+        }
+    }
+
+    fn run(mut self) {
+        let _ = self.target.lerp_(&self.critic, self.tau);
+    }
 }
 
-/// `a += weight * (b - a)`.
-fn lerp((mut a, b, weight): (Tensor, Tensor, f64)) {
-    let _ = a.lerp_(&b, weight);
+/// The actor's Adam step and the Polyak update, each split in halves between the threads when
+/// there are two (no bit changes), in one join.
+fn adam_and_polyak(exec: &Executor, step: AdamStep, polyak: Polyak) {
+    if !step.splits() {
+        adam(exec, step);
+        exec.on_parts(|i, k| polyak.part(i, k), Polyak::run);
+        return;
+    }
+    let n = step.len();
+    let part = |i, k| {
+        let (start, len) = half(n, i, k);
+        (step.part(start, len), polyak.part(i, k))
+    };
+    exec.on_parts(part, |(step, polyak)| {
+        step.run();
+        polyak.run();
+    });
 }
 
 // The buffers the phases work in, and the shards that carry them.
@@ -497,6 +758,13 @@ impl Shard {
 }
 
 impl Sac {
+    /// The second shard's gradients `[actor, critic]`, when a batch of `shards` shards split in
+    /// two.
+    fn second_gradients(&self, shards: usize) -> Option<[Tensor; 2]> {
+        let spare = self.scratch.spare.as_ref().filter(|_| shards > 1)?;
+        Some([&spare.actor_grad, &spare.critic_grad].map(Tensor::shallow_clone))
+    }
+
     /// The policy head's constants.
     pub(super) fn head(&self) -> Head {
         Head {

@@ -38,12 +38,24 @@ impl Adam {
     /// On the CPU the step is one fused loop over the four arrays, in `f32` as libtorch computes
     /// ([`adam_loop`]); elsewhere, tensor operations. The loop replaced six libtorch operations,
     /// six passes over memory, that took about 11% of an update.
-    pub(crate) fn step(&mut self, param: &Tensor, grad: &Tensor) -> AdamStep {
+    ///
+    /// With `more`, the gradient is `grad + more` (the second thread's share of the batch): the
+    /// fused loop adds them as it goes, which saves a pass over memory and, on two threads, a
+    /// join; the sum is the same `f32` addition either way.
+    pub(crate) fn step(
+        &mut self,
+        param: &Tensor,
+        grad: &Tensor,
+        more: Option<&Tensor>,
+    ) -> AdamStep {
         self.step += 1;
         let t = self.step as i32;
+        let fused = host::fits(&[param, &self.m, &self.v], &[grad])
+            && more.is_none_or(|g| host::fits(&[param, &self.m, &self.v], &[g]));
         AdamStep {
             tensors: [param, grad, &self.m, &self.v].map(Tensor::shallow_clone),
-            fused: host::fits(&[param, &self.m, &self.v], &[grad]),
+            more: more.map(Tensor::shallow_clone),
+            fused,
             lr: self.lr,
             beta1: self.beta1,
             beta2: self.beta2,
@@ -59,6 +71,8 @@ impl Adam {
 #[derive(Debug)]
 pub(crate) struct AdamStep {
     tensors: [Tensor; 4],
+    /// A second gradient to add to the first.
+    more: Option<Tensor>,
     /// Whether the step runs as the fused loop on the host (the tensors are CPU `f32` arrays
     /// that `host::fits`).
     fused: bool,
@@ -86,6 +100,7 @@ impl AdamStep {
     pub(crate) fn part(&self, start: i64, len: i64) -> Self {
         Self {
             tensors: self.tensors.each_ref().map(|t| t.narrow(0, start, len)),
+            more: self.more.as_ref().map(|t| t.narrow(0, start, len)),
             ..*self
         }
     }
@@ -94,6 +109,9 @@ impl AdamStep {
     pub(crate) fn run(self) {
         let [p, g, m, v] = &self.tensors;
         if !self.fused {
+            if let Some(more) = &self.more {
+                let _ = g.shallow_clone().g_add_(more);
+            }
             // p -= lr / bc1 * m / (sqrt(v) / sqrt(bc2) + eps), as torch.optim.Adam, with
             // m = beta1 m + (1 - beta1) g and v = beta2 v + (1 - beta2) g^2.
             let _ = m.shallow_clone().lerp_(g, 1.0 - self.beta1);
@@ -115,8 +133,17 @@ impl AdamStep {
         // SAFETY: a step's parts cover disjoint ranges, so two threads running two parts never
         // touch the same element, and nothing else reads or writes the parameters, moments or
         // gradient while the optimiser steps (the passes that read them have ended).
-        let ran =
-            unsafe { host::with_slices([p, m, v], [g], |[p, m, v], [g]| adam_loop(p, g, m, v, c)) };
+        let ran = unsafe {
+            match &self.more {
+                None => host::with_slices([p, m, v], [g], |[p, m, v], [g]| {
+                    host::simd(|| adam_loop(p, g.iter().copied(), m, v, c));
+                }),
+                Some(more) => host::with_slices([p, m, v], [g, more], |[p, m, v], [g, more]| {
+                    let sum = g.iter().zip(more).map(|(a, b)| a + b);
+                    host::simd(|| adam_loop(p, sum, m, v, c));
+                }),
+            }
+        };
         debug_assert!(ran.is_some(), "`step` checked that the tensors fit");
     }
 }
@@ -135,10 +162,17 @@ const TINY_GRAD: f32 = 3.469_447e-18;
 /// under 2^-58 leave the second moment alone; against `eps = 1e-8` the effect on a step is
 /// below 1e-20 of the learning rate. PyTorch's Adam keeps them (libtorch offers flushing only
 /// through the thread's floating-point mode, which Rust code must not change).
-fn adam_loop(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 5]) {
+#[inline(always)]
+fn adam_loop(
+    p: &mut [f32],
+    g: impl Iterator<Item = f32>,
+    m: &mut [f32],
+    v: &mut [f32],
+    c: [f32; 5],
+) {
     let [b1, b2, step_size, sqrt_bc2, eps] = c;
     let flush = |x: f32, tiny: f32| if x.abs() < tiny { 0.0 } else { x };
-    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+    for (((p, g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
         let g_v = flush(g, TINY_GRAD);
         *m = flush(b1 * *m + (1.0 - b1) * g, TINY_MOMENT);
         *v = flush(b2 * *v + (1.0 - b2) * g_v * g_v, TINY_MOMENT);
@@ -198,12 +232,12 @@ mod tests {
         let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
         for g in &grads {
             let g = Tensor::from_slice(g);
-            let fused = a1.step(&p1, &g);
+            let fused = a1.step(&p1, &g, None);
             assert!(fused.splits(), "CPU f32 tensors take the fused loop");
             fused.run();
             let tensor_ops = AdamStep {
                 fused: false,
-                ..a2.step(&p2, &g)
+                ..a2.step(&p2, &g, None)
             };
             tensor_ops.run();
         }
@@ -222,8 +256,8 @@ mod tests {
         let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
         let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
         for _ in 0..3 {
-            a1.step(&p1, &grad).run();
-            let step = a2.step(&p2, &grad);
+            a1.step(&p1, &grad, None).run();
+            let step = a2.step(&p2, &grad, None);
             let n = step.len();
             let (here, there) = (step.part(0, n / 2), step.part(n / 2, n - n / 2));
             std::thread::scope(|s| {
@@ -237,15 +271,51 @@ mod tests {
     }
 
     #[test]
+    fn a_second_gradient_is_added_as_the_step_goes() {
+        let init: Vec<f32> = (0..301).map(|i| (i as f32 * 0.7).cos()).collect();
+        let g1: Vec<f32> = (0..301).map(|i| (i as f32 * 0.3).sin()).collect();
+        let g2: Vec<f32> = (0..301).map(|i| (i as f32 * 0.9).sin() * 0.5).collect();
+        let sum: Vec<f32> = g1.iter().zip(&g2).map(|(a, b)| a + b).collect();
+        let (a, b, whole) = (
+            Tensor::from_slice(&g1),
+            Tensor::from_slice(&g2),
+            Tensor::from_slice(&sum),
+        );
+        for fused in [true, false] {
+            let (p1, p2) = (Tensor::from_slice(&init), Tensor::from_slice(&init));
+            let mut a1 = Adam::new(&p1, 1e-2, 0.9, 0.999, 1e-8);
+            let mut a2 = Adam::new(&p2, 1e-2, 0.9, 0.999, 1e-8);
+            for _ in 0..3 {
+                // The same kind of step on both sides: the fused loop and the tensor
+                // operations round differently.
+                let two = a1.step(&p1, &a.copy(), Some(&b));
+                assert!(two.splits(), "CPU f32 tensors take the fused loop");
+                AdamStep { fused, ..two }.run();
+                AdamStep {
+                    fused,
+                    ..a2.step(&p2, &whole, None)
+                }
+                .run();
+            }
+            assert_ne!(host(&p1), init);
+            assert_eq!(host(&p1), host(&p2), "fused: {fused}");
+        }
+    }
+
+    #[test]
     fn no_subnormal_ever_enters_the_moments() {
         // Gradients whose squares (and moments, as they decay) would be subnormal.
         let p = Tensor::from_slice(&[1.0f32, -1.0, 0.5, 2.0]);
         let mut adam = Adam::new(&p, 1e-3, 0.9, 0.999, 1e-8);
-        adam.step(&p, &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]))
-            .run();
+        adam.step(
+            &p,
+            &Tensor::from_slice(&[1e-19f32, -3e-20, 1e-30, 1e-38]),
+            None,
+        )
+        .run();
         let zero = Tensor::zeros([4], (tch::Kind::Float, tch::Device::Cpu));
         for _ in 0..800 {
-            adam.step(&p, &zero).run();
+            adam.step(&p, &zero, None).run();
         }
         for x in host(&adam.m).into_iter().chain(host(&adam.v)) {
             assert!(!x.is_subnormal(), "{x:e}");

@@ -10,6 +10,16 @@ thread_local! {
     pub(crate) static TENSOR_OPS_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
+/// Whether host loops may run on this thread: always, except in tests that set
+/// [`TENSOR_OPS_ONLY`].
+pub(super) fn allowed() -> bool {
+    #[cfg(test)]
+    if TENSOR_OPS_ONLY.with(std::cell::Cell::get) {
+        return false;
+    }
+    true
+}
+
 /// The byte range of a contiguous `f32` CPU tensor, or `None` for any other layout.
 fn range(t: &Tensor) -> Option<(usize, usize)> {
     let ok = t.device() == tch::Device::Cpu && t.kind() == Kind::Float && t.is_contiguous();
@@ -19,15 +29,15 @@ fn range(t: &Tensor) -> Option<(usize, usize)> {
     })
 }
 
-fn overlap(a: (usize, usize), b: (usize, usize)) -> bool {
+/// Whether two byte ranges share a byte.
+pub(super) fn overlap(a: (usize, usize), b: (usize, usize)) -> bool {
     a.0 < a.1 && b.0 < b.1 && a.0 < b.1 && b.0 < a.1
 }
 
 /// Whether [`with_slices`] would run on `write` and `read`: every one a contiguous `f32` tensor
 /// on the CPU, and no tensor written overlapping any other (the read ones may share memory).
 pub(crate) fn fits(write: &[&Tensor], read: &[&Tensor]) -> bool {
-    #[cfg(test)]
-    if TENSOR_OPS_ONLY.with(std::cell::Cell::get) {
+    if !allowed() {
         return false;
     }
     let (Some(w), Some(r)) = (
@@ -73,6 +83,33 @@ pub(crate) unsafe fn with_slices<const N: usize, const M: usize, R>(
         )
     };
     Some(f(w, r))
+}
+
+/// Runs `f`, compiled for AVX2 when the CPU has it (checked once, at run time), else for the
+/// target's baseline (SSE2 on x86-64).
+///
+/// The loops of `f` are inlined into a function built with AVX2 enabled, so they vectorise eight
+/// lanes wide instead of four. The numbers stay the same bit for bit: Rust never contracts a
+/// multiply and an add into an FMA, and it keeps the order of every sum, so the wider
+/// instructions compute exactly what the narrower ones do. (ReLU's backward took 20 us a layer as
+/// SSE2 and 14 us as AVX2 in a microbenchmark.)
+#[inline(always)]
+pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2, the only requirement of `avx2`.
+        return unsafe { avx2(f) };
+    }
+    f()
+}
+
+/// `f()`, with AVX2 enabled for the code inlined into it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
 }
 
 #[cfg(test)]

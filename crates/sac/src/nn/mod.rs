@@ -1,14 +1,16 @@
 //! The networks' arithmetic, which knows nothing of SAC or of threads: multilayer perceptrons
 //! whose parameters live in one flat tensor each ([`FlatMlp`]), their hand-written forward and
 //! backward passes on preallocated buffers ([`forward`], [`backward`]), plain Rust loops over
-//! the memory of CPU tensors (`host`), and Adam over one flat tensor ([`Adam`]).
+//! the memory of CPU tensors (`host`), matrix products straight through BLAS (`gemm`), and Adam
+//! over one flat tensor ([`Adam`]).
 //!
 //! `crate::agent::update` puts these together into one gradient step; `crate::executor` decides
 //! which thread runs what.
 
 mod adam;
 mod flat;
-mod host;
+pub(crate) mod gemm;
+pub(crate) mod host;
 mod passes;
 
 pub(crate) use adam::{Adam, AdamStep, ScalarAdam};

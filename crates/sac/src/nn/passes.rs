@@ -12,7 +12,7 @@
 
 use tch::{Kind, Tensor};
 
-use super::host;
+use super::{gemm, host};
 
 /// One network's weights `[in, out]`, their transposes and biases `[out]`: views into a flat
 /// tensor, made once. The flat tensor must only ever be changed in place (Adam, Polyak, loading a
@@ -87,19 +87,25 @@ impl Pass {
 
 /// `out = relu(... relu(x W_0 + b_0) ...) W_L + b_L`, every layer written into `pass`.
 ///
-/// Hidden layers are an `mm` followed by one fused pass adding the bias and applying ReLU
-/// ([`bias_relu`]); on this libtorch build `addmm` (which copies the bias into the output and
-/// then accumulates the product onto it) cost about 12% more than `mm` for a 256x256x256
-/// product, more than the fused pass.
+/// Hidden layers are a product (`gemm::mm`) followed by one fused pass adding the bias and
+/// applying ReLU ([`bias_relu`]); on this libtorch build `addmm` (which copies the bias into the
+/// output and then accumulates the product onto it) cost about 12% more than `mm` for a
+/// 256x256x256 product, more than the fused pass.
 pub(crate) fn forward(net: &Net, x: &Tensor, pass: &mut Pass) {
     let last = net.depth() - 1;
-    for l in 0..last {
-        let input = if l == 0 { x } else { &pass.h[l - 1] };
-        let _ = input.mm_out(&pass.h[l], &net.w[l]);
-        bias_relu(&mut pass.h[l], &net.b[l]);
+    #[allow(unsafe_code)]
+    // SAFETY: `pass` is this pass's own buffers, which no other thread touches (each of the
+    // update's threads has its own `Pass`); the input and the parameters are only read, and
+    // nobody writes them while passes run (Adam and Polyak run after both threads' passes).
+    unsafe {
+        for l in 0..last {
+            let input = if l == 0 { x } else { &pass.h[l - 1] };
+            gemm::mm(&pass.h[l], input, &net.w[l], false);
+            bias_relu(&mut pass.h[l], &net.b[l]);
+        }
+        let input = if last == 0 { x } else { &pass.h[last - 1] };
+        gemm::addmm(&pass.out, &net.b[last], input, &net.w[last]);
     }
-    let input = if last == 0 { x } else { &pass.h[last - 1] };
-    let _ = net.b[last].addmm_out(&pass.out, input, &net.w[last]);
 }
 
 /// Backpropagates `d_out` (`[B, out]`, the loss's gradient with respect to the output of the
@@ -124,11 +130,19 @@ pub(crate) fn backward(
     let mut dz = d_out.shallow_clone();
     for l in (0..=last).rev() {
         let input = if l == 0 { x } else { &pass.h[l - 1] };
-        if let Some(g) = grads {
-            let _ = input.tr().mm_out(&g.w[l], &dz);
+        #[allow(unsafe_code)]
+        // SAFETY: the gradients `grads` and the buffers of `pass` are this thread's own (each of
+        // the update's threads has its own, summed only after both have ended); the input,
+        // `d_out` and the parameters are only read, and nobody writes them meanwhile.
+        unsafe {
+            if let Some(g) = grads {
+                gemm::mm(&g.w[l], &input.tr(), &dz, false);
+            }
+            if l > 0 {
+                gemm::mm(&pass.dh[l - 1], &dz, &net.w_t[l], false);
+            }
         }
         if l > 0 {
-            let _ = dz.mm_out(&pass.dh[l - 1], &net.w_t[l]);
             relu_backward(
                 &mut pass.dh[l - 1],
                 &pass.h[l - 1],
@@ -149,13 +163,15 @@ fn bias_relu(h: &mut Tensor, b: &Tensor) {
     // writes while passes run (Adam and Polyak run after both threads' passes have ended).
     let fused = unsafe {
         host::with_slices([&*h], [b], |[h], [b]| {
-            for row in h.chunks_exact_mut(width) {
-                for (x, &bias) in row.iter_mut().zip(b.iter()) {
-                    let v = *x + bias;
-                    // `v < 0` is false for NaN, which passes through as in libtorch's ReLU.
-                    *x = if v < 0.0 { 0.0 } else { v };
+            host::simd(|| {
+                for row in h.chunks_exact_mut(width) {
+                    for (x, &bias) in row.iter_mut().zip(b.iter()) {
+                        let v = *x + bias;
+                        // `v < 0` is false for NaN, which passes through as in libtorch's ReLU.
+                        *x = if v < 0.0 { 0.0 } else { v };
+                    }
                 }
-            }
+            })
         })
     };
     if fused.is_none() {
@@ -175,9 +191,11 @@ fn relu_backward(dh: &mut Tensor, h: &Tensor, db: Option<&Tensor>) {
     let fused = unsafe {
         match db {
             Some(db) => host::with_slices([&*dh, db], [h], |[dh, db], [h]| {
-                mask_rows(dh, h, Some(db), width);
+                host::simd(|| mask_rows(dh, h, Some(db), width));
             }),
-            None => host::with_slices([&*dh], [h], |[dh], [h]| mask_rows(dh, h, None, width)),
+            None => host::with_slices([&*dh], [h], |[dh], [h]| {
+                host::simd(|| mask_rows(dh, h, None, width));
+            }),
         }
     };
     if fused.is_none() {
@@ -189,6 +207,7 @@ fn relu_backward(dh: &mut Tensor, h: &Tensor, db: Option<&Tensor>) {
 }
 
 /// The loop of [`relu_backward`]; `db` accumulates row by row (vectorised across columns).
+#[inline(always)]
 fn mask_rows(dh: &mut [f32], h: &[f32], mut db: Option<&mut [f32]>, width: usize) {
     if let Some(db) = db.as_deref_mut() {
         db.fill(0.0);
