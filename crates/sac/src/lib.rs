@@ -11,8 +11,8 @@
 //! Where things are: `agent/update.rs` is the update, read top to bottom (TD target, critic
 //! step, actor step, temperature step, Polyak), down to each gradient; `agent.rs` the learner's
 //! state, acting and its state for the checkpoint; `nn/` the networks' arithmetic (flat
-//! parameters, forward and backward passes, host loops, Adam); `executor.rs` the update's two
-//! threads; `checkpoint.rs` the file format.
+//! parameters, forward and backward passes, products through BLAS's `sgemm_`, host loops,
+//! Adam); `executor.rs` the update's two threads; `checkpoint.rs` the file format.
 //!
 //! The design decisions a newcomer asks about:
 //! - Each network keeps all its parameters in one flat tensor, and this crate owns its Adam. One
@@ -21,8 +21,11 @@
 //! - The update does not use autograd. The three small MLPs have a fixed structure, so their
 //!   backward passes are written out (`nn/passes.rs`, and the policy's and losses' in
 //!   `agent/update.rs`) on buffers allocated once, the weight gradients landing in views of one
-//!   flat gradient tensor; the tests check every gradient against autograd. This halved the
-//!   time libtorch spent outside the matrix products.
+//!   flat gradient tensor; the tests check every gradient against autograd. On the CPU the
+//!   products call MKL's `sgemm_` (which libtorch exports) on the tensors' memory, and the
+//!   per-row arithmetic between them (the policy head, the target, the losses, the twin
+//!   minimum) runs as plain Rust loops, so an update makes a few dozen libtorch calls instead
+//!   of some 170; other devices take the same steps as tensor operations.
 //! - All randomness (initial weights, policy noise, replay sampling) comes from seeded Rust
 //!   generators, never from libtorch's global generator, so one seed fixes a run, and one thread
 //!   repeats it bit for bit (two are faster, see [`SacConfig::threads`]). The thread count is

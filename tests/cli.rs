@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStderr, Command, Output, Stdio};
 
 fn vts() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_vts"))
+    Command::new(workspace_tests::binary("cli", "vts"))
 }
 
 fn scratch(name: &str) -> PathBuf {

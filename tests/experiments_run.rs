@@ -120,7 +120,7 @@ fn experiments_with(
     fail: Option<&str>,
     extra: &[&str],
 ) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    let mut cmd = Command::new(workspace_tests::binary("xtask", "xtask"));
     cmd.args(["experiments", "--algos", algos, "--jobs", "2", "--out"])
         .arg(out)
         .arg("--vts")
