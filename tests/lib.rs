@@ -16,7 +16,7 @@
 //!   against a fake `vts`, the report it writes from shipped run folders, and `cargo xtask stats`.
 //!
 //! Cargo hands a test the path of a binary (`CARGO_BIN_EXE_<name>`) only inside the binary's own
-//! package, so [`binary`] has Cargo build it (with the profile and target of the test itself)
+//! package, so [`binary`] has Cargo build it (with the profile of the test itself)
 //! and returns the path Cargo reports: the binary is always the workspace's current one.
 
 use std::collections::BTreeMap;
@@ -24,7 +24,9 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 /// The path of the workspace binary `name` of package `package`, built by Cargo now (once per
-/// test process) for this test's profile and target.
+/// test process) with this test's profile (`test`, or `release` under `cargo test --release`)
+/// into the workspace's target folder, beside the test's own build (no `--target`, which would
+/// build everything again in a folder of its own).
 ///
 /// # Panics
 ///
@@ -42,8 +44,13 @@ pub fn binary(package: &str, name: &str) -> PathBuf {
                 .manifest_path(manifest)
                 .package(package)
                 .bin(name)
-                .current_release()
-                .current_target()
+                // The profile this test was built with, so the binary's code is optimised as
+                // the test's is and Cargo reuses the dependencies it has just built.
+                .profile(if cfg!(debug_assertions) {
+                    "test"
+                } else {
+                    "release"
+                })
                 .run()
                 .unwrap_or_else(|e| panic!("cargo could not build {package}'s {name}: {e}"));
             run.path().to_path_buf()

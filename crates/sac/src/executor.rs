@@ -182,7 +182,8 @@ impl Worker {
 /// How long a thread waiting for the other spins before it blocks.
 ///
 /// Waking a blocked thread cost this VM about 0.2 ms (the idle virtual CPU is descheduled), and
-/// one update joins the two threads seven times (the two phases, the gradient sums, Adam, Polyak);
+/// one update joins the two threads four times (the critic phase, the critics' Adam with the
+/// gradient sum, the actor phase, the actor's Adam with the Polyak update);
 /// when it blocked, two threads were barely faster than one. Spinning through an update and the
 /// environment steps between updates keeps both threads awake; after 5 ms without work
 /// (evaluation, checkpoints) the worker blocks.

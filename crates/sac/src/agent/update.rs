@@ -241,8 +241,8 @@ fn softplus(x: f32) -> f32 {
 
 /// Both critics (`nets`) on `work.critic_in`, their values left in `work.critic[m].out`.
 fn forward_critics(nets: &[Net; 2], work: &mut Workspace) {
-    for m in 0..2 {
-        forward(&nets[m], &work.critic_in, &mut work.critic[m]);
+    for (net, pass) in nets.iter().zip(&mut work.critic) {
+        forward(net, &work.critic_in, pass);
     }
 }
 
@@ -396,9 +396,9 @@ pub(super) fn actor_phase(mut s: Shard) -> (Tensor, Tensor) {
         (loss, [0, 1].map(|m| d_q.get(m).unsqueeze(1)))
     });
     let d_action = Tensor::empty_like(&pi.action);
-    for m in 0..2 {
+    for (m, d_q) in d_q.iter().enumerate() {
         let net = &s.nets.critic[m];
-        let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], &d_q[m], None);
+        let d_first = backward(net, &s.work.critic_in, &mut s.work.critic[m], d_q, None);
         #[allow(unsafe_code)]
         // SAFETY: `d_action` is this call's own; `d_first` is this shard's pass buffer and the
         // weights are not written while passes run.
