@@ -251,9 +251,7 @@ fn steps_of(rows: &[MetricsRow]) -> Vec<u64> {
 
 /// The last step a run's `metrics.csv` records, 0 before its first row.
 fn last_step(run: &Path) -> u64 {
-    metrics_rows(&run.join(files::METRICS))
-        .map(|rows| steps_of(&rows).last().copied().unwrap_or(0))
-        .unwrap_or(0)
+    vts_run::last_metrics_step(&run.join(files::METRICS)).unwrap_or(0)
 }
 
 /// The step the last `vts train` of a run started from, as its log says (`from=N`).

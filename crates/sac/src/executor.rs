@@ -79,23 +79,6 @@ impl Executor {
             None => f(part(0, 1)),
         }
     }
-
-    /// Runs elementwise work over `0..n`, whose split changes no bit: `f(part(0, n))` here
-    /// without a worker, else `f(part(0, n / 2))` here and `f(part(n / 2, n - n / 2))` on the
-    /// worker.
-    pub(crate) fn on_halves<T: Send + 'static>(
-        &self,
-        n: i64,
-        part: impl Fn(i64, i64) -> T,
-        f: fn(T),
-    ) {
-        match &self.worker {
-            Some(worker) if n >= 2 => {
-                let _ = worker.join(f, part(0, n / 2), part(n / 2, n - n / 2));
-            }
-            _ => f(part(0, n)),
-        }
-    }
 }
 
 /// The `i`-th of `k` (1 or 2) row blocks `(start, len)` of `0..n`: the whole, or its halves.

@@ -189,18 +189,7 @@ mod tests {
     fn build_writes_the_report_the_summary_and_the_figures_and_notes_what_it_cannot_read() {
         let dir = std::env::temp_dir().join(format!("vts-report-build-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        for run in runs(12_000) {
-            let d = dir.join("runs").join(&run.name);
-            std::fs::create_dir_all(&d).unwrap();
-            let config = toml::to_string(run.config.as_ref().unwrap()).unwrap();
-            std::fs::write(d.join(vts_run::files::CONFIG), config).unwrap();
-            vts_run::Status::Finished.write(&d).unwrap();
-            let mut w = vts_run::MetricsWriter::create(&d.join(vts_run::files::METRICS)).unwrap();
-            for row in &run.metrics {
-                w.write(row).unwrap();
-            }
-            vts_run::write_eval(&d.join(vts_run::files::EVAL), run.eval.as_ref().unwrap()).unwrap();
-        }
+        crate::runs::tests::write_runs(&dir.join("runs"), &runs(12_000));
         std::fs::write(dir.join(MANIFEST), "not json").unwrap();
         let path = build(Path::new("."), &dir, None).unwrap();
         assert_eq!(path, dir.join("report.md"));

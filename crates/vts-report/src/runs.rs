@@ -135,6 +135,21 @@ pub fn by_algo(runs: &[Run]) -> Vec<Group<'_>> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    /// Writes `runs` as finished, evaluated run folders under `runs_dir`.
+    pub(crate) fn write_runs(runs_dir: &std::path::Path, runs: &[Run]) {
+        for run in runs {
+            let d = runs_dir.join(&run.name);
+            std::fs::create_dir_all(&d).unwrap();
+            let config = toml::to_string(run.config.as_ref().unwrap()).unwrap();
+            std::fs::write(d.join(vts_run::files::CONFIG), config).unwrap();
+            vts_run::Status::Finished.write(&d).unwrap();
+            let mut w = vts_run::MetricsWriter::create(&d.join(vts_run::files::METRICS)).unwrap();
+            for row in &run.metrics {
+                w.write(row).unwrap();
+            }
+            vts_run::write_eval(&d.join(vts_run::files::EVAL), run.eval.as_ref().unwrap()).unwrap();
+        }
+    }
 
     /// A finished run of `algo` and `seed` with these evaluation rows `(task, success, energy,
     /// time)` and a budget of `steps`, as if loaded from a folder.

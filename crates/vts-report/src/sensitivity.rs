@@ -16,7 +16,8 @@ use vts_plot::{FONT, render};
 
 use crate::figures::algorithm_colour;
 use crate::figures::style::{
-    AXIS_DESC_SIZE, Glyph, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_tick, padded,
+    AXIS_DESC_SIZE, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_tick, padded,
+    push_seed_notes, seed_glyph,
 };
 use crate::runs::{Group, Run, algo_rank};
 use crate::stats::mean_var;
@@ -323,19 +324,9 @@ where
         } else {
             format!("{name} ({seeds} seeds)")
         };
-        let glyph = if seeds > 1 {
-            Glyph::Band(colour)
-        } else {
-            Glyph::Line(colour)
-        };
-        entries.push((glyph, label));
+        entries.push((seed_glyph(seeds, colour), label));
     }
-    if max_seeds > 1 {
-        entries.push((Glyph::Note, String::new()));
-        entries.push((Glyph::Note, "line: mean over seeds".to_owned()));
-        entries.push((Glyph::Note, "band: 95% CI of the mean".to_owned()));
-        entries.push((Glyph::Note, "(mean ± 1.96 SE)".to_owned()));
-    }
+    push_seed_notes(&mut entries, max_seeds);
     draw_legend(&legend, 80, &entries)?;
     root.present()?;
     Ok(())

@@ -35,8 +35,8 @@ mod status;
 
 pub use algo::Algo;
 pub use rows::{
-    EVAL_COLUMNS, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter, read_eval, read_metrics,
-    truncate_metrics, write_eval,
+    EVAL_COLUMNS, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter, last_metrics_step,
+    read_eval, read_metrics, truncate_metrics, write_eval,
 };
 pub use status::Status;
 

@@ -236,6 +236,28 @@ pub fn read_metrics(path: &Path) -> Result<Vec<MetricsRow>, Error> {
     read_rows(path, &METRICS_COLUMNS)
 }
 
+/// The `step` of the last row of a run's `metrics.csv`, reading only the end of the file (a
+/// progress display asks every few seconds while the file grows); `None` for a missing file or
+/// one without rows.
+pub fn last_metrics_step(path: &Path) -> Option<u64> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail).ok()?;
+    let step = METRICS_COLUMNS.iter().position(|&c| c == "step")?;
+    let mut rows = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(tail.as_slice());
+    // The first line of the tail may be cut, the header parses as no number: the last record
+    // whose step reads as one is the last row.
+    rows.records()
+        .filter_map(|r| r.ok()?.get(step)?.trim().parse().ok())
+        .last()
+}
+
 /// Reads a run's `eval.csv`.
 pub fn read_eval(path: &Path) -> Result<Vec<EvalRow>, Error> {
     read_rows(path, &EVAL_COLUMNS)
@@ -300,6 +322,23 @@ pub fn truncate_metrics(path: &Path, step: u64) -> Result<f64, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn last_metrics_step_reads_the_last_row() {
+        let dir = std::env::temp_dir().join(format!("vts-run-last-step-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("metrics.csv");
+        assert_eq!(last_metrics_step(&f), None);
+        std::fs::write(&f, "step,wall_time_s\n").unwrap();
+        assert_eq!(last_metrics_step(&f), None);
+        let mut text = "step,wall_time_s\n".to_owned();
+        for i in 1..=500 {
+            text.push_str(&format!("{},{}.5\n", i * 1000, i));
+        }
+        std::fs::write(&f, text).unwrap();
+        assert_eq!(last_metrics_step(&f), Some(500_000));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     fn scratch(name: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("vts-run-{}-{name}", std::process::id()));

@@ -2,7 +2,6 @@
 //! that train, resume and evaluate it, and the plan read from what each folder holds, for every
 //! point of a sweep.
 
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
 use vts_report::sweep::{Point, point_dir};
@@ -153,40 +152,4 @@ fn plan_point(runs_dir: &Path, point: &Point, algos: &[Algo], seeds: u32) -> Vec
         }
     }
     out
-}
-
-/// The `step` of the last row of a `metrics.csv`, reading only the end of the file.
-pub(super) fn last_step(metrics: &Path) -> Option<u64> {
-    use std::io::{Seek, SeekFrom};
-    let mut f = std::fs::File::open(metrics).ok()?;
-    let len = f.metadata().ok()?.len();
-    f.seek(SeekFrom::Start(len.saturating_sub(4096))).ok()?;
-    let mut tail = String::new();
-    f.read_to_string(&mut tail).ok()?;
-    tail.lines()
-        .rev()
-        .filter(|l| !l.trim().is_empty())
-        .find_map(|l| l.split(',').next()?.trim().parse().ok())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn last_step_reads_the_last_row() {
-        let dir = std::env::temp_dir().join(format!("xtask-last-step-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("metrics.csv");
-        assert_eq!(last_step(&f), None);
-        std::fs::write(&f, "step,wall_time_s\n").unwrap();
-        assert_eq!(last_step(&f), None);
-        let mut text = "step,wall_time_s\n".to_owned();
-        for i in 1..=500 {
-            text.push_str(&format!("{},{}.5\n", i * 1000, i));
-        }
-        std::fs::write(&f, text).unwrap();
-        assert_eq!(last_step(&f), Some(500_000));
-        std::fs::remove_dir_all(&dir).ok();
-    }
 }

@@ -19,7 +19,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vts_run::Status as RunStatus;
 use vts_run::files::EVAL_PARTIAL;
 
-use super::plan::{self, PlannedRun, Start, last_step};
+use super::plan::{self, PlannedRun, Start};
 use super::profile::Budget;
 
 /// How often plain (non-terminal) progress lines are printed.
@@ -64,7 +64,7 @@ pub(super) fn run_all(
                     Phase::Queued
                 },
                 first: None,
-                step: last_step(&r.dir.join(vts_run::files::METRICS)).unwrap_or(0),
+                step: vts_run::last_metrics_step(&r.dir.join(vts_run::files::METRICS)).unwrap_or(0),
                 since: now,
             })
         })
@@ -269,7 +269,7 @@ fn monitor(
         let mut lines = Vec::new();
         for (i, r) in runs.iter().enumerate() {
             let mut t = tracks[i].lock().expect("no worker panics");
-            if let Some(step) = last_step(&r.dir.join(vts_run::files::METRICS)) {
+            if let Some(step) = vts_run::last_metrics_step(&r.dir.join(vts_run::files::METRICS)) {
                 t.step = step;
             }
             if t.phase == Phase::Training && t.first.is_none() {

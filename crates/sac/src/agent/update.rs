@@ -544,9 +544,12 @@ fn finite(loss: &'static str, update: u64, t: &Tensor) -> Result<f64, SacError> 
 /// step is its own: the split changes no bit).
 fn adam(exec: &Executor, step: AdamStep) {
     if step.splits() {
-        exec.on_halves(
-            step.len(),
-            |start, len| step.part(start, len),
+        let n = step.len();
+        exec.on_parts(
+            |i, k| {
+                let (start, len) = half(n, i, k);
+                step.part(start, len)
+            },
             AdamStep::run,
         );
     } else {

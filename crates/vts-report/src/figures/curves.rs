@@ -11,8 +11,8 @@ use vts_run::MetricsRow;
 
 use super::palette::algorithm_colour;
 use super::style::{
-    AXIS_DESC_SIZE, Glyph, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps,
-    format_tick, padded,
+    AXIS_DESC_SIZE, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps, format_tick,
+    padded, push_seed_notes, seed_glyph,
 };
 use crate::stats::mean_var;
 
@@ -305,21 +305,9 @@ where
         } else {
             format!("{} ({seeds} seeds)", series.label)
         };
-        entries.push((
-            if seeds > 1 {
-                Glyph::Band(colour)
-            } else {
-                Glyph::Line(colour)
-            },
-            label,
-        ));
+        entries.push((seed_glyph(seeds, colour), label));
     }
-    if max_seeds > 1 {
-        entries.push((Glyph::Note, String::new()));
-        entries.push((Glyph::Note, "line: mean over seeds".to_owned()));
-        entries.push((Glyph::Note, "band: 95% CI of the mean".to_owned()));
-        entries.push((Glyph::Note, "(mean ± 1.96 SE)".to_owned()));
-    }
+    push_seed_notes(&mut entries, max_seeds);
     draw_legend(&legend, 80, &entries)?;
     root.present()?;
     Ok(())

@@ -98,6 +98,27 @@ pub enum Glyph {
     More,
 }
 
+/// The glyph of a series averaged over `seeds` seeds: a band (mean and 95% CI) over several, a
+/// line for one.
+pub fn seed_glyph(seeds: usize, colour: RGBColor) -> Glyph {
+    if seeds > 1 {
+        Glyph::Band(colour)
+    } else {
+        Glyph::Line(colour)
+    }
+}
+
+/// The legend's notes on what a line and a band over seeds show, when any series has more than
+/// one seed (`max_seeds`).
+pub fn push_seed_notes(entries: &mut Vec<(Glyph, String)>, max_seeds: usize) {
+    if max_seeds > 1 {
+        entries.push((Glyph::Note, String::new()));
+        entries.push((Glyph::Note, "line: mean over seeds".to_owned()));
+        entries.push((Glyph::Note, "band: 95% CI of the mean".to_owned()));
+        entries.push((Glyph::Note, "(mean ± 1.96 SE)".to_owned()));
+    }
+}
+
 /// Draws legend entries top to bottom in a legend column, wrapping nothing (keep texts short).
 pub fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,

@@ -336,22 +336,6 @@ mod tests {
     use crate::report::context::tests::{manifest, runs};
     use crate::sweep::Axis;
 
-    /// Writes `runs` as finished, evaluated run folders under `runs_dir`.
-    fn write_runs(runs_dir: &Path, runs: &[crate::runs::Run]) {
-        for run in runs {
-            let d = runs_dir.join(&run.name);
-            std::fs::create_dir_all(&d).unwrap();
-            let config = toml::to_string(run.config.as_ref().unwrap()).unwrap();
-            std::fs::write(d.join(vts_run::files::CONFIG), config).unwrap();
-            vts_run::Status::Finished.write(&d).unwrap();
-            let mut w = vts_run::MetricsWriter::create(&d.join(vts_run::files::METRICS)).unwrap();
-            for row in &run.metrics {
-                w.write(row).unwrap();
-            }
-            vts_run::write_eval(&d.join(vts_run::files::EVAL), run.eval.as_ref().unwrap()).unwrap();
-        }
-    }
-
     #[test]
     fn a_sweep_gets_a_report_per_point_and_the_sensitivity_section_on_top() {
         let dir = std::env::temp_dir().join(format!("vts-report-sweep-{}", std::process::id()));
@@ -367,7 +351,7 @@ mod tests {
         m.save(&dir).unwrap();
         // Only the first point has runs.
         let first = point_dir(&dir, &grid(&m.sweep)[0]);
-        write_runs(&first.join("runs"), &runs(12_000));
+        crate::runs::tests::write_runs(&first.join("runs"), &runs(12_000));
         std::fs::create_dir_all(point_dir(&dir, &grid(&m.sweep)[1]).join("runs")).unwrap();
 
         let path = super::super::build(Path::new("."), &dir, None).unwrap();
