@@ -33,8 +33,8 @@ pub enum Profile {
     Quick,
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
-    /// MOSEAC and SEAC to convergence on two cores (2.2e6 environment steps per run, about
-    /// four hours, resumable; the published learning rates); run it with `--algos moseac,seac`.
+    /// The paper's budget (3e6 environment steps per run) at the published learning rates, with
+    /// which MOSEAC and SEAC converge: the five runs take 12 to 25 hours on two cores, resumable.
     Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,

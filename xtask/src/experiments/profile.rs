@@ -25,14 +25,14 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 /// Environment steps per run in the `short` profile: a tenth of the paper's budget.
 const SHORT_STEPS: u64 = 300_000;
 
-/// Environment steps per run in the `converge` profile: where the shipped run met the targets
-/// (MOSEAC 97.7% success, 3.01 actions and 1.27 s over the tasks both solve, at 2.13e6 steps;
-/// docs/results/converge-2m), with a little margin. At 7e5 steps, where the published code's
-/// curves reach an average return near +480, MOSEAC solved only 74%. Two runs at a time train at
-/// about 150 environment steps per second each on two otherwise idle cores, so the profile takes
-/// about four hours: more than one sitting, which it survives by resuming bit for bit
-/// (docs/experiments.md).
-const CONVERGE_STEPS: u64 = 2_200_000;
+/// Environment steps per run in the `converge` profile: the paper's 3e6, for all five
+/// algorithms (the paper's Figure 2). The shipped MOSEAC run met the targets at 2.13e6 steps
+/// (97.7% success, 3.01 actions and 1.27 s over the tasks both solve; docs/results/converge-2m)
+/// but its time was still falling, and the fixed-rate SACs and CTCO need about 3e6 in the
+/// published code's own curves. One run trains at 85-170 environment steps per second on one
+/// core (by machine), so the five runs on two cores take 12 to 25 hours: many sittings, which
+/// the profile survives by resuming bit for bit (docs/experiments.md).
+const CONVERGE_STEPS: u64 = PAPER_STEPS;
 
 /// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
 /// most a minute or two.
@@ -116,7 +116,7 @@ pub fn settings(profile: Profile) -> Vec<Setting> {
             ),
             Profile::Short => "environment steps per run, a tenth of the paper's".into(),
             Profile::Converge => {
-                "environment steps per run: the published curves reach +480 by 700k".into()
+                "environment steps per run, the paper's budget".into()
             }
             Profile::Paper => "environment steps per run, the paper's budget".into(),
         },
