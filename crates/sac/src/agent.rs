@@ -215,6 +215,12 @@ impl Sac {
         }
     }
 
+    /// The jobs of [`Sac::update`] that ran on the second thread so far (0 on one thread).
+    #[cfg(test)]
+    pub(crate) fn worker_jobs(&self) -> u64 {
+        self.exec.worker_jobs()
+    }
+
     /// The number of parameters of the actor and of both critics together.
     pub fn parameter_counts(&self) -> (i64, i64) {
         (self.actor_net.numel(), self.critic_net.numel())

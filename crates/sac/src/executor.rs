@@ -10,6 +10,8 @@
 //! leave to one core.
 
 use std::any::Any;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
 
 /// libtorch threads per update thread for a thread budget of `threads`.
@@ -50,6 +52,12 @@ impl Executor {
             self.worker = Some(Worker::start(intra_op_threads(self.threads)));
         }
         vec![(0, rows / 2), (rows / 2, rows - rows / 2)]
+    }
+
+    /// The jobs the worker thread has run to completion, 0 while it has not started: how a
+    /// caller (a test) learns that work really went to the second thread, whatever the numbers.
+    pub(crate) fn worker_jobs(&self) -> u64 {
+        self.worker.as_ref().map_or(0, Worker::jobs_run)
     }
 
     /// Runs `f` on each job, in order; with two jobs and a worker, the second on the worker.
@@ -99,12 +107,15 @@ struct Worker {
     results: mpsc::Receiver<std::thread::Result<Box<dyn Any + Send>>>,
     /// The libtorch threads it runs with.
     intra_op_threads: usize,
+    /// The jobs the thread has finished, counted by the thread itself.
+    jobs_run: Arc<AtomicU64>,
 }
 
 impl std::fmt::Debug for Worker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Worker")
             .field("intra_op_threads", &self.intra_op_threads)
+            .field("jobs_run", &self.jobs_run())
             .finish()
     }
 }
@@ -117,6 +128,8 @@ impl Worker {
         let (jobs, inbox) = mpsc::channel::<Job>();
         let (outbox, results) = mpsc::channel();
         let intra = intra_op_threads as i32;
+        let jobs_run = Arc::new(AtomicU64::new(0));
+        let counter = Arc::clone(&jobs_run);
         std::thread::Builder::new()
             .name("sac-update".into())
             .spawn(move || {
@@ -125,6 +138,8 @@ impl Worker {
                 let _no_grad = tch::no_grad_guard();
                 while let Some(job) = receive(&inbox) {
                     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
+                    // Before the result goes out, so the caller that receives it sees the count.
+                    counter.fetch_add(1, Ordering::Release);
                     if outbox.send(result).is_err() {
                         break;
                     }
@@ -135,7 +150,13 @@ impl Worker {
             jobs,
             results,
             intra_op_threads,
+            jobs_run,
         }
+    }
+
+    /// The jobs this worker has run (panicked ones included).
+    fn jobs_run(&self) -> u64 {
+        self.jobs_run.load(Ordering::Acquire)
     }
 
     /// Runs `f(here)` on this thread and `f(there)` on the worker, and returns both results.
@@ -196,10 +217,13 @@ mod tests {
     #[test]
     fn joins_both_results_in_order() {
         let w = Worker::start(1);
+        assert_eq!(w.jobs_run(), 0);
         let (a, b) = w.join(|x: u64| x * 10, 1, 2);
         assert_eq!((a, b), (10, 20));
+        assert_eq!(w.jobs_run(), 1, "the second job ran on the worker");
         // The worker stays up for the next job.
         assert_eq!(w.join(|x: i32| -x, 3, 4), (-3, -4));
+        assert_eq!(w.jobs_run(), 2);
     }
 
     #[test]
@@ -230,6 +254,23 @@ mod tests {
         }));
         assert!(caught.is_err());
         assert_eq!(w.join(|x: u32| x * 3, 1, 2), (3, 6));
+    }
+
+    #[test]
+    fn one_thread_never_starts_the_worker() {
+        let mut one = Executor::new(1);
+        assert_eq!(one.split(8), [(0, 8)]);
+        one.on_parts(|i, k| half(8, i, k), |_| ());
+        assert_eq!(one.on_shards(|x: i32| x, vec![1, 2]), [1, 2]);
+        assert_eq!(one.worker_jobs(), 0);
+
+        let mut two = Executor::new(2);
+        assert_eq!(two.split(1), [(0, 1)], "one row does not split");
+        assert_eq!(two.worker_jobs(), 0);
+        assert_eq!(two.split(8), [(0, 4), (4, 4)]);
+        assert_eq!(two.on_shards(|x: i32| x * 2, vec![1, 2]), [2, 4]);
+        two.on_parts(|i, k| half(8, i, k), |_| ());
+        assert_eq!(two.worker_jobs(), 2, "one shard job and one part job");
     }
 
     #[test]

@@ -226,7 +226,9 @@ fn tensor_operation_paths_match_autograd_too() {
 #[test]
 fn two_threads_agree_with_one() {
     // Two shards (of 3 and 4 rows) on two threads: one thread's result up to the grouping of
-    // the gradient sums.
+    // the gradient sums. Whether the second thread ran is read from the executor's own count of
+    // the jobs it ran, not from the numbers: on some CPUs the regrouped sums round to the same
+    // bits.
     let run = |threads| {
         let cfg = SacConfig { threads, ..small() };
         let mut agent = Sac::new(3, 2, &cfg, 21).unwrap();
@@ -236,13 +238,14 @@ fn two_threads_agree_with_one() {
                 agent.update(&batch).unwrap()
             })
             .collect();
-        (stats, values(&agent.actor), values(&agent.critic))
+        let worker_jobs = agent.worker_jobs();
+        (stats, values(&agent.actor), values(&agent.critic), worker_jobs)
     };
     let (two, one) = (run(2), run(1));
-    assert!(
-        two.1 != one.1 || two.2 != one.2,
-        "the two-thread split did not run"
-    );
+    assert_eq!(one.3, 0, "one thread must run everything on the caller's thread");
+    // Every update joins the threads four times (critic phase, critics' Adam, actor phase,
+    // actor's Adam with the Polyak update), and each join runs one job on the worker.
+    assert_eq!(two.3, 4 * 4, "the worker's jobs over four updates on two threads");
     for (a, b) in one.0.iter().zip(&two.0) {
         assert!((a.critic_loss - b.critic_loss).abs() < 1e-5 * a.critic_loss.abs().max(1.0));
         assert!((a.actor_loss - b.actor_loss).abs() < 1e-5 * a.actor_loss.abs().max(1.0));

@@ -85,8 +85,39 @@ pub(crate) unsafe fn with_slices<const N: usize, const M: usize, R>(
     Some(f(w, r))
 }
 
-/// Runs `f`, compiled for AVX2 when the CPU has it (checked once, at run time), else for the
-/// target's baseline (SSE2 on x86-64).
+/// The environment variable that chooses the build of the host loops: unset or `native` uses
+/// AVX2 where the CPU has it, `baseline` the target's baseline (SSE2 on x86-64) on any CPU, as a
+/// CPU without AVX2 would (`cargo xtask test --cpu-levels` runs the suite so). It is read once,
+/// when the first loop runs; the two builds compute the same bits.
+pub const SIMD_ENV: &str = "VTS_HOST_SIMD";
+
+/// Whether the host loops run their AVX2 build: the CPU has it and [`SIMD_ENV`] allows it.
+pub fn uses_avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| {
+        let allowed = match std::env::var(SIMD_ENV).as_deref() {
+            Err(_) | Ok("" | "native") => true,
+            Ok("baseline") => false,
+            Ok(other) => {
+                eprintln!(
+                    "warning: {SIMD_ENV}={other:?} is not a level (valid: native, baseline); \
+                     using native"
+                );
+                true
+            }
+        };
+        #[cfg(target_arch = "x86_64")]
+        return allowed && std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        return {
+            let _ = allowed;
+            false
+        };
+    })
+}
+
+/// Runs `f`, compiled for AVX2 when the CPU has it (checked once, at run time, see
+/// [`uses_avx2`]), else for the target's baseline (SSE2 on x86-64).
 ///
 /// The loops of `f` are inlined into a function built with AVX2 enabled, so they vectorise eight
 /// lanes wide instead of four. The numbers stay the same bit for bit: Rust never contracts a
@@ -96,9 +127,9 @@ pub(crate) unsafe fn with_slices<const N: usize, const M: usize, R>(
 #[inline(always)]
 pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if uses_avx2() {
         #[allow(unsafe_code)]
-        // SAFETY: the CPU has AVX2, the only requirement of `avx2`.
+        // SAFETY: the CPU has AVX2 (`uses_avx2` checked it), the only requirement of `avx2`.
         return unsafe { avx2(f) };
     }
     f()
