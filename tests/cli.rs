@@ -330,14 +330,25 @@ fn config_prints_what_train_would_run_or_its_error() {
 fn two_threads_split_the_batch_and_agree_with_one() {
     let base = scratch("threads");
     let train = |dir: &Path, threads: &str| {
-        run_ok(tiny_train("moseac", 800, 4, dir).args(["--threads", threads]));
-        metrics_without_wall_time(dir)
+        let out = run_ok(tiny_train("moseac", 800, 4, dir).args(["--threads", threads]));
+        // The jobs of the second thread, as `vts train` counts them (the numbers cannot tell:
+        // on some CPUs the split's other grouping of the sums rounds to the same bits).
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        let jobs: u64 = stderr
+            .lines()
+            .find_map(|l| l.strip_prefix("update jobs run on the second thread: "))
+            .unwrap_or_else(|| panic!("no count of the second thread's jobs in:\n{stderr}"))
+            .parse()
+            .unwrap();
+        (metrics_without_wall_time(dir), jobs)
     };
-    let (two, one) = (train(&base.join("two"), "2"), train(&base.join("one"), "1"));
+    let ((two, two_jobs), (one, one_jobs)) =
+        (train(&base.join("two"), "2"), train(&base.join("one"), "1"));
     assert_eq!(two.len(), 5, "header and 4 evaluations");
-    // The split sums the gradients in another grouping: not the same bits (so the second
-    // thread really ran), but the same learning to float rounding.
-    assert_ne!(two, one);
+    // Every update joins the threads four times, one job on the second each time.
+    assert!(two_jobs >= 4 * 400 && two_jobs % 4 == 0, "{two_jobs} jobs");
+    assert_eq!(one_jobs, 0);
+    // The split sums the gradients in another grouping: the same learning to float rounding.
     let losses = |row: &str| -> Vec<f64> {
         row.rsplit(',')
             .take(2)

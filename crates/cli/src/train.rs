@@ -440,6 +440,12 @@ fn run(
     if let Some(s) = last_eval {
         info!(?s, "final evaluation");
     }
+    // Plain stderr, whatever the log filter: the end-to-end tests read it to know that a second
+    // update thread ran, since the numbers cannot tell on every CPU.
+    eprintln!(
+        "update jobs run on the second thread: {}",
+        trainer.agent().worker_jobs()
+    );
     Ok(Finish::Done)
 }
 

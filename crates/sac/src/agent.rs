@@ -215,9 +215,10 @@ impl Sac {
         }
     }
 
-    /// The jobs of [`Sac::update`] that ran on the second thread so far (0 on one thread).
-    #[cfg(test)]
-    pub(crate) fn worker_jobs(&self) -> u64 {
+    /// The jobs of [`Sac::update`] that ran on the second thread since this learner was built
+    /// or its threads set (0 on one thread): how a caller learns that the split really ran,
+    /// whatever the numbers (on some CPUs the two groupings of the sums round to the same bits).
+    pub fn worker_jobs(&self) -> u64 {
         self.exec.worker_jobs()
     }
 
