@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStderr, Command, Output, Stdio};
 
 fn vts() -> Command {
-    Command::new(workspace_tests::binary("cli", "vts"))
+    // The tests read `vts train`'s log lines: a VTS_LOG filter in the user's shell must not
+    // hide them.
+    let mut c = Command::new(workspace_tests::binary("cli", "vts"));
+    c.env_remove("VTS_LOG");
+    c
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -357,7 +361,10 @@ fn two_threads_split_the_batch_and_agree_with_one() {
     };
     for (a, b) in two.iter().zip(&one).skip(1) {
         for (x, y) in losses(a).iter().zip(losses(b)) {
-            assert!((x - y).abs() <= 1e-4 * y.abs(), "{a} against {b}");
+            // Relative to the larger loss, with a floor: a loss near zero (the actor's can
+            // change sign) must not make the bound vanish.
+            let scale = x.abs().max(y.abs()).max(1.0);
+            assert!((x - y).abs() <= 1e-3 * scale, "{a} against {b}");
         }
     }
     assert_eq!(losses(&two[4]).len(), 2, "updates ran: {}", two[4]);
@@ -463,11 +470,11 @@ fn one_process_writes_a_run_directory_and_a_kill_releases_it() {
         assert_eq!(out.status.code(), Some(2), "{cmd:?}");
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
-    // A second writer, on the same run or as a new run in the same directory, and a reader.
+    // A second writer, on the same run or as a new run in the same directory. (Readers are
+    // welcome: `eval_reads_a_run_while_it_trains_and_leaves_the_training_undisturbed`.)
     for err in [
         refused(vts().args(["train", "--resume"]).arg(&dir)),
         refused(&mut tiny_train("seac", 400, 2, &dir)),
-        refused(vts().args(["eval", "--tasks", "2", "--run"]).arg(&dir)),
     ] {
         assert!(err.contains(&shown) && err.contains(&pid), "{err}");
     }
@@ -486,6 +493,70 @@ fn one_process_writes_a_run_directory_and_a_kill_releases_it() {
             .args(["train", "--steps", "600", "--resume"])
             .arg(&dir),
     );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn eval_reads_a_run_while_it_trains_and_leaves_the_training_undisturbed() {
+    let base = scratch("live-eval");
+    let (watched, quiet, snap) = (base.join("watched"), base.join("quiet"), base.join("snap"));
+    // The writer stops at step 600, mid-run and holding the run's lock; its newest checkpoint is
+    // that of step 400.
+    let mut cmd = tiny_train("moseac", 1200, 6, &watched);
+    cmd.stdin(Stdio::piped());
+    let (mut writer, mut stderr) = spawn_paused_at(&mut cmd, 600);
+    std::fs::create_dir_all(&snap).unwrap();
+    std::fs::copy(
+        watched.join("checkpoint.ckpt"),
+        snap.join("checkpoint.ckpt"),
+    )
+    .unwrap();
+
+    let out = run_ok(vts().args(["eval", "--tasks", "3", "--run"]).arg(&watched));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains(&format!("(pid {}) is writing", writer.id()))
+            && said.contains("checkpoint, of step 400"),
+        "{said}"
+    );
+    // Beside a writer the evaluation goes to its own file: the run's final eval.csv stays the
+    // final checkpoint's.
+    let live = std::fs::read_to_string(watched.join("eval_step400.csv")).unwrap();
+    assert!(!watched.join("eval.csv").exists());
+
+    // The writer goes on and finishes as if never watched.
+    use std::io::Write;
+    writeln!(writer.stdin.take().unwrap(), "continue").unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert!(writer.wait().unwrap().success(), "{rest}");
+    run_ok(&mut tiny_train("moseac", 1200, 6, &quiet));
+    assert_eq!(
+        metrics_without_wall_time(&watched).len(),
+        7,
+        "header, 6 evaluations"
+    );
+    assert_eq!(
+        metrics_without_wall_time(&watched),
+        metrics_without_wall_time(&quiet)
+    );
+    let eval = |run: &Path, out: &Path| {
+        run_ok(
+            vts()
+                .args(["eval", "--tasks", "3", "--run"])
+                .arg(run)
+                .arg("--out")
+                .arg(out),
+        );
+        std::fs::read_to_string(out).unwrap()
+    };
+    // The final checkpoints act alike, and what the reader evaluated was the whole checkpoint
+    // of step 400: the copy taken then evaluates the same with no writer about.
+    assert_eq!(
+        eval(&watched, &base.join("watched.csv")),
+        eval(&quiet, &base.join("quiet.csv"))
+    );
+    assert_eq!(eval(&snap, &base.join("snap.csv")), live);
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -8,6 +8,7 @@
 
 mod bench;
 mod cargo;
+mod cpu_levels;
 mod experiments;
 mod py;
 mod python;
@@ -41,6 +42,11 @@ enum Task {
         /// clippy and rustfmt still run once, after.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
         repeat: u32,
+        /// Instead of the whole suite, run the tests of sac, baselines, cli and the end-to-end
+        /// tests once per CPU level, as other CPUs would (comma-separated; none named: all):
+        /// native, host-baseline, aten-default, mkl-sse4-2, mkl-avx2, mkl-avx512, oldest.
+        #[arg(long, value_enum, value_delimiter = ',', num_args = 0.., value_name = "LEVELS", conflicts_with = "repeat")]
+        cpu_levels: Option<Vec<cpu_levels::Level>>,
     },
     /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.
     Stats(stats::Args),
@@ -78,7 +84,14 @@ fn run(task: Task) -> Result<()> {
             setup::run(&root)?;
             python::run(&root).map(|_| ())
         }
-        Task::Test { repeat } => test::run(&root, repeat),
+        Task::Test {
+            repeat,
+            cpu_levels: None,
+        } => test::run(&root, repeat),
+        Task::Test {
+            cpu_levels: Some(levels),
+            ..
+        } => test::run_levels(&root, &cpu_levels::chosen(&levels)),
         Task::Stats(args) => stats::run(args),
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Report(args) => report::run(&root, args),

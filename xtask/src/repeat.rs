@@ -137,11 +137,10 @@ fn run_logged(mut cmd: Command, log: &mut impl Write) -> Result<(String, bool)> 
     Ok((text, child.wait()?.success()))
 }
 
-/// Runs the suite `n` times in `root` and fails if any test ever failed.
-pub fn run(root: &Path, n: u32) -> Result<()> {
+/// Builds the workspace's test binaries (`cargo test --workspace --no-run`, nothing new after a
+/// `cargo test --workspace`) and returns them as cargo's JSON messages name them.
+pub fn build_test_binaries(root: &Path) -> Result<Vec<TestBinary>> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let logs = root.join("target").join("test-repeat");
-    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     eprintln!("$ cargo test --workspace --no-run --message-format=json-render-diagnostics");
     let build = Command::new(&cargo)
         .args([
@@ -161,6 +160,66 @@ pub fn run(root: &Path, n: u32) -> Result<()> {
     if binaries.is_empty() {
         bail!("cargo test --no-run named no test binary");
     }
+    Ok(binaries)
+}
+
+/// One run of a suite: each of `binaries` from its package's folder, then (with `doctests`) the
+/// workspace's doctests, each with `env` set, every line of output copied into `log`. The
+/// failures name the test and its binary (`(binary, "")` for a binary that failed without
+/// naming a test).
+pub fn run_suite(
+    root: &Path,
+    binaries: &[TestBinary],
+    doctests: bool,
+    env: &[(&str, &str)],
+    log: &mut impl Write,
+) -> Result<Outcome> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let doc = doctests.then(|| {
+        let mut c = Command::new(&cargo);
+        c.args(["test", "--workspace", "--doc", "--no-fail-fast"])
+            .current_dir(root);
+        ("doctests".to_owned(), c)
+    });
+    let jobs = binaries
+        .iter()
+        .map(|b| {
+            let mut c = Command::new(&b.path);
+            c.current_dir(&b.dir);
+            (b.name.clone(), c)
+        })
+        .chain(doc);
+    let mut total = Outcome::default();
+    for (name, mut cmd) in jobs {
+        cmd.envs(env.iter().copied());
+        writeln!(log, "==> {name}")?;
+        let (text, ok) = run_logged(cmd, log)?;
+        let outcome = parse(&text);
+        total.passed += outcome.passed;
+        let mut named = false;
+        for (binary, test) in outcome.failed {
+            named |= !test.is_empty();
+            // Doctests name their binary in the output; a test binary is named by cargo.
+            let who = if name == "doctests" {
+                binary
+            } else {
+                name.clone()
+            };
+            total.failed.push((who, test));
+        }
+        if !ok && !named {
+            total.failed.push((name, String::new()));
+        }
+    }
+    log.flush()?;
+    Ok(total)
+}
+
+/// Runs the suite `n` times in `root` and fails if any test ever failed.
+pub fn run(root: &Path, n: u32) -> Result<()> {
+    let logs = root.join("target").join("test-repeat");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let binaries = build_test_binaries(root)?;
     eprintln!("{} test binaries, and the doctests", binaries.len());
     let mut counts: BTreeMap<(String, String), u32> = BTreeMap::new();
     let mut red_runs = 0;
@@ -171,47 +230,15 @@ pub fn run(root: &Path, n: u32) -> Result<()> {
         let mut log = std::io::BufWriter::new(
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?,
         );
-        let (mut passed, mut failed) = (0, 0);
-        let doc = {
-            let mut c = Command::new(&cargo);
-            c.args(["test", "--workspace", "--doc", "--no-fail-fast"])
-                .current_dir(root);
-            ("doctests".to_owned(), c)
-        };
-        let jobs = binaries
-            .iter()
-            .map(|b| {
-                let mut c = Command::new(&b.path);
-                c.current_dir(&b.dir);
-                (b.name.clone(), c)
-            })
-            .chain([doc]);
-        for (name, cmd) in jobs {
-            writeln!(log, "==> {name}")?;
-            let (text, ok) = run_logged(cmd, &mut log)?;
-            let outcome = parse(&text);
-            passed += outcome.passed;
-            let mut named = false;
-            for (binary, test) in outcome.failed {
-                named |= !test.is_empty();
-                // Doctests name their binary in the output; a test binary is named by cargo.
-                let who = if name == "doctests" {
-                    binary
-                } else {
-                    name.clone()
-                };
-                *counts.entry((who, test)).or_default() += 1;
-                failed += 1;
-            }
-            if !ok && !named {
-                *counts.entry((name, String::new())).or_default() += 1;
-                failed += 1;
-            }
+        let outcome = run_suite(root, &binaries, true, &[], &mut log)?;
+        let failed = outcome.failed.len();
+        for key in outcome.failed {
+            *counts.entry(key).or_default() += 1;
         }
-        log.flush()?;
         red_runs += u32::from(failed > 0);
         eprintln!(
-            "run {k}/{n}: {passed} passed, {failed} failed, {:.0} s ({})",
+            "run {k}/{n}: {} passed, {failed} failed, {:.0} s ({})",
+            outcome.passed,
             t.elapsed().as_secs_f64(),
             path.display()
         );

@@ -1,10 +1,12 @@
 //! `cargo xtask test`: set up (libtorch and the tests' Python packages), then every test (the
-//! Python package's pytest suite too), clippy with `-D warnings` and `rustfmt --check`.
+//! Python package's pytest suite too), clippy with `-D warnings` and `rustfmt --check`; or, with
+//! `--cpu-levels`, the arithmetic crates' tests once per CPU level (`crate::cpu_levels`).
 
 use std::path::Path;
 
 use anyhow::Result;
 
+use crate::cpu_levels::{self, Level};
 use crate::{cargo, py, python, repeat, setup};
 
 /// Runs `cargo xtask test [--repeat N]`.
@@ -31,4 +33,12 @@ pub fn run(root: &Path, repeat: u32) -> Result<()> {
     cargo::run(root, &["fmt", "--all", "--check"])?;
     eprintln!("all tests, clippy and rustfmt passed");
     Ok(())
+}
+
+/// Runs `cargo xtask test --cpu-levels LEVELS`: set up, then the arithmetic crates' tests once
+/// per level ([`cpu_levels`]).
+pub fn run_levels(root: &Path, levels: &[Level]) -> Result<()> {
+    setup::run(root)?;
+    python::run(root)?;
+    cpu_levels::run(root, levels)
 }

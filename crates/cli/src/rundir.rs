@@ -1,27 +1,20 @@
 //! One process writes a run directory: an advisory lock on `<dir>/lock`.
 //!
-//! `vts train` (new or `--resume`) holds the lock exclusively and writes its pid into the file;
-//! `vts eval --run` holds it shared, so evaluations may run side by side but never beside a
-//! training that is replacing the checkpoint they read. The lock is the kernel's (`flock`), tied
-//! to the open file: it goes when the process ends, however it ends, so a run killed with
-//! SIGKILL leaves no stale lock, and the file itself means nothing while nobody holds it.
+//! `vts train` (new or `--resume`) holds the lock exclusively and writes its pid into the file.
+//! Readers take no lock: the checkpoint is only ever replaced by a rename, so `vts eval --run`
+//! reads the newest complete checkpoint, whole, beside a training that goes on undisturbed
+//! ([`writer`] tells it that one is running). The lock is the kernel's (`flock`), tied to the
+//! open file: it goes when the process ends, however it ends, so a run killed with SIGKILL leaves
+//! no stale lock, and the file itself means nothing while nobody holds it.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::Path;
+use std::time::Duration;
 
 use anyhow::{Context, anyhow};
 
 use crate::Failure;
-
-/// What the holder does with the directory.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Access {
-    /// Trains: writes the checkpoint, metrics and status. Excludes everyone else.
-    Write,
-    /// Evaluates: reads the checkpoint. Shares with other readers.
-    Read,
-}
 
 /// A held lock on a run directory, released when dropped or when the process ends.
 #[derive(Debug)]
@@ -29,9 +22,15 @@ pub struct RunLock {
     _file: File,
 }
 
-/// Locks `dir` (which must exist) for `access`, or fails at once, without waiting, with an
-/// input error (exit code 2) naming the directory and, for a training holder, its pid.
-pub fn lock(dir: &Path, access: Access) -> Result<RunLock, Failure> {
+/// How often, and how far apart, a writer tries a lock it finds held before it gives up: long
+/// enough to outlast a [`writer`] probe (which holds a shared lock for a few microseconds),
+/// never long enough to wait for a real holder.
+const TRIES: u32 = 20;
+const BETWEEN_TRIES: Duration = Duration::from_millis(5);
+
+/// Locks `dir` (which must exist) for writing, or fails with an input error (exit code 2)
+/// naming the directory and the holder's pid.
+pub fn lock(dir: &Path) -> Result<RunLock, Failure> {
     let path = dir.join(vts_run::files::LOCK);
     let mut file = OpenOptions::new()
         .read(true)
@@ -40,48 +39,69 @@ pub fn lock(dir: &Path, access: Access) -> Result<RunLock, Failure> {
         .truncate(false) // the holder's pid is in it
         .open(&path)
         .with_context(|| format!("opening the lock file {}", path.display()))?;
-    let locked = match access {
-        Access::Write => file.try_lock(),
-        Access::Read => file.try_lock_shared(),
-    };
-    match locked {
+    match with_retries(|| file.try_lock()) {
         Ok(()) => {}
-        Err(TryLockError::WouldBlock) => return Err(Failure::input(held(dir, &path, access))),
+        Err(TryLockError::WouldBlock) => return Err(Failure::input(held(dir, &path))),
         Err(TryLockError::Error(e)) => {
             return Err(Failure::run(
                 anyhow!(e).context(format!("locking {}", path.display())),
             ));
         }
     }
-    if access == Access::Write {
-        let pid = std::process::id();
-        file.set_len(0)
-            .and_then(|()| file.rewind())
-            .and_then(|()| writeln!(file, "{pid}"))
-            .and_then(|()| file.flush())
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
+    let pid = std::process::id();
+    file.set_len(0)
+        .and_then(|()| file.rewind())
+        .and_then(|()| writeln!(file, "{pid}"))
+        .and_then(|()| file.flush())
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(RunLock { _file: file })
 }
 
-/// The error for a directory someone else holds.
-fn held(dir: &Path, path: &Path, wanted: Access) -> anyhow::Error {
-    // A shared lock is refused only beside a writer; readers write no pid, and the file keeps
-    // the pid of the last writer after it ends, so ask the kernel who holds it before reading.
-    let writer_holds =
-        wanted == Access::Read || File::open(path).is_ok_and(|f| f.try_lock_shared().is_err());
-    let dir = dir.display();
-    if !writer_holds {
-        return anyhow!(
-            "{dir} is in use by another process (a `vts eval` reading it); try again when it ends"
-        );
+/// `attempt()` until it does not find the lock held, at most [`TRIES`] times.
+fn with_retries(mut attempt: impl FnMut() -> Result<(), TryLockError>) -> Result<(), TryLockError> {
+    let mut tries = 1;
+    loop {
+        match attempt() {
+            Err(TryLockError::WouldBlock) if tries < TRIES => {
+                tries += 1;
+                std::thread::sleep(BETWEEN_TRIES);
+            }
+            done => return done,
+        }
     }
+}
+
+/// A process writing a run directory, as [`writer`] finds it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Writer {
+    /// Its pid, as it wrote it into the lock file (`None` if the file holds none yet).
+    pub pid: Option<u32>,
+}
+
+/// The `vts train` writing `dir` now, if any. It asks the kernel with a shared lock held for an
+/// instant and released at once (a writer starting in that instant retries, see [`lock`]).
+pub fn writer(dir: &Path) -> Option<Writer> {
+    let path = dir.join(vts_run::files::LOCK);
+    let file = File::open(&path).ok()?;
+    match file.try_lock_shared() {
+        Ok(()) => None, // released when `file` closes, now
+        Err(_) => Some(Writer { pid: pid_in(&path) }),
+    }
+}
+
+/// The pid in a lock file.
+fn pid_in(path: &Path) -> Option<u32> {
     let mut text = String::new();
-    let pid = File::open(path)
+    File::open(path)
         .and_then(|mut f| f.read_to_string(&mut text))
         .ok()
-        .and_then(|_| text.trim().parse::<u32>().ok());
-    match pid {
+        .and_then(|_| text.trim().parse::<u32>().ok())
+}
+
+/// The error for a directory another writer holds.
+fn held(dir: &Path, path: &Path) -> anyhow::Error {
+    let dir = dir.display();
+    match pid_in(path) {
         Some(pid) => anyhow!(
             "{dir} is in use: `vts train` (pid {pid}) is writing it; wait for it to end, or stop \
              it with Ctrl-C (kill -INT {pid}), which checkpoints it"
@@ -103,8 +123,8 @@ mod tests {
         dir
     }
 
-    fn refusal(dir: &Path, access: Access) -> String {
-        let f = lock(dir, access).unwrap_err();
+    fn refusal(dir: &Path) -> String {
+        let f = lock(dir).unwrap_err();
         assert_eq!(f.code, 2);
         format!("{:#}", f.error)
     }
@@ -113,19 +133,21 @@ mod tests {
     // taken in one process exclude each other exactly as two processes' do.
 
     #[test]
-    fn a_writer_excludes_writers_and_readers_naming_its_pid() {
+    fn a_writer_excludes_writers_naming_its_pid_and_readers_see_it() {
         let dir = scratch("writer");
-        let held = lock(&dir, Access::Write).unwrap();
-        let pid = std::process::id().to_string();
-        for access in [Access::Write, Access::Read] {
-            let err = refusal(&dir, access);
-            assert!(
-                err.contains(&pid) && err.contains(&dir.display().to_string()),
-                "{err}"
-            );
-        }
+        assert_eq!(writer(&dir), None, "no lock file: no writer");
+        let held = lock(&dir).unwrap();
+        let pid = std::process::id();
+        let err = refusal(&dir);
+        assert!(
+            err.contains(&pid.to_string()) && err.contains(&dir.display().to_string()),
+            "{err}"
+        );
+        assert_eq!(writer(&dir), Some(Writer { pid: Some(pid) }));
         drop(held);
-        drop(lock(&dir, Access::Write).unwrap());
+        assert_eq!(writer(&dir), None, "the file stays, the lock is gone");
+        // A probe releases what it took: a writer locks right after it.
+        drop(lock(&dir).unwrap());
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -142,13 +164,26 @@ mod tests {
     }
 
     #[test]
-    fn readers_share_and_exclude_writers() {
-        let dir = scratch("readers");
-        let first = lock(&dir, Access::Read).unwrap();
-        let second = lock(&dir, Access::Read).unwrap();
-        assert!(refusal(&dir, Access::Write).contains("vts eval"));
-        drop((first, second));
-        drop(lock(&dir, Access::Write).unwrap());
-        let _ = std::fs::remove_dir_all(&dir);
+    fn a_writer_retries_a_held_lock_a_bounded_number_of_times() {
+        // Held for the first three tries (as by a probe), then free: the fourth takes it.
+        let mut calls = 0;
+        let got = with_retries(|| {
+            calls += 1;
+            if calls <= 3 {
+                Err(TryLockError::WouldBlock)
+            } else {
+                Ok(())
+            }
+        });
+        assert!(got.is_ok());
+        assert_eq!(calls, 4);
+        // Held for good: refused after exactly TRIES tries.
+        let mut calls = 0;
+        let got = with_retries(|| {
+            calls += 1;
+            Err(TryLockError::WouldBlock)
+        });
+        assert!(matches!(got, Err(TryLockError::WouldBlock)));
+        assert_eq!(calls, TRIES);
     }
 }

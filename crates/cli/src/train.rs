@@ -19,7 +19,7 @@ use tracing_subscriber::util::SubscriberInitExt;
 use vts_run::{EvalRow, MetricsRow, MetricsWriter, Status};
 
 use crate::board::Board;
-use crate::rundir::{self, Access};
+use crate::rundir;
 use crate::{Failure, overrides};
 
 /// Arguments of `vts train`.
@@ -68,8 +68,9 @@ pub struct TrainArgs {
     #[arg(long, conflicts_with_all = ["algo", "preset", "config", "sets", "seed", "run_dir", "device"])]
     resume: Option<PathBuf>,
     /// For tests: after this environment step (and its checkpoint, if one is due), print
-    /// `paused at step N` and wait for a signal, so a test can kill or interrupt the run at a
-    /// step of its choosing however loaded the machine is.
+    /// `paused at step N` and wait for a signal, or for the line `continue` on standard input
+    /// (then go on as if never paused), so a test can kill, interrupt or watch the run at a step
+    /// of its choosing however loaded the machine is.
     #[arg(long, hide = true)]
     pause_at: Option<u64>,
 }
@@ -206,7 +207,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 dir.display()
             )));
         }
-        let lock = rundir::lock(dir, Access::Write)?;
+        let lock = rundir::lock(dir)?;
         let (mut trainer, fallback) = load_latest(dir)?;
         let mut cfg = trainer.config().clone();
         if let Some(steps) = args.steps {
@@ -267,7 +268,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         });
         fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         // Locked before the check, so two runs started on one new directory cannot both pass it.
-        let lock = rundir::lock(&dir, Access::Write)?;
+        let lock = rundir::lock(&dir)?;
         let ckpt = dir.join(CHECKPOINT);
         if ckpt.exists() || sac::previous_checkpoint(&ckpt).exists() {
             return Err(Failure::input(anyhow!(
@@ -432,7 +433,20 @@ fn run(
         }
         if pause_at == Some(step) {
             eprintln!("paused at step {step}");
-            while !stop.load(Ordering::SeqCst) {
+            let go_on = Arc::new(AtomicBool::new(false));
+            {
+                let go_on = go_on.clone();
+                // Left blocked on its read if no line comes: the process ends without it.
+                std::thread::spawn(move || {
+                    for line in std::io::stdin().lines() {
+                        if line.is_ok_and(|l| l.trim() == "continue") {
+                            go_on.store(true, Ordering::SeqCst);
+                            return;
+                        }
+                    }
+                });
+            }
+            while !stop.load(Ordering::SeqCst) && !go_on.load(Ordering::SeqCst) {
                 std::thread::sleep(std::time::Duration::from_millis(10));
             }
         }
@@ -450,23 +464,34 @@ fn run(
 }
 
 /// `vts eval`.
+///
+/// It takes no lock: a `vts train` may be writing the run meanwhile. The checkpoint is only ever
+/// replaced by a rename, so the file read (whole, once) is the newest complete checkpoint, and
+/// the writer goes on undisturbed. Beside a writer, the default output is
+/// `eval_step<N>.csv` for the checkpoint of step N, so the run's final `eval.csv` is never a
+/// mid-run one.
 pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     let ckpt = args
         .checkpoint
         .clone()
         .unwrap_or_else(|| args.run.join(CHECKPOINT));
-    if !ckpt.exists() {
-        return Err(Failure::input(anyhow!(
-            "no checkpoint at {} (is --run a run directory?)",
-            ckpt.display()
-        )));
-    }
-    let _lock = rundir::lock(&args.run, Access::Read)?;
-    let mut trainer = Trainer::load(&ckpt).map_err(Failure::input)?;
+    let live = rundir::writer(&args.run);
+    let mut trainer = load_beside(&ckpt, live.is_some())?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
-    let out = args.out.clone().unwrap_or_else(|| args.run.join(EVAL));
+    let step = trainer.env_steps();
+    let out = args.out.clone().unwrap_or_else(|| match &live {
+        Some(_) => args.run.join(vts_run::files::eval_at(step)),
+        None => args.run.join(EVAL),
+    });
+    if let Some(w) = &live {
+        let pid = w.pid.map_or_else(String::new, |p| format!(" (pid {p})"));
+        eprintln!(
+            "`vts train`{pid} is writing {}: evaluating its newest complete checkpoint, of step {step}",
+            args.run.display()
+        );
+    }
     let rows: Vec<EvalRow> = results
         .iter()
         .enumerate()
@@ -494,6 +519,29 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+/// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`), the file can be
+/// missing for an instant (between the two renames of a checkpoint's replacement, or gone under
+/// the read), so a failure is tried again for up to a second before it counts.
+fn load_beside(ckpt: &Path, live: bool) -> Result<Trainer, Failure> {
+    let tries = if live { 100 } else { 1 };
+    let mut attempt = 1;
+    loop {
+        let loaded = if ckpt.exists() {
+            Trainer::load(ckpt).map_err(Failure::input)
+        } else {
+            Err(Failure::input(anyhow!(
+                "no checkpoint at {} (is --run a run directory?)",
+                ckpt.display()
+            )))
+        };
+        if loaded.is_ok() || attempt == tries {
+            return loaded;
+        }
+        attempt += 1;
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
 }
 
 #[cfg(test)]

@@ -4,6 +4,11 @@
 //! from a random start. The optimal policy reaches the origin in at most 5 steps, for a return of
 //! about -1.2 from x0 = 0.8; doing nothing earns -16. The budget is 3000 environment steps with one
 //! gradient step each on a 64x64 network: a few seconds on one core.
+//!
+//! One seed's run repeats bit for bit on one machine, but another CPU's matrix kernels round
+//! differently, which after a few thousand updates is as good as another seed. So the test trains
+//! three seeds and asks two of them to learn: what it checks is that SAC learns, not how one
+//! seed's trajectory rounds.
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
@@ -24,8 +29,8 @@ fn greedy_return(agent: &mut Sac, x0: f32) -> f32 {
     ret
 }
 
-#[test]
-fn sac_steers_a_point_mass_to_the_origin() {
+/// The greedy return from both starts before and after training the learner of `seed`.
+fn train(seed: u64) -> (f32, f32) {
     let cfg = SacConfig {
         hidden: vec![64, 64],
         batch_size: 64,
@@ -40,9 +45,9 @@ fn sac_steers_a_point_mass_to_the_origin() {
         buffer_capacity: 10_000,
         ..SacConfig::default()
     };
-    let mut agent = Sac::new(1, 1, &cfg, 11).unwrap();
+    let mut agent = Sac::new(1, 1, &cfg, seed).unwrap();
     let mut buffer = ReplayBuffer::new(1, 1, cfg.buffer_capacity);
-    let mut rng = Pcg64::seed_from_u64(5);
+    let mut rng = Pcg64::seed_from_u64(seed + 1000);
     let before = greedy_return(&mut agent, 0.8) + greedy_return(&mut agent, -0.8);
     let mut x = 0.0f32;
     for t in 0..3000 {
@@ -71,6 +76,16 @@ fn sac_steers_a_point_mass_to_the_origin() {
         }
     }
     let after = greedy_return(&mut agent, 0.8) + greedy_return(&mut agent, -0.8);
-    // Both starts together: optimal about -2.4, standing still -32. Require near-optimal.
-    assert!(after > -4.0, "return before {before}, after {after}");
+    (before, after)
+}
+
+#[test]
+fn sac_steers_a_point_mass_to_the_origin() {
+    let runs: Vec<(u64, (f32, f32))> = [11, 12, 13].map(|seed| (seed, train(seed))).into();
+    // Both starts together: optimal about -2.4, standing still -32. Near-optimal: above -4.
+    let learned = runs.iter().filter(|(_, (_, after))| *after > -4.0).count();
+    assert!(
+        learned >= 2,
+        "near-optimal (return above -4) in {learned} of 3 seeds; (seed, (before, after)): {runs:?}"
+    );
 }

@@ -65,6 +65,12 @@ pub mod files {
     /// Where `cargo xtask experiments` has `vts eval` write first, renamed to [`EVAL`] when
     /// complete, so an interrupted evaluation never counts.
     pub const EVAL_PARTIAL: &str = "eval.partial.csv";
+    /// The file `vts eval --run` writes by default while a `vts train` is writing the run: the
+    /// evaluation of the checkpoint of environment step `step`, beside (never instead of) the
+    /// final [`EVAL`].
+    pub fn eval_at(step: u64) -> String {
+        format!("eval_step{step}.csv")
+    }
     /// The run's state.
     pub const STATUS: &str = "status";
     /// The newest checkpoint.

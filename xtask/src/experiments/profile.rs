@@ -115,9 +115,7 @@ pub fn settings(profile: Profile) -> Vec<Setting> {
                 100.0 * b.steps as f64 / PAPER_STEPS as f64
             ),
             Profile::Short => "environment steps per run, a tenth of the paper's".into(),
-            Profile::Converge => {
-                "environment steps per run, the paper's budget".into()
-            }
+            Profile::Converge => "environment steps per run, the paper's budget".into(),
             Profile::Paper => "environment steps per run, the paper's budget".into(),
         },
     }];

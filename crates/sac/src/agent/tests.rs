@@ -53,9 +53,15 @@ fn log_prob_matches_a_numerical_density() {
         let e = grid[i] as f64;
         let std_normal = (-0.5 * e * e).exp() / (2.0 * std::f64::consts::PI).sqrt();
         let density = logp[i].exp() * da;
+        // The difference quotient of f32 actions carries their rounding: up to an ulp at each
+        // end (the f32 tanh of the policy head, whose last bit depends on the CPU's libm and
+        // kernels), over the grid step, times the density in action space. Where tanh flattens
+        // (|eps| > 3), this is what limits the check, not the formula.
+        let ulp = f64::from(f32::EPSILON) * a[i + 1].abs().max(a[i - 1].abs());
+        let rounding = logp[i].exp() * 4.0 * ulp / (grid[i + 1] - grid[i - 1]) as f64;
         assert!(
-            (density - std_normal).abs() < 2e-3 * std_normal.max(1e-3),
-            "eps {e}: {density} vs {std_normal}"
+            (density - std_normal).abs() < 2e-3 * std_normal.max(1e-3) + rounding,
+            "eps {e}: {density} vs {std_normal} (rounding allowance {rounding:e})"
         );
         mass += logp[i].exp() * (a[i + 1] - a[i - 1]) / 2.0;
     }
@@ -239,13 +245,25 @@ fn two_threads_agree_with_one() {
             })
             .collect();
         let worker_jobs = agent.worker_jobs();
-        (stats, values(&agent.actor), values(&agent.critic), worker_jobs)
+        (
+            stats,
+            values(&agent.actor),
+            values(&agent.critic),
+            worker_jobs,
+        )
     };
     let (two, one) = (run(2), run(1));
-    assert_eq!(one.3, 0, "one thread must run everything on the caller's thread");
+    assert_eq!(
+        one.3, 0,
+        "one thread must run everything on the caller's thread"
+    );
     // Every update joins the threads four times (critic phase, critics' Adam, actor phase,
     // actor's Adam with the Polyak update), and each join runs one job on the worker.
-    assert_eq!(two.3, 4 * 4, "the worker's jobs over four updates on two threads");
+    assert_eq!(
+        two.3,
+        4 * 4,
+        "the worker's jobs over four updates on two threads"
+    );
     for (a, b) in one.0.iter().zip(&two.0) {
         assert!((a.critic_loss - b.critic_loss).abs() < 1e-5 * a.critic_loss.abs().max(1.0));
         assert!((a.actor_loss - b.actor_loss).abs() < 1e-5 * a.actor_loss.abs().max(1.0));

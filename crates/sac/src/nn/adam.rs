@@ -213,6 +213,47 @@ impl ScalarAdam {
 mod tests {
     use super::*;
 
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_build_of_the_loop_computes_the_baselines_bits() {
+        // What `VTS_HOST_SIMD=baseline` promises: the two builds of the same loop agree bit for
+        // bit (no FMA contraction, no reordering), so the level changes speed, not numbers.
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: only the baseline build exists here");
+            return;
+        }
+        let n = 1037; // not a multiple of any vector width: the tails run too
+        let wave = |k: f32| -> Vec<f32> { (0..n).map(|i| (i as f32 * k).sin()).collect() };
+        let (g, m0, v0) = (
+            wave(0.37),
+            wave(0.11),
+            wave(0.05).iter().map(|x| x * x).collect::<Vec<f32>>(),
+        );
+        let c = [0.9, 0.999, 3e-4, 0.3, 1e-8];
+        let run = |avx2: bool| {
+            let (mut p, mut m, mut v): (Vec<f32>, Vec<f32>, Vec<f32>) =
+                (wave(0.23), m0.clone(), v0.clone());
+            let mut step = || adam_loop(&mut p, g.iter().copied(), &mut m, &mut v, c);
+            if avx2 {
+                #[allow(unsafe_code)]
+                // SAFETY: the CPU has AVX2, checked above.
+                unsafe {
+                    host::avx2(step)
+                }
+            } else {
+                step()
+            }
+            let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            (bits(&p), bits(&m), bits(&v))
+        };
+        let (wide, plain) = (run(true), run(false));
+        assert_eq!(wide, plain);
+        assert_ne!(
+            plain.0,
+            wave(0.23).iter().map(|f| f.to_bits()).collect::<Vec<_>>()
+        );
+    }
+
     fn host(t: &Tensor) -> Vec<f32> {
         Vec::<f32>::try_from(t).unwrap()
     }

@@ -139,7 +139,7 @@ pub(crate) fn simd<R>(f: impl FnOnce() -> R) -> R {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn avx2<R>(f: impl FnOnce() -> R) -> R {
+pub(crate) fn avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
