@@ -64,11 +64,19 @@ pub fn moseac_and_seac<'a>(
     Ok((m, s))
 }
 
+/// The tasks every seed of MOSEAC and every seed of SEAC solved, or why there are none.
+pub fn solved_pairs(groups: &[Group<'_>]) -> std::result::Result<BTreeSet<u64>, String> {
+    let (m, s) = moseac_and_seac(groups)?;
+    Ok(solved_tasks(&m)
+        .intersection(&solved_tasks(&s))
+        .copied()
+        .collect())
+}
+
 /// The number of tasks every seed of MOSEAC and every seed of SEAC solved, if both were
 /// evaluated.
 pub fn solved_by_both(groups: &[Group<'_>]) -> Option<usize> {
-    let (m, s) = moseac_and_seac(groups).ok()?;
-    Some(solved_tasks(&m).intersection(&solved_tasks(&s)).count())
+    solved_pairs(groups).ok().map(|t| t.len())
 }
 
 /// Pairs MOSEAC's and SEAC's per-task means (over seeds) of one column on the tasks of `basis`
@@ -80,12 +88,7 @@ pub fn compare(groups: &[Group<'_>], value: fn(&EvalRow) -> f64, basis: Basis) -
     };
     let keep: Option<BTreeSet<u64>> = match basis {
         Basis::AllTasks => None,
-        Basis::SolvedByBoth => Some(
-            solved_tasks(&m)
-                .intersection(&solved_tasks(&s))
-                .copied()
-                .collect(),
-        ),
+        Basis::SolvedByBoth => solved_pairs(groups).ok(),
     };
     let (mm, sm) = (per_task_means(&m, value), per_task_means(&s, value));
     let shared: Vec<u64> = mm

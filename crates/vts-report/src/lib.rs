@@ -27,6 +27,7 @@
 //! assert_eq!(s.wilcoxon.p_less, 1.0 / 32.0);
 //! ```
 
+mod claims;
 mod comparison;
 mod evaluation;
 mod figures;

@@ -140,7 +140,19 @@ pub fn claim_sentence(quantity: &str, c: &Comparison) -> String {
                     "On {quantity} this run points the paper's way but **does not support** it: \
                      MOSEAC is lower, not significantly ({nums})."
                 ),
-                (false, _) => format!(
+                // The mean and the signed ranks can disagree: a few long episodes (timeouts)
+                // raise a mean that most tasks' differences, ranked, do not.
+                (false, true) => format!(
+                    "On {quantity} this run **does not support** the paper: MOSEAC's mean is \
+                     higher ({} against SEAC {} over {tasks} tasks), although on most tasks \
+                     MOSEAC's is the lower one (one-sided Wilcoxon signed-rank p = {}: the test \
+                     ranks each task's difference, so a few very long episodes weigh less in it \
+                     than in the mean).",
+                    f3(a),
+                    f3(b),
+                    pval(p)
+                ),
+                (false, false) => format!(
                     "On {quantity} this run **does not support** the paper: MOSEAC is not lower ({nums})."
                 ),
             }
@@ -263,6 +275,19 @@ pub(crate) mod tests {
         );
         let s = claim_sentence("time", &higher());
         assert!(s.contains("MOSEAC is not lower"), "{s}");
+        // Lower on 11 of 12 tasks, but one timeout far higher: the mean and the signed ranks
+        // disagree, and the sentence says both without contradicting itself.
+        let b: Vec<f64> = (0..12).map(|i| 3.0 + 0.1 * i as f64).collect();
+        let mut a: Vec<f64> = b.iter().map(|x| x - 0.5).collect();
+        a[11] = b[11] + 100.0;
+        let s = claim_sentence("time", &done(&a, &b));
+        assert!(
+            s.contains("**does not support**")
+                && s.contains("MOSEAC's mean is higher")
+                && s.contains("on most tasks MOSEAC's is the lower one")
+                && !s.contains("is not lower"),
+            "{s}"
+        );
         assert_eq!(
             claim_sentence("energy", &missing()),
             "On energy this run cannot say: no finished and evaluated run of SEAC."

@@ -17,6 +17,7 @@
 //! Nothing missing stops the report: a figure that cannot be drawn, an algorithm that did not
 //! finish, or statistics that are undefined (all differences zero) is said so in the report.
 
+mod claims;
 mod context;
 mod evaluation;
 mod figures;
@@ -42,7 +43,7 @@ pub use context::{Provenance, Report};
 pub type Section = fn(&Report<'_>, &mut String);
 
 /// The sections of `report.md`, in order.
-pub const SECTIONS: [Section; 8] = [
+pub const SECTIONS: [Section; 9] = [
     title::write,
     what_ran::write,
     hyperparameters::write,
@@ -50,6 +51,7 @@ pub const SECTIONS: [Section; 8] = [
     evaluation::write,
     statistics::write,
     paper::write,
+    claims::write,
     notes::write,
 ];
 

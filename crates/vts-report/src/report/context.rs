@@ -87,6 +87,8 @@ pub struct Report<'a> {
     pub short_budget: Option<i64>,
     /// Whether MOSEAC and SEAC both solve at least [`SOLVED_RATE`] of the tasks.
     pub both_solve: bool,
+    /// The paper's four claims about its algorithms, each decided from the runs.
+    pub claims: Vec<crate::claims::Claim>,
 }
 
 impl<'a> Report<'a> {
@@ -122,6 +124,12 @@ impl<'a> Report<'a> {
             .max()
             .copied()
             .filter(|&b| b < PAPER_STEPS as i64);
+        let claims = crate::claims::decide(
+            &groups,
+            &evaluation,
+            [&energy, &time],
+            [&energy_solved, &time_solved],
+        );
         Report {
             dir,
             manifest,
@@ -139,6 +147,7 @@ impl<'a> Report<'a> {
             comparable,
             short_budget,
             both_solve,
+            claims,
         }
     }
 

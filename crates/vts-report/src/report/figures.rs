@@ -8,6 +8,7 @@ use anyhow::Result;
 use vts_run::{EvalRow, MetricsRow};
 
 use super::context::{Figure, Report};
+use crate::comparison::solved_pairs;
 use crate::evaluation::per_task_means;
 use crate::figures::{self, CurveSeries, Metric};
 use crate::manifest::ROLLOUT_TASK;
@@ -128,6 +129,41 @@ pub fn draw(groups: &[Group<'_>], fig_dir: &Path, vts: Option<&Path>) -> Vec<Fig
             },
         );
     }
+    // The same over the tasks both MOSEAC and SEAC solved, the paper's basis: on all tasks a
+    // few 500-action timeouts stretch the axis and flatten the solved tasks' distribution.
+    let solved = solved_pairs(groups);
+    for (value, stem, label, title) in [
+        (
+            (|r: &EvalRow| r.energy) as fn(&EvalRow) -> f64,
+            "energy_raincloud_solved",
+            "energy (actions per task)",
+            "Energy over the tasks both MOSEAC and SEAC solved (the paper's basis)",
+        ),
+        (
+            |r: &EvalRow| r.time_s,
+            "time_raincloud_solved",
+            "time per task (s)",
+            "Time over the tasks both MOSEAC and SEAC solved (the paper's basis)",
+        ),
+    ] {
+        let result = match &solved {
+            Err(why) => Err(anyhow::anyhow!("{why}")),
+            Ok(tasks) if tasks.is_empty() => Err(anyhow::anyhow!("no task solved by both")),
+            Ok(tasks) => {
+                let data: Vec<(String, Vec<f64>)> = groups
+                    .iter()
+                    .filter(|(algo, _)| algo == "moseac" || algo == "seac")
+                    .map(|(algo, runs)| {
+                        let means = per_task_means(runs, value);
+                        let kept = tasks.iter().filter_map(|t| means.get(t).copied());
+                        (algo.clone(), kept.collect())
+                    })
+                    .collect();
+                figures::raincloud(&data, label, &fig_dir.join(stem))
+            }
+        };
+        add(title, stem, result);
+    }
     for (algo, runs) in groups {
         let stem = format!("trajectory_{algo}");
         let result = match vts {
@@ -197,6 +233,8 @@ mod tests {
                 "figures/alpha_schedule.svg",
                 "figures/energy_raincloud.svg",
                 "figures/time_raincloud.svg",
+                "figures/energy_raincloud_solved.svg",
+                "figures/time_raincloud_solved.svg",
                 "figures/trajectory_moseac.svg",
                 "figures/trajectory_seac.svg",
             ]
@@ -212,7 +250,13 @@ mod tests {
             "{missing:?}"
         );
         assert!(missing[1].1.starts_with("no vts binary"), "{missing:?}");
-        for stem in ["training_return", "energy_raincloud", "time_raincloud"] {
+        for stem in [
+            "training_return",
+            "energy_raincloud",
+            "time_raincloud",
+            "energy_raincloud_solved",
+            "time_raincloud_solved",
+        ] {
             for ext in ["svg", "png"] {
                 assert!(dir.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
             }

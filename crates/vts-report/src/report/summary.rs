@@ -35,6 +35,8 @@ pub struct Summary<'a> {
     /// The comparison `supports_paper_*` rest on: always `all_tasks` (see
     /// [`crate::paper::verdict`]).
     verdict_basis: &'static str,
+    /// The paper's four claims about its algorithms, each decided from the runs.
+    claims: &'a [crate::claims::Claim],
     /// Whether the budget was below the paper's and the policies do not both solve
     /// [`crate::paper::SOLVED_RATE`] of the tasks, so the report warns that the run is no
     /// evidence.
@@ -91,6 +93,7 @@ impl<'a> Summary<'a> {
             moseac_vs_seac_time_solved: &r.time_solved,
             verdict_basis: "all_tasks",
             budget_warning: r.budget_warning(),
+            claims: &r.claims,
         }
     }
 }

@@ -1,0 +1,459 @@
+//! The paper's claims about its five algorithms, each held against the runs with a rule stated
+//! in advance: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold or cannot
+//! tell, with the numbers and the figure that decide it.
+//!
+//! The claims (Section 5 and its Figure 2, and the published code's own curves):
+//! 1. MOSEAC trains slightly faster than SEAC (the paper's Figure 2b, energy against steps).
+//! 2. CTCO performs worse than both fixed-rate SACs.
+//! 3. SAC at 20 Hz and 60 Hz converge late (the published curves reach about +480 only after
+//!    about 2.5e6 steps) and worse than MOSEAC and SEAC.
+//! 4. MOSEAC's energy and time are lower than SEAC's (Tables 3-5), over the tasks both solve
+//!    and over all tasks.
+//!
+//! "How fast" is read off the training evaluations (`metrics.csv`, a few episodes each), which
+//! are noisy: each curve is first smoothed by a moving mean over [`WINDOW`] evaluations, and an
+//! algorithm has *settled* at the first step from which the smoothed curve stays at the
+//! threshold to the run's end ([`settled_at`]). "How good" is the evaluation on the same 300
+//! tasks. With one seed per algorithm there is no spread to weigh a margin by; the rules say
+//! which way the numbers point, and the report says how many seeds stand behind them.
+
+use serde::Serialize;
+use vts_run::MetricsRow;
+
+use crate::comparison::Comparison;
+use crate::evaluation::EvalSummary;
+use crate::paper::{Outcome, outcome};
+use crate::runs::Group;
+
+/// Evaluations in the moving mean of a training curve.
+pub const WINDOW: usize = 10;
+
+/// The training success rate (smoothed) at which an algorithm counts as converged.
+pub const CONVERGED_SUCCESS: f64 = 0.9;
+
+/// The energy, actions per episode (smoothed), at which an algorithm's Figure 2b curve counts as
+/// settled: the paper's policies take 3.1, the fixed 20 Hz controller about eight to cross the
+/// shortest task.
+pub const SETTLED_ENERGY: f64 = 5.0;
+
+/// What the runs say of a claim.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Decision {
+    /// The rule's condition is met.
+    Holds,
+    /// The rule's condition fails.
+    DoesNotHold,
+    /// An algorithm the rule needs is missing, or its curve never settled where the rule needs
+    /// a step.
+    CannotTell,
+}
+
+impl Decision {
+    /// The decision in words, for the report.
+    pub fn words(self) -> &'static str {
+        match self {
+            Decision::Holds => "holds",
+            Decision::DoesNotHold => "does not hold",
+            Decision::CannotTell => "cannot tell",
+        }
+    }
+}
+
+/// One claim of the paper, decided.
+#[derive(Debug, Clone, Serialize)]
+pub struct Claim {
+    /// The claim, as the paper makes it.
+    pub claim: &'static str,
+    /// What was decided.
+    pub decision: Decision,
+    /// The rule and the numbers it was applied to, as a sentence.
+    pub evidence: String,
+    /// The figures (paths in the results folder) or the section that decide it.
+    pub decided_by: &'static str,
+}
+
+/// The moving mean of `xs` over the last `window` values (fewer at the start).
+pub fn moving_mean(xs: &[f64], window: usize) -> Vec<f64> {
+    let window = window.max(1);
+    let mut out = Vec::with_capacity(xs.len());
+    let mut sum = 0.0;
+    for (i, &x) in xs.iter().enumerate() {
+        sum += x;
+        if i >= window {
+            sum -= xs[i - window];
+        }
+        out.push(sum / (i + 1).min(window) as f64);
+    }
+    out
+}
+
+/// The first step from which `value` of the rows, smoothed over [`WINDOW`] evaluations, stays
+/// `good` to the last row; `None` if it does not end good (or there are no rows).
+pub fn settled_at(
+    rows: &[MetricsRow],
+    value: fn(&MetricsRow) -> f64,
+    good: impl Fn(f64) -> bool,
+) -> Option<u64> {
+    let smooth = moving_mean(&rows.iter().map(value).collect::<Vec<_>>(), WINDOW);
+    let bad_after = smooth.iter().rposition(|&v| !good(v));
+    match bad_after {
+        None => rows.first().map(|r| r.step),
+        Some(i) => rows.get(i + 1).map(|r| r.step),
+    }
+}
+
+/// An algorithm's settling step over its seeds: the latest seed's (an algorithm has settled
+/// when every seed has), `None` if a seed never settled or there is no run.
+fn algo_settled(
+    groups: &[Group<'_>],
+    algo: &str,
+    value: fn(&MetricsRow) -> f64,
+    good: impl Fn(f64) -> bool + Copy,
+) -> Option<Option<u64>> {
+    let (_, runs) = groups.iter().find(|(a, _)| a == algo)?;
+    let steps: Option<Vec<u64>> = runs
+        .iter()
+        .map(|r| settled_at(&r.metrics, value, good))
+        .collect();
+    Some(steps.and_then(|s| s.into_iter().max()))
+}
+
+/// A settling step in words.
+fn step_words(s: Option<u64>) -> String {
+    match s {
+        Some(s) => format!("{s}"),
+        None => "never".to_owned(),
+    }
+}
+
+/// The four claims, decided from the finished `groups`, their evaluations (by algorithm) and
+/// the all-task and solved-pairs comparisons of MOSEAC against SEAC.
+pub fn decide(
+    groups: &[Group<'_>],
+    evaluation: &std::collections::BTreeMap<String, EvalSummary>,
+    all: [&Comparison; 2],
+    solved: [&Comparison; 2],
+) -> Vec<Claim> {
+    vec![
+        trains_faster(groups),
+        ctco_worse(evaluation),
+        sac_late_and_worse(groups, evaluation),
+        lower_energy_and_time(all, solved),
+    ]
+}
+
+/// Claim 1: MOSEAC's energy curve settles at or below [`SETTLED_ENERGY`] before SEAC's.
+fn trains_faster(groups: &[Group<'_>]) -> Claim {
+    let claim = "MOSEAC trains slightly faster than SEAC (Figure 2b, energy against steps)";
+    let decided_by = "figures/training_energy.svg";
+    let low = |v: f64| v <= SETTLED_ENERGY;
+    let (m, s) = (
+        algo_settled(groups, "moseac", |r| r.avg_energy, low),
+        algo_settled(groups, "seac", |r| r.avg_energy, low),
+    );
+    let rule = format!(
+        "the first step from which the energy curve, a moving mean over {WINDOW} evaluations, \
+         stays at or below {SETTLED_ENERGY} actions per episode"
+    );
+    let (decision, evidence) = match (m, s) {
+        (None, _) | (_, None) => (
+            Decision::CannotTell,
+            "MOSEAC or SEAC has no finished run".to_owned(),
+        ),
+        (Some(m), Some(s)) => {
+            let said = format!("{rule}: MOSEAC {}, SEAC {}", step_words(m), step_words(s));
+            let d = match (m, s) {
+                (Some(m), Some(s)) if m < s => Decision::Holds,
+                (Some(_), Some(_)) | (None, Some(_)) => Decision::DoesNotHold,
+                (Some(_), None) => Decision::Holds,
+                (None, None) => Decision::CannotTell,
+            };
+            (d, said)
+        }
+    };
+    Claim {
+        claim,
+        decision,
+        evidence,
+        decided_by,
+    }
+}
+
+/// Claim 2: CTCO's success on the evaluation tasks is below both fixed-rate SACs'.
+fn ctco_worse(evaluation: &std::collections::BTreeMap<String, EvalSummary>) -> Claim {
+    let claim = "CTCO performs worse than both fixed-rate SACs";
+    let decided_by = "the evaluation table (success on the same tasks)";
+    let rate = |a: &str| evaluation.get(a).map(|e| e.success_rate);
+    let (decision, evidence) = match (rate("ctco"), rate("sac-20hz"), rate("sac-60hz")) {
+        (Some(c), Some(s20), Some(s60)) => (
+            if c < s20.min(s60) {
+                Decision::Holds
+            } else {
+                Decision::DoesNotHold
+            },
+            format!(
+                "success on the evaluation tasks: CTCO {}, SAC 20 Hz {}, SAC 60 Hz {}; the claim \
+                 holds if CTCO's is below both",
+                pct(c),
+                pct(s20),
+                pct(s60)
+            ),
+        ),
+        _ => (
+            Decision::CannotTell,
+            "CTCO or a fixed-rate SAC has no finished and evaluated run".to_owned(),
+        ),
+    };
+    Claim {
+        claim,
+        decision,
+        evidence,
+        decided_by,
+    }
+}
+
+/// Claim 3: each fixed-rate SAC's success curve settles at [`CONVERGED_SUCCESS`] later than
+/// both MOSEAC's and SEAC's (or never), and its evaluation success is below both of theirs.
+fn sac_late_and_worse(
+    groups: &[Group<'_>],
+    evaluation: &std::collections::BTreeMap<String, EvalSummary>,
+) -> Claim {
+    let claim = "SAC at 20 Hz and 60 Hz converge late and worse than MOSEAC and SEAC";
+    let decided_by = "figures/training_success.svg and the evaluation table";
+    let converged = |v: f64| v >= CONVERGED_SUCCESS;
+    let settled = |a: &str| algo_settled(groups, a, |r| r.success_rate, converged);
+    let rate = |a: &str| evaluation.get(a).map(|e| e.success_rate);
+    let needed = ["moseac", "seac", "sac-20hz", "sac-60hz"];
+    if needed
+        .iter()
+        .any(|a| settled(a).is_none() || rate(a).is_none())
+    {
+        return Claim {
+            claim,
+            decision: Decision::CannotTell,
+            evidence: "MOSEAC, SEAC or a fixed-rate SAC has no finished and evaluated run"
+                .to_owned(),
+            decided_by,
+        };
+    }
+    let at = |a: &str| settled(a).flatten();
+    let success = |a: &str| rate(a).unwrap_or(f64::NAN);
+    // Never settling counts as the latest; a step is later than any that never came only if
+    // both never came (then "late" cannot be told apart).
+    let later = |x: Option<u64>, y: Option<u64>| match (x, y) {
+        (None, Some(_)) => Some(true),
+        (Some(x), Some(y)) => Some(x > y),
+        (Some(_), None) => Some(false),
+        (None, None) => None,
+    };
+    let mut parts = Vec::new();
+    let mut verdicts = Vec::new();
+    for sac in ["sac-20hz", "sac-60hz"] {
+        let late = [later(at(sac), at("moseac")), later(at(sac), at("seac"))];
+        let worse = success(sac) < success("moseac").min(success("seac"));
+        let late = match late {
+            [Some(a), Some(b)] => Some(a && b),
+            _ => None,
+        };
+        verdicts.push(late.map(|l| l && worse));
+        parts.push(format!(
+            "{sac} settles at {} and solves {}",
+            step_words(at(sac)),
+            pct(success(sac))
+        ));
+    }
+    let decision = match verdicts.as_slice() {
+        [Some(true), Some(true)] => Decision::Holds,
+        v if v.contains(&Some(false)) => Decision::DoesNotHold,
+        _ => Decision::CannotTell,
+    };
+    let evidence = format!(
+        "the first step from which the success curve, a moving mean over {WINDOW} evaluations, \
+         stays at or above {:.0}%, and the success on the evaluation tasks: MOSEAC settles at {} \
+         and solves {}, SEAC at {} and {}; {}. The claim holds if each SAC settles later than \
+         both (or never) and solves fewer tasks than both",
+        100.0 * CONVERGED_SUCCESS,
+        step_words(at("moseac")),
+        pct(success("moseac")),
+        step_words(at("seac")),
+        pct(success("seac")),
+        parts.join(", ")
+    );
+    Claim {
+        claim,
+        decision,
+        evidence,
+        decided_by,
+    }
+}
+
+/// Claim 4: MOSEAC significantly lower on energy and on time, over the tasks both solved and
+/// over all tasks (the rule of [`crate::paper::verdict`] on each).
+fn lower_energy_and_time(all: [&Comparison; 2], solved: [&Comparison; 2]) -> Claim {
+    let claim = "MOSEAC's energy and time are lower than SEAC's (Tables 3-5)";
+    let decided_by = "the statistics sections (one-sided Wilcoxon signed-rank tests)";
+    let word = |o: Option<Outcome>| match o {
+        Some(o) if o.supports() => "lower (significant)",
+        Some(o) if o.lower => "lower, not significantly",
+        Some(o) if o.significant => "higher mean, though the signed ranks favour MOSEAC",
+        Some(_) => "not lower",
+        None => "no statistics",
+    };
+    let outcomes: Vec<Option<Outcome>> = solved.iter().chain(&all).map(|c| outcome(c)).collect();
+    let decision = if outcomes.iter().any(Option::is_none) {
+        Decision::CannotTell
+    } else if outcomes.iter().all(|o| o.is_some_and(Outcome::supports)) {
+        Decision::Holds
+    } else {
+        Decision::DoesNotHold
+    };
+    let evidence = format!(
+        "over the tasks both solved: energy {}, time {}; over all tasks: energy {}, time {}. The \
+         claim holds if MOSEAC's mean is lower and the one-sided p below 0.05 in all four",
+        word(outcomes[0]),
+        word(outcomes[1]),
+        word(outcomes[2]),
+        word(outcomes[3])
+    );
+    Claim {
+        claim,
+        decision,
+        evidence,
+        decided_by,
+    }
+}
+
+/// A share as a percentage with one decimal.
+fn pct(x: f64) -> String {
+    format!("{:.1}%", 100.0 * x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(values: &[f64]) -> Vec<MetricsRow> {
+        values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| MetricsRow {
+                step: 1000 * (i as u64 + 1),
+                wall_time_s: 0.0,
+                avg_return: 0.0,
+                avg_task_return: 0.0,
+                avg_energy: v,
+                avg_time_s: 0.0,
+                success_rate: v,
+                crash_rate: 0.0,
+                alpha_m: None,
+                alpha_eps: None,
+                temperature: 0.1,
+                critic_loss: None,
+                actor_loss: None,
+            })
+            .collect()
+    }
+
+    /// A finished run of `algo` whose training evaluations have `success` (and energy
+    /// `20 * (1 - success)`) in turn, evaluated on 10 tasks of which it solves `solved`.
+    fn run_of(algo: &str, success: &[f64], solved: u64) -> crate::runs::Run {
+        let eval: Vec<_> = (0..10).map(|t| (t, t < solved, 3.0, 1.0)).collect();
+        let mut r = crate::runs::tests::run(algo, 0, 1000 * success.len() as i64, &eval);
+        r.metrics = rows(success);
+        for m in &mut r.metrics {
+            m.avg_energy = 20.0 * (1.0 - m.success_rate);
+        }
+        r
+    }
+
+    /// Good (1.0) from evaluation `k` on, of 40.
+    fn learns_at(k: usize) -> Vec<f64> {
+        (0..40).map(|i| if i < k { 0.0 } else { 1.0 }).collect()
+    }
+
+    fn decisions(runs: &[crate::runs::Run]) -> Vec<Decision> {
+        let groups = crate::runs::by_algo(runs);
+        let evaluation = groups
+            .iter()
+            .filter_map(|(a, rs)| Some((a.clone(), crate::evaluation::eval_summary(rs)?)))
+            .collect();
+        let missing = Comparison::Missing {
+            missing: "not in this test".into(),
+        };
+        decide(
+            &groups,
+            &evaluation,
+            [&missing, &missing],
+            [&missing, &missing],
+        )
+        .into_iter()
+        .map(|c| c.decision)
+        .collect()
+    }
+
+    #[test]
+    fn the_papers_ordering_holds_and_the_reverse_does_not() {
+        // MOSEAC settles first, SEAC next, the SACs late and solving fewer, CTCO the fewest.
+        let papers = [
+            run_of("moseac", &learns_at(5), 10),
+            run_of("seac", &learns_at(8), 10),
+            run_of("ctco", &learns_at(40), 2),
+            run_of("sac-20hz", &learns_at(20), 8),
+            run_of("sac-60hz", &learns_at(25), 7),
+        ];
+        let d = decisions(&papers);
+        assert_eq!(&d[..3], [Decision::Holds; 3]);
+        assert_eq!(
+            d[3],
+            Decision::CannotTell,
+            "no comparison of MOSEAC and SEAC given"
+        );
+        // SEAC first, CTCO beside a SAC, a SAC as good as MOSEAC.
+        let reverse = [
+            run_of("moseac", &learns_at(8), 10),
+            run_of("seac", &learns_at(5), 10),
+            run_of("ctco", &learns_at(20), 8),
+            run_of("sac-20hz", &learns_at(20), 8),
+            run_of("sac-60hz", &learns_at(3), 10),
+        ];
+        assert_eq!(&decisions(&reverse)[..3], [Decision::DoesNotHold; 3]);
+        // Only MOSEAC: nothing can be told.
+        assert_eq!(
+            decisions(&papers[..1]),
+            [Decision::CannotTell; 4],
+            "a claim needs every algorithm it names"
+        );
+    }
+
+    #[test]
+    fn the_moving_mean_starts_short_then_keeps_its_window() {
+        let m = moving_mean(&[1.0, 3.0, 5.0, 7.0], 2);
+        assert_eq!(m, [1.0, 2.0, 4.0, 6.0]);
+        assert_eq!(moving_mean(&[], 3), Vec::<f64>::new());
+    }
+
+    #[test]
+    fn a_curve_settles_where_its_smoothed_value_stays_good_to_the_end() {
+        // Ten bad evaluations, then good ones: the moving mean of ten crosses 0.9 only once
+        // nine or more of its ten are good.
+        let mut v = vec![0.0; 10];
+        v.extend([1.0; 20]);
+        let r = rows(&v);
+        let at = settled_at(&r, |r| r.success_rate, |x| x >= 0.9).unwrap();
+        assert_eq!(at, 19_000, "the 19th evaluation holds 9 good of 10");
+        // A relapse at the end undoes it.
+        let mut w = v.clone();
+        w.extend([0.0; 10]);
+        assert_eq!(
+            settled_at(&rows(&w), |r| r.success_rate, |x| x >= 0.9),
+            None
+        );
+        // Good from the start: the first step.
+        assert_eq!(
+            settled_at(&rows(&[1.0; 5]), |r| r.success_rate, |x| x >= 0.9),
+            Some(1000)
+        );
+        assert_eq!(settled_at(&[], |r| r.success_rate, |x| x >= 0.9), None);
+    }
+}
