@@ -1,3 +1,7 @@
+//! MOSEAC's configuration: [`MoseacConfig`] (psi, the initial gain, the trend check) and the
+//! switches between the paper's and the published code's readings ([`CheckEvery`],
+//! [`RewardForm`], [`EpisodeAverage`], [`SlopeOver`]), each checked by `validate`.
+
 use serde::{Deserialize, Serialize};
 pub use vts_core::ConfigError;
 

@@ -1,3 +1,6 @@
+//! The closed forms of the schedule: alpha_eps from alpha_m (Definition 3) and the slope of the
+//! episode-average rewards that the trend check reads (Definition 5).
+
 /// The per-step penalty alpha_eps that Definition 3 ties to the gain alpha_m:
 /// `0.2 * (1 - 1 / (1 + exp(-alpha_m + 1)))`.
 ///

@@ -1,3 +1,7 @@
+//! [`MoseacScheduler`]: the adaptive reward as a `vts_core::RewardScheme`, shaping each step
+//! (Definitions 1 and 2) and raising alpha_m on the trend check (Definitions 4 and 5,
+//! Algorithm 1).
+
 use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 

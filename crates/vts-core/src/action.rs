@@ -1,3 +1,6 @@
+//! The duration-augmented action: a control held for a duration ([`Action`]), and the range a
+//! duration may take ([`DurationRange`]).
+
 use serde::{Deserialize, Serialize};
 
 /// An action of a variable time step agent: hold `control` for `duration` seconds.

@@ -1,3 +1,6 @@
+//! The one error every crate's configuration returns for a value out of range
+//! ([`ConfigError`]), naming the key as spelt in TOML.
+
 /// A configuration value outside its valid range. The message names the key as spelt in TOML,
 /// what would be valid and the value found, so that a user can fix the file without reading code.
 ///

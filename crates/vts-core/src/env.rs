@@ -1,3 +1,6 @@
+//! The environment's side of the contract: the [`VtsEnv`] trait, what a step returns ([`Step`],
+//! [`Event`]) and why a step can be refused ([`StepError`]).
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Action, DurationRange, RewardParts};

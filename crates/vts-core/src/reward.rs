@@ -1,3 +1,7 @@
+//! The reward's side of the contract: the raw parts an environment reports ([`RewardParts`]),
+//! the episode and update events a scheme hears ([`EpisodeStats`], [`UpdateTick`]), and the
+//! [`RewardScheme`] trait that shapes them.
+
 use serde::{Deserialize, Serialize};
 
 /// The raw parts of a step that a [`RewardScheme`] needs. Environments report these; they do not

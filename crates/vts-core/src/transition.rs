@@ -1,3 +1,6 @@
+//! One replay entry as the training loop stores it ([`Transition`]), borrowed so that storing
+//! copies once.
+
 /// One replay entry, borrowed from the training loop's buffers so that storing it copies once and
 /// allocates nothing.
 ///

@@ -208,7 +208,7 @@ impl ParseError {
     }
 }
 
-/// The environment's configuration; the defaults are the contract's (`shared/spec/env.md`) and
+/// The environment's configuration; the defaults are the contract's (docs/env.md) and
 /// the paper's Appendix B environment table, on the `ice` surface the published experiments used.
 ///
 /// Every key is optional in TOML, and an unknown key is an error:

@@ -1,4 +1,4 @@
-//! The Newtonian kinematics environment: one step as `shared/spec/env.md` ("One step") defines it.
+//! The Newtonian kinematics environment: one step as docs/env.md ("One step") defines it.
 
 use glam::DVec2;
 use rand::SeedableRng;

@@ -1,6 +1,6 @@
 //! The Newtonian kinematics environment of the MOSEAC paper (Appendix B): a point mass of 20 kg
 //! on a friction surface in a 2 m x 2 m world, pushed by a force the agent holds for a duration it
-//! chooses, towards a goal and past an obstacle. The contract is `shared/spec/env.md`.
+//! chooses, towards a goal and past an obstacle. The contract is docs/env.md.
 //!
 //! - [`KinematicsEnv`] implements [`vts_core::VtsEnv`]: `reset(seed)` draws a [`Task`], `step`
 //!   takes an [`Action`](vts_core::Action) `(duration, [fx, fy])` and returns a

@@ -1,6 +1,6 @@
 //! Invariants of the physics that users rely on, checked on random actions and tasks.
 //!
-//! The oracle [`oracle_v1`] restates steps 2-4 of `shared/spec/env.md` independently of the
+//! The oracle [`oracle_v1`] restates steps 2-4 of docs/env.md independently of the
 //! crate, so that the path of a step can be rebuilt here and sampled.
 
 use proptest::prelude::*;
