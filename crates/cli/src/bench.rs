@@ -44,6 +44,14 @@ struct Figures {
     sgemm_gflops_2t: f64,
     limit_fraction_1t: f64,
     limit_fraction_2t: f64,
+    /// The vector instructions of the FMA peak loop (`avx512`, `avx2+fma`), or null.
+    fma_isa: Option<&'static str>,
+    /// The FMA peak of one core and of two cores at once, in GFLOP/s (null without FMA).
+    fma_peak_gflops_1t: Option<f64>,
+    fma_peak_gflops_2t: Option<f64>,
+    /// The update's FLOP rate as a fraction of the FMA peak of as many cores.
+    peak_fraction_1t: Option<f64>,
+    peak_fraction_2t: Option<f64>,
     update_gflop: f64,
     act_us: f64,
     env_step_us: f64,
@@ -152,12 +160,25 @@ const PRODUCT_FLOP: f64 = 2.0 * 256.0 * 256.0 * 256.0;
 /// For two threads the limit is the better of MKL splitting each product over both cores and
 /// two threads multiplying at once with one libtorch thread each (the way `Sac::update` uses
 /// two threads): the most the two cores give.
+/// The update against its limits on `threads` threads, medians over the alternating rounds.
+struct AgainstLimits {
+    /// The update's milliseconds.
+    update_ms: f64,
+    /// The sgemm limit's GFLOP/s.
+    sgemm_gflops: f64,
+    /// The update's fraction of the sgemm limit.
+    sgemm_fraction: f64,
+    /// The FMA peak's instructions, GFLOP/s and the update's fraction of it, where the CPU has
+    /// FMA.
+    peak: Option<(crate::peak::Isa, f64, f64)>,
+}
+
 fn update_against_sgemm(
     threads: usize,
     seconds: f64,
     buf: &mut ReplayBuffer,
     rng: &mut Pcg64,
-) -> Result<(f64, f64, f64), Failure> {
+) -> Result<AgainstLimits, Failure> {
     let cfg = SacConfig {
         threads,
         ..SacConfig::default()
@@ -191,22 +212,54 @@ fn update_against_sgemm(
         other = Some(p);
         t.max(t_there) / 2.0
     };
-    let rounds = if threads < 2 {
-        against(seconds, work, &mut [&mut one])
-    } else {
-        against(seconds, work, &mut [&mut split, &mut together])
+    // The core's FMA peak (issue "Performance"): the loop of `crate::peak` on as many cores as
+    // update threads, timed in the same rounds, last among the limits.
+    let isa = crate::peak::Isa::detect();
+    let mut fma = |n| {
+        isa.map_or(f64::NAN, |isa| {
+            crate::peak::seconds_per_call(isa, threads, n)
+        })
     };
-    // Seconds per product at the limit: the faster way, in each round.
-    let product_s = |lim: &[f64]| lim.iter().copied().fold(f64::INFINITY, f64::min);
+    let rounds = if threads < 2 {
+        against(seconds, work, &mut [&mut one, &mut fma])
+    } else {
+        against(seconds, work, &mut [&mut split, &mut together, &mut fma])
+    };
+    // Seconds per product at the limit: the faster way, in each round (the sgemm limits are all
+    // but the last).
+    let sgemm = |lim: &[f64]| {
+        lim[..lim.len() - 1]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    };
     let fraction = median(
         rounds
             .iter()
-            .map(|(w, lim)| flop / PRODUCT_FLOP * product_s(lim) / w)
+            .map(|(w, lim)| flop / PRODUCT_FLOP * sgemm(lim) / w)
             .collect(),
     );
     let update_ms = 1e3 * median(rounds.iter().map(|r| r.0).collect());
-    let gflops = PRODUCT_FLOP / median(rounds.iter().map(|r| product_s(&r.1)).collect()) / 1e9;
-    Ok((update_ms, gflops, fraction))
+    let gflops = PRODUCT_FLOP / median(rounds.iter().map(|r| sgemm(&r.1)).collect()) / 1e9;
+    let peak = isa.map(|isa| {
+        let per_call = crate::peak::flop_per_call(isa, threads);
+        let last = |lim: &[f64]| lim[lim.len() - 1];
+        let peak_gflops = per_call / median(rounds.iter().map(|r| last(&r.1)).collect()) / 1e9;
+        // Each round's update against its own round's peak.
+        let peak_fraction = median(
+            rounds
+                .iter()
+                .map(|(w, lim)| flop / w / (per_call / last(lim)))
+                .collect(),
+        );
+        (isa, peak_gflops, peak_fraction)
+    });
+    Ok(AgainstLimits {
+        update_ms,
+        sgemm_gflops: gflops,
+        sgemm_fraction: fraction,
+        peak,
+    })
 }
 
 fn filled_buffer(obs_dim: usize, act_dim: usize) -> ReplayBuffer {
@@ -241,10 +294,12 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let mut update = [0.0; 2];
     let mut sgemm = [0.0; 2];
     let mut fraction = [0.0; 2];
+    let mut peak = [None; 2];
     for (i, threads) in [1usize, 2].into_iter().enumerate() {
-        // Twice the time of a figure: the update and its limit share it.
-        (update[i], sgemm[i], fraction[i]) =
-            update_against_sgemm(threads, 2.0 * s, &mut buf, &mut rng)?;
+        // Three times the time of a figure: the update and its limits share it.
+        let a = update_against_sgemm(threads, 3.0 * s, &mut buf, &mut rng)?;
+        (update[i], sgemm[i], fraction[i], peak[i]) =
+            (a.update_ms, a.sgemm_gflops, a.sgemm_fraction, a.peak);
     }
     tch::set_num_threads(1);
     let mut agent = Sac::new(11, 3, &cfg, 0).map_err(Failure::run)?;
@@ -290,6 +345,11 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         sgemm_gflops_2t: sgemm[1],
         limit_fraction_1t: fraction[0],
         limit_fraction_2t: fraction[1],
+        fma_isa: peak[0].map(|(isa, _, _)| isa.name()),
+        fma_peak_gflops_1t: peak[0].map(|(_, g, _)| g),
+        fma_peak_gflops_2t: peak[1].map(|(_, g, _)| g),
+        peak_fraction_1t: peak[0].map(|(_, _, f)| f),
+        peak_fraction_2t: peak[1].map(|(_, _, f)| f),
         update_gflop: flop / 1e9,
         act_us,
         env_step_us,
@@ -304,15 +364,38 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             "one SAC update ({:.3} GFLOP, batch 256, 256x256, obs 11, action 3)",
             f.update_gflop
         );
-        for (t, u, g, l) in [
-            (1, f.update_ms_1t, f.sgemm_gflops_1t, f.limit_fraction_1t),
-            (2, f.update_ms_2t, f.sgemm_gflops_2t, f.limit_fraction_2t),
+        for (t, u, g, l, p, pf) in [
+            (
+                1,
+                f.update_ms_1t,
+                f.sgemm_gflops_1t,
+                f.limit_fraction_1t,
+                f.fma_peak_gflops_1t,
+                f.peak_fraction_1t,
+            ),
+            (
+                2,
+                f.update_ms_2t,
+                f.sgemm_gflops_2t,
+                f.limit_fraction_2t,
+                f.fma_peak_gflops_2t,
+                f.peak_fraction_2t,
+            ),
         ] {
             println!(
-                "  {t} thread(s): {u:.2} ms; sgemm {g:.0} GFLOP/s, a limit of {:.2} ms; {:.0}% of the limit (median of the rounds)",
+                "  {t} thread(s): {u:.2} ms ({:.1} GFLOP/s); sgemm {g:.0} GFLOP/s, a limit of {:.2} ms; {:.0}% of the limit (median of the rounds)",
+                f.update_gflop / u * 1e3,
                 f.update_gflop / g * 1e3,
                 100.0 * l
             );
+            match (p, pf, f.fma_isa) {
+                (Some(p), Some(pf), Some(isa)) => println!(
+                    "    FMA peak ({isa}, {t} core(s)): {p:.0} GFLOP/s; the update at {:.0}% of it (median of the rounds), sgemm at {:.0}%",
+                    100.0 * pf,
+                    100.0 * g / p
+                ),
+                _ => println!("    FMA peak: not measured (this CPU has no FMA)"),
+            }
         }
         println!("action selection (one observation): {:.1} us", f.act_us);
         println!("environment step: {:.3} us", f.env_step_us);

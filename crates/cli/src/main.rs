@@ -9,6 +9,7 @@
 mod bench;
 mod board;
 mod overrides;
+mod peak;
 mod rollout;
 mod rundir;
 mod train;
