@@ -23,13 +23,9 @@ fn parse_value(text: &str) -> Value {
         .unwrap_or_else(|| Value::String(text.to_owned()))
 }
 
-/// Sets a dotted key, which must exist (or sit in an existing table that allows it).
-pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
+/// `value` at the dotted path `parts`, as nested tables.
+fn nested(parts: &[&str], value: Value) -> Table {
     let mut over = Table::new();
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        bail!("--set {key}: a key is a dotted path such as sac.actor_lr");
-    }
     let mut cursor = &mut over;
     for part in &parts[..parts.len() - 1] {
         cursor = cursor
@@ -39,7 +35,44 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
             .expect("just inserted a table");
     }
     cursor.insert(parts[parts.len() - 1].to_owned(), value);
-    merge(table, over, "")
+    over
+}
+
+/// Sets a dotted key. A key the configuration already has takes the value (a section that
+/// changes its kind or its variant is replaced whole, see [`baselines::merge`]). A key it does
+/// not have yet, such as an optional one the preset leaves out (`reward.alpha_max`), is added if
+/// the configuration with it still reads as a run's; otherwise the error names the key and the
+/// keys its table has.
+pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        bail!("--set {key}: a key is a dotted path such as sac.actor_lr");
+    }
+    let unknown = match merge(table, nested(&parts, value.clone()), "") {
+        Ok(()) => return Ok(()),
+        Err(e) => e,
+    };
+    // Insert it, creating tables on the way, and keep it only if the whole still reads.
+    let mut with = table.clone();
+    let mut cursor = &mut with;
+    for part in &parts[..parts.len() - 1] {
+        let slot = cursor
+            .entry(part.to_string())
+            .or_insert_with(|| Value::Table(Table::new()));
+        let Some(t) = slot.as_table_mut() else {
+            return Err(unknown);
+        };
+        cursor = t;
+    }
+    cursor.insert(parts[parts.len() - 1].to_owned(), value);
+    let text = toml::to_string(&with).expect("a TOML table serialises");
+    match RunConfig::from_toml(&text) {
+        Ok(_) => {
+            *table = with;
+            Ok(())
+        }
+        Err(_) => Err(unknown),
+    }
 }
 
 /// Arguments of `vts config`.
@@ -167,6 +200,64 @@ mod tests {
         )
         .unwrap_err();
         assert!(format!("{err:#}").contains("t_min"), "{err:#}");
+    }
+
+    #[test]
+    fn set_reaches_optional_keys_and_switches_tagged_sections() {
+        // An optional key the preset leaves out.
+        let cfg = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["reward.alpha_max=5.0"]),
+            &[],
+        )
+        .unwrap();
+        let baselines::RewardConfig::Moseac(m) = &cfg.reward else {
+            panic!("a MOSEAC reward: {:?}", cfg.reward);
+        };
+        assert_eq!(m.alpha_max, Some(5.0));
+        // An externally tagged section switched to another variant.
+        let cfg = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&[
+                "reward.check_every={episodes=10}",
+                "sac.entropy={fixed={alpha=0.05}}",
+            ]),
+            &[],
+        )
+        .unwrap();
+        let baselines::RewardConfig::Moseac(m) = &cfg.reward else {
+            panic!("a MOSEAC reward: {:?}", cfg.reward);
+        };
+        assert_eq!(m.check_every, moseac_sched::CheckEvery::Episodes(10));
+        assert_eq!(cfg.sac.entropy, sac::Entropy::Fixed { alpha: 0.05 });
+        // The same range checks as a file: a bad value of an added key is refused by name.
+        let err = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["reward.check_every={episodes=0}"]),
+            &[],
+        )
+        .unwrap_err();
+        assert!(format!("{err:#}").contains("check_every"), "{err:#}");
+        // A key no configuration has is still an unknown key, named with its table's keys.
+        let err = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["reward.alpha_maximum=5"]),
+            &[],
+        )
+        .unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(
+            msg.contains("reward.alpha_maximum") && msg.contains("psi"),
+            "{msg}"
+        );
     }
 
     #[test]
