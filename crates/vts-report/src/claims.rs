@@ -2,8 +2,9 @@
 //! in advance: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold or cannot
 //! tell, with the numbers and the figure that decide it.
 //!
-//! The claims (Section 5 and its Figure 2, and the published code's own curves):
-//! 1. MOSEAC trains slightly faster than SEAC (the paper's Figure 2b, energy against steps).
+//! The claims (Section 5 and its Figure 1, the training curves of all five, and the published
+//! code's own curves):
+//! 1. MOSEAC trains slightly faster than SEAC (the paper's Figure 1b, energy against steps).
 //! 2. CTCO performs worse than both fixed-rate SACs.
 //! 3. SAC at 20 Hz and 60 Hz converge late (the published curves reach about +480 only after
 //!    about 2.5e6 steps) and worse than MOSEAC and SEAC.
@@ -31,7 +32,7 @@ pub const WINDOW: usize = 10;
 /// The training success rate (smoothed) at which an algorithm counts as converged.
 pub const CONVERGED_SUCCESS: f64 = 0.9;
 
-/// The energy, actions per episode (smoothed), at which an algorithm's Figure 2b curve counts as
+/// The energy, actions per episode (smoothed), at which an algorithm's Figure 1b curve counts as
 /// settled: the paper's policies take 3.1, the fixed 20 Hz controller about eight to cross the
 /// shortest task.
 pub const SETTLED_ENERGY: f64 = 5.0;
@@ -145,7 +146,8 @@ pub fn decide(
 
 /// Claim 1: MOSEAC's energy curve settles at or below [`SETTLED_ENERGY`] before SEAC's.
 fn trains_faster(groups: &[Group<'_>]) -> Claim {
-    let claim = "MOSEAC trains slightly faster than SEAC (Figure 2b, energy against steps)";
+    let claim =
+        "MOSEAC trains slightly faster than SEAC (the paper's Figure 1b, energy against steps)";
     let decided_by = "figures/training_energy.svg";
     let low = |v: f64| v <= SETTLED_ENERGY;
     let (m, s) = (
