@@ -256,7 +256,7 @@ fn last_step(run: &Path) -> u64 {
 
 /// The step the last `vts train` of a run started from, as its log says (`from=N`).
 fn resumed_from(run: &Path) -> Option<u64> {
-    let log = read(&run.join("stdout.log"));
+    let log = read(&run.join(files::STDOUT_LOG));
     let tail = log.rsplit_once(" from=")?.1;
     tail.split(|c: char| !c.is_ascii_digit())
         .next()?
@@ -324,7 +324,7 @@ exec '{vts}' "${{args[@]}}"
 /// Whether the run has stopped at `step` under `--pause-at` (vts says so on stderr, which the
 /// script appends to the run's `stdout.log`).
 fn paused_at(run: &Path, step: u64) -> bool {
-    read(&run.join("stdout.log"))
+    read(&run.join(files::STDOUT_LOG))
         .lines()
         .any(|l| l.trim() == format!("paused at step {step}"))
 }
@@ -565,7 +565,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
                     Status::Failed(_) => bail!(
                         "{} failed; see {}",
                         run.display(),
-                        run.join("stdout.log").display()
+                        run.join(files::STDOUT_LOG).display()
                     ),
                     _ => {}
                 }
@@ -611,7 +611,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     let killed_rows_left = last_step(&killed);
     v.check(
         Status::read(&stopped) == Status::Finished
-            && stopped.join("eval.csv").exists()
+            && stopped.join(files::EVAL).exists()
             && log0.contains(&format!("requeueing task {stopped_task}"))
             && log0.contains(", restart 1): ")
             && states
@@ -656,7 +656,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     v.check(
         log_killed.contains("resuming from its checkpoint")
             && Status::read(&killed) == Status::Finished
-            && killed.join("eval.csv").exists(),
+            && killed.join(files::EVAL).exists(),
         format!(
             "resubmitted, {KILLED} resumes from its checkpoint (at step {}), finishes and is \
              evaluated",
@@ -673,10 +673,10 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     for run in [&stopped, &killed] {
         let name = run.file_name().unwrap_or_default().to_string_lossy();
         let reference_run = reference.join("runs").join(&*name);
-        let rows = metrics_rows(&run.join("metrics.csv")).unwrap_or_default();
+        let rows = metrics_rows(&run.join(files::METRICS)).unwrap_or_default();
         let steps = steps_of(&rows);
         let increasing = steps.windows(2).all(|w| w[0] < w[1]);
-        let reference_rows = metrics_rows(&reference_run.join("metrics.csv")).unwrap_or_default();
+        let reference_rows = metrics_rows(&reference_run.join(files::METRICS)).unwrap_or_default();
         v.check(
             increasing && steps.last() == Some(&args.steps),
             format!(
@@ -705,9 +705,9 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
                 ),
             },
         );
-        let eval = read(&run.join("eval.csv"));
+        let eval = read(&run.join(files::EVAL));
         v.check(
-            !eval.is_empty() && eval == read(&reference_run.join("eval.csv")),
+            !eval.is_empty() && eval == read(&reference_run.join(files::EVAL)),
             format!(
                 "{name}: eval.csv ({} tasks) equals the uninterrupted run's",
                 eval.lines().count().saturating_sub(1)
@@ -760,7 +760,7 @@ mod tests {
     fn metrics_rows_zero_the_wall_time() {
         let dir = std::env::temp_dir().join(format!("xtask-slurm-check-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("metrics.csv");
+        let f = dir.join(files::METRICS);
         let mut w = vts_run::MetricsWriter::create(&f).unwrap();
         for (step, wall) in [(50, 0.1), (100, 0.2)] {
             w.write(&MetricsRow {

@@ -134,7 +134,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     let mut points = Vec::new();
     let env_cfg;
     if let Some(run) = &args.run {
-        let ckpt = run.join("checkpoint.ckpt");
+        let ckpt = run.join(vts_run::files::CHECKPOINT);
         let mut trainer = baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
         env_cfg = trainer.config().env.clone();
         task.validate(&env_cfg).map_err(Failure::input)?;

@@ -85,10 +85,10 @@ pub struct EvalArgs {
     #[arg(long)]
     checkpoint: Option<PathBuf>,
     /// The number of tasks (at least 1).
-    #[arg(long, default_value_t = 300, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_TASKS as usize, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
     tasks: usize,
     /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
-    #[arg(long, default_value_t = 2024)]
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_SEED)]
     seed: u64,
     /// Output CSV (default <run>/eval.csv).
     #[arg(long)]

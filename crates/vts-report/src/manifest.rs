@@ -17,7 +17,7 @@ use crate::sweep::Axis;
 pub const MANIFEST: &str = "experiments.json";
 
 /// The seed of the evaluation tasks; the same seed gives every algorithm the same tasks.
-pub const EVAL_SEED: u64 = 2024;
+pub use vts_run::protocol::EVAL_SEED;
 
 /// The one task every algorithm's example trajectory is drawn on: agent at (-0.6, -0.6), goal at
 /// (0.6, 0.5), obstacle at the origin, so the straight line to the goal grazes the obstacle.

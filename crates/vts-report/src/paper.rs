@@ -12,8 +12,9 @@ use crate::markdown::{f3, pval};
 /// Environment steps per run in the paper: its Section 5 trains 3e6.
 pub const PAPER_STEPS: u64 = 3_000_000;
 
-/// The number of evaluation tasks every trained policy is evaluated on (the paper's 300).
-pub const EVAL_TASKS: u32 = 300;
+/// The number of evaluation tasks every trained policy is evaluated on (the paper's 300), as
+/// the run directory's format defines the protocol.
+pub use vts_run::protocol::EVAL_TASKS;
 
 /// The paper's headline numbers (Section 5, Tables 3-5): mean (SD) per task and the Wilcoxon
 /// z and one-sided p for "MOSEAC lower".

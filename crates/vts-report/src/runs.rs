@@ -79,10 +79,7 @@ pub fn load_runs(runs_dir: &Path, notes: &mut Vec<String>) -> Result<Vec<Run>> {
             },
             Err(_) => None,
         };
-        let (dir_algo, dir_seed) = match name.split_once("__seed") {
-            Some((a, s)) => (a.to_owned(), s.parse().ok()),
-            None => (name.clone(), None),
-        };
+        let (dir_algo, dir_seed) = vts_run::parse_run_name(&name);
         let algo = config
             .as_ref()
             .and_then(|c| c.get("algo")?.as_str().map(str::to_owned))

@@ -42,6 +42,34 @@ pub use status::Status;
 
 use std::path::{Path, PathBuf};
 
+/// The evaluation protocol every algorithm is evaluated under: the paper's 300 tasks, drawn from
+/// one seed so that every algorithm gets the same tasks.
+pub mod protocol {
+    /// The number of evaluation tasks (the paper's 300).
+    pub const EVAL_TASKS: u32 = 300;
+    /// The seed of the evaluation tasks.
+    pub const EVAL_SEED: u64 = 2024;
+}
+
+/// The folder name of one run of a matrix: `<algo>__seed<k>` (`moseac__seed0`).
+pub fn run_name(algo: &str, seed: u32) -> String {
+    format!("{algo}__seed{seed}")
+}
+
+/// The algorithm and seed in a run folder's name made by [`run_name`]; a name of another form
+/// is all algorithm, with no seed.
+///
+/// ```
+/// assert_eq!(vts_run::parse_run_name("sac-20hz__seed3"), ("sac-20hz".to_owned(), Some(3)));
+/// assert_eq!(vts_run::parse_run_name("my-run"), ("my-run".to_owned(), None));
+/// ```
+pub fn parse_run_name(name: &str) -> (String, Option<i64>) {
+    match name.split_once("__seed") {
+        Some((algo, seed)) => (algo.to_owned(), seed.parse().ok()),
+        None => (name.to_owned(), None),
+    }
+}
+
 /// Writes `text` to `path` through a temporary file beside it (`<name>.tmp`) renamed into place,
 /// so a reader, or a crash, sees the old file or the new one, never half of one.
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
@@ -83,6 +111,9 @@ pub mod files {
     pub const LOCK: &str = "lock";
     /// The training log.
     pub const TRAIN_LOG: &str = "train.log";
+    /// Where `cargo xtask experiments` (and its Slurm script) appends the `vts` processes'
+    /// stdout and stderr.
+    pub const STDOUT_LOG: &str = "stdout.log";
     /// The TensorBoard event file (`tensorboard --logdir` on the run, or on a folder of runs).
     /// TensorBoard reads any file whose name holds `tfevents`; one fixed name lets a resumed run
     /// go on in the same file.

@@ -15,7 +15,7 @@ use super::profile::Budget;
 
 /// The run folder name of one algorithm and seed.
 pub fn run_name(algo: Algo, seed: u32) -> String {
-    format!("{}__seed{seed}", algo.name())
+    vts_run::run_name(algo.name(), seed)
 }
 
 /// How a planned run begins.

@@ -17,7 +17,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use vts_run::Status as RunStatus;
-use vts_run::files::EVAL_PARTIAL;
+use vts_run::files::{self, EVAL_PARTIAL};
 
 use super::plan::{self, PlannedRun, Start};
 use super::profile::Budget;
@@ -124,7 +124,7 @@ pub(super) fn run_all(
 
 /// Trains (unless training finished) and evaluates one run.
 fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -> Result<()> {
-    let log_path = run.dir.join("stdout.log");
+    let log_path = run.dir.join(files::STDOUT_LOG);
     match run.start {
         Start::Done | Start::EvalOnly => {}
         Start::Fresh | Start::Resume => {
