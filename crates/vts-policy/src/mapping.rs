@@ -1,0 +1,175 @@
+//! [`ActionMapping`]: how the policy's squashed outputs, each in `[-1, 1]`, become a duration in
+//! seconds and forces in newtons, exactly as the training loop (`baselines`' `execute`) maps them.
+
+use serde::{Deserialize, Serialize};
+
+/// How the normalised action (each entry `tanh` of the mean, in `[-1, 1]`) becomes physical
+/// units: the `[action]` section of the run together with the environment's ranges.
+///
+/// The arithmetic is the training loop's, in `f64` from the `f32` outputs: a duration
+/// `t_min + (u + 1) / 2 * (t_max - t_min)` with `u` clamped to `[-1, 1]`, a force `u * max_force`.
+///
+/// ```
+/// use vts_policy::ActionMapping;
+/// let m = ActionMapping::Variable { t_min: 0.01, t_max: 1.0, max_force: 6.0 };
+/// let mut physical = [0.0; 3];
+/// m.to_physical(&[-1.0, 0.5, -0.25], &mut physical);
+/// assert_eq!(physical, [0.01, 3.0, -1.5]);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ActionMapping {
+    /// MOSEAC and SEAC: the outputs are `[duration, fx, fy]`; the physical action is
+    /// `[seconds, newtons, newtons]`.
+    Variable {
+        /// The shortest duration, in seconds (output -1).
+        t_min: f64,
+        /// The longest duration, in seconds (output 1).
+        t_max: f64,
+        /// The force of output 1 on either axis, in newtons.
+        max_force: f64,
+    },
+    /// Fixed-rate SAC: the outputs are `[fx, fy]`, held for `duration`; the physical action is
+    /// `[seconds, newtons, newtons]`, its first entry always `duration`.
+    Fixed {
+        /// The duration of every action, in seconds.
+        duration: f64,
+        /// The force of output 1 on either axis, in newtons.
+        max_force: f64,
+    },
+    /// A CTCO option: the outputs are a duration and `n_basis` radial-basis weights per force
+    /// axis; the physical action is the duration in seconds and the weights in newtons
+    /// (`[seconds, wx_1..wx_n, wy_1..wy_n]`), the option run as base steps of `dt` seconds whose
+    /// force is the weights' normalised radial-basis profile (`baselines::rbf_profile`).
+    Ctco {
+        /// The shortest duration, in seconds (output -1).
+        t_min: f64,
+        /// The longest duration, in seconds (output 1).
+        t_max: f64,
+        /// The force of weight 1, in newtons.
+        max_force: f64,
+        /// Radial basis functions per force axis.
+        n_basis: usize,
+        /// The option's base step, in seconds.
+        dt: f64,
+    },
+}
+
+impl ActionMapping {
+    /// The number of policy outputs: 3, 2, or `1 + 2 * n_basis`.
+    pub fn action_dim(&self) -> usize {
+        match *self {
+            ActionMapping::Variable { .. } => 3,
+            ActionMapping::Fixed { .. } => 2,
+            ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+        }
+    }
+
+    /// The length of the physical action: 3 for the variable and fixed actions (the duration
+    /// first), `1 + 2 * n_basis` for an option.
+    pub fn physical_dim(&self) -> usize {
+        match *self {
+            ActionMapping::Variable { .. } | ActionMapping::Fixed { .. } => 3,
+            ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+        }
+    }
+
+    /// Checks the values: finite, `0 < t_min <= t_max`, a positive force, `n_basis >= 1` and a
+    /// positive `dt`. The error says which.
+    pub(crate) fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, x: f64| {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be a finite number > 0, got {x}"))
+            }
+        };
+        let range = |t_min: f64, t_max: f64| {
+            positive("t_min", t_min)?;
+            positive("t_max", t_max)?;
+            if t_min <= t_max {
+                Ok(())
+            } else {
+                Err(format!("t_min {t_min} is above t_max {t_max}"))
+            }
+        };
+        match *self {
+            ActionMapping::Variable {
+                t_min,
+                t_max,
+                max_force,
+            } => {
+                range(t_min, t_max)?;
+                positive("max_force", max_force)
+            }
+            ActionMapping::Fixed {
+                duration,
+                max_force,
+            } => {
+                positive("duration", duration)?;
+                positive("max_force", max_force)
+            }
+            ActionMapping::Ctco {
+                t_min,
+                t_max,
+                max_force,
+                n_basis,
+                dt,
+            } => {
+                range(t_min, t_max)?;
+                positive("max_force", max_force)?;
+                positive("dt", dt)?;
+                if n_basis == 0 {
+                    return Err("n_basis must be >= 1, got 0".into());
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Maps a normalised action `u` (of [`ActionMapping::action_dim`] entries) into `out` (of
+    /// [`ActionMapping::physical_dim`] entries), in seconds and newtons.
+    ///
+    /// # Panics
+    ///
+    /// When the lengths are not those; [`crate::Policy`] always passes the right ones.
+    pub fn to_physical(&self, u: &[f32], out: &mut [f64]) {
+        assert_eq!(u.len(), self.action_dim(), "normalised action length");
+        assert_eq!(out.len(), self.physical_dim(), "physical action length");
+        // vts-core's DurationRange::from_unit, term for term.
+        let duration = |t_min: f64, t_max: f64, u: f32| {
+            let u = (u as f64).clamp(-1.0, 1.0);
+            t_min + (u + 1.0) * 0.5 * (t_max - t_min)
+        };
+        match *self {
+            ActionMapping::Variable {
+                t_min,
+                t_max,
+                max_force,
+            } => {
+                out[0] = duration(t_min, t_max, u[0]);
+                out[1] = u[1] as f64 * max_force;
+                out[2] = u[2] as f64 * max_force;
+            }
+            ActionMapping::Fixed {
+                duration,
+                max_force,
+            } => {
+                out[0] = duration;
+                out[1] = u[0] as f64 * max_force;
+                out[2] = u[1] as f64 * max_force;
+            }
+            ActionMapping::Ctco {
+                t_min,
+                t_max,
+                max_force,
+                ..
+            } => {
+                out[0] = duration(t_min, t_max, u[0]);
+                for (o, &w) in out[1..].iter_mut().zip(&u[1..]) {
+                    *o = w as f64 * max_force;
+                }
+            }
+        }
+    }
+}

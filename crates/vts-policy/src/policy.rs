@@ -1,0 +1,175 @@
+//! [`Policy`]: a loaded policy file, acting on observations with plain `f32` loops on buffers
+//! allocated once.
+
+use std::path::Path;
+
+use crate::{ActionMapping, Dense, PolicyError, PolicyFile, PolicyInfo};
+
+/// A deterministic policy ready to act: `tanh(mean(obs / divisor))`, then, if asked, the action
+/// mapping into seconds and newtons.
+///
+/// Acting allocates nothing: the layer buffers are allocated when the policy is built, and each
+/// action is returned as a slice of them, valid until the next call.
+///
+/// The arithmetic is the learner's host forward pass (`sac`'s `FlatMlp::forward_host`) step for
+/// step: each output starts from its bias and adds `x[k] * W[k, j]` for `k` in order, in `f32`,
+/// then ReLU as `max(0)`, and `tanh` of the mean; Rust neither reorders float sums nor fuses a
+/// multiply and an add, so the two compute the same bits on any CPU (the tests compare them to a
+/// tolerance all the same).
+#[derive(Debug, Clone)]
+pub struct Policy {
+    file: PolicyFile,
+    /// The network's input, then each layer's output in turn, in two buffers of the widest
+    /// layer's width.
+    buffers: [Vec<f32>; 2],
+    normalised: Vec<f32>,
+    physical: Vec<f64>,
+}
+
+impl Policy {
+    /// A policy from a file's values, after [`PolicyFile::validate`].
+    pub fn new(file: PolicyFile) -> Result<Self, PolicyError> {
+        file.validate()?;
+        let widest = file
+            .hidden
+            .iter()
+            .map(|l| l.outputs)
+            .chain([file.obs_dim(), file.mean.outputs])
+            .max()
+            .unwrap_or(0);
+        Ok(Self {
+            buffers: [vec![0.0; widest], vec![0.0; widest]],
+            normalised: vec![0.0; file.mapping.action_dim()],
+            physical: vec![0.0; file.mapping.physical_dim()],
+            file,
+        })
+    }
+
+    /// Loads the policy file at `path`.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, PolicyError> {
+        Self::new(PolicyFile::read(path.as_ref())?)
+    }
+
+    /// A policy from a policy file's bytes.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, PolicyError> {
+        Self::new(PolicyFile::from_bytes(bytes)?)
+    }
+
+    /// The observation length it takes (11 for the kinematics environment).
+    pub fn obs_dim(&self) -> usize {
+        self.file.obs_dim()
+    }
+
+    /// The length of [`Policy::act_normalised`]'s action.
+    pub fn action_dim(&self) -> usize {
+        self.file.mapping.action_dim()
+    }
+
+    /// The length of [`Policy::act_physical`]'s action.
+    pub fn physical_dim(&self) -> usize {
+        self.file.mapping.physical_dim()
+    }
+
+    /// How its normalised actions become seconds and newtons.
+    pub fn mapping(&self) -> &ActionMapping {
+        &self.file.mapping
+    }
+
+    /// Where it comes from: algorithm, step, run configuration, commit.
+    pub fn info(&self) -> &PolicyInfo {
+        &self.file.info
+    }
+
+    /// The file's values.
+    pub fn file(&self) -> &PolicyFile {
+        &self.file
+    }
+
+    /// The normalised action for the environment's observation `obs`, each entry in `[-1, 1]`:
+    /// what the training loop's policy outputs and hands to its action mapping (`[duration, fx,
+    /// fy]` for MOSEAC and SEAC).
+    ///
+    /// `obs` is the environment's observation as it comes (`f64` as `vts-env` gives it, or
+    /// `f32`); the policy scales it as the training loop did. An error for an observation of the
+    /// wrong length or with a NaN or infinite entry.
+    pub fn act_normalised<T: Copy + Into<f64>>(
+        &mut self,
+        obs: &[T],
+    ) -> Result<&[f32], PolicyError> {
+        self.forward(obs)?;
+        Ok(&self.normalised)
+    }
+
+    /// The action for the environment's observation `obs` in physical units: `[duration in
+    /// seconds, fx in newtons, fy in newtons]` (a CTCO option: the duration, then its basis
+    /// weights in newtons), mapped from [`Policy::act_normalised`]'s action by
+    /// [`ActionMapping::to_physical`]. The same errors.
+    pub fn act_physical<T: Copy + Into<f64>>(&mut self, obs: &[T]) -> Result<&[f64], PolicyError> {
+        self.forward(obs)?;
+        self.file
+            .mapping
+            .to_physical(&self.normalised, &mut self.physical);
+        Ok(&self.physical)
+    }
+
+    /// Runs the network on `obs` into `self.normalised`.
+    fn forward<T: Copy + Into<f64>>(&mut self, obs: &[T]) -> Result<(), PolicyError> {
+        let want = self.obs_dim();
+        if obs.len() != want {
+            return Err(PolicyError::ObsLength {
+                got: obs.len(),
+                want,
+            });
+        }
+        let [a, b] = &mut self.buffers;
+        for (index, ((x, &o), &d)) in a
+            .iter_mut()
+            .zip(obs)
+            .zip(&self.file.obs_divisor)
+            .enumerate()
+        {
+            let value: f64 = o.into();
+            // In f64, then rounded once: the training loop's `(x / f_max) as f32`.
+            *x = (value / d) as f32;
+            if !x.is_finite() {
+                return Err(PolicyError::NonFiniteObs { index, value });
+            }
+        }
+        let (mut input, mut output) = (a, b);
+        let mut width = want;
+        for layer in &self.file.hidden {
+            dense(layer, &input[..width], &mut output[..layer.outputs]);
+            for y in &mut output[..layer.outputs] {
+                *y = y.max(0.0);
+            }
+            width = layer.outputs;
+            std::mem::swap(&mut input, &mut output);
+        }
+        let mean = &self.file.mean;
+        dense(mean, &input[..width], &mut output[..mean.outputs]);
+        for (u, &m) in self.normalised.iter_mut().zip(&output[..mean.outputs]) {
+            *u = m.tanh();
+        }
+        if self.normalised.iter().any(|u| u.is_nan()) {
+            return Err(PolicyError::NonFiniteAction);
+        }
+        Ok(())
+    }
+}
+
+/// `y = x W + b`: each output starts from its bias and adds `x[k] * W[k, :]` for `k` in order.
+fn dense(layer: &Dense, x: &[f32], y: &mut [f32]) {
+    y.copy_from_slice(&layer.bias);
+    for (&xk, row) in x.iter().zip(layer.weight.chunks_exact(layer.outputs)) {
+        axpy(y, xk, row);
+    }
+}
+
+/// `y += a * x`. Its own function so that `y` is a `&mut` argument the compiler knows aliases
+/// nothing, and vectorises the loop across outputs (each output's sum keeps its order).
+#[inline(never)]
+fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
