@@ -66,6 +66,20 @@ pub struct Sac {
     scratch: Scratch,
 }
 
+/// One dense layer of the actor, copied to the host: `y = x W + b`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActorLayer {
+    /// The input width.
+    pub inputs: usize,
+    /// The output width.
+    pub outputs: usize,
+    /// `inputs * outputs` weights, row-major `[inputs, outputs]`: row `k` holds input `k`'s
+    /// weight to each output.
+    pub weight: Vec<f32>,
+    /// `outputs` biases.
+    pub bias: Vec<f32>,
+}
+
 /// A learner as plain values, everything a checkpoint keeps: [`Sac::to_state`] takes it and
 /// [`Sac::from_state`] builds the learner again.
 #[derive(Debug, Clone)]
@@ -271,6 +285,42 @@ impl Sac {
                 } else {
                     let eps: f32 = StandardNormal.sample(&mut self.rng);
                     (m + ls.clamp(lo, hi).exp() * eps).tanh()
+                }
+            })
+            .collect()
+    }
+
+    /// The deterministic policy's layers, copied to the host: the hidden layers (a ReLU after
+    /// each), then the mean head, which is the actor's last layer without its log-std outputs.
+    /// `tanh` of the mean head's output is [`Sac::act`]'s deterministic action; a policy exported
+    /// from these layers (`vts export`) acts without this crate.
+    pub fn deterministic_actor(&self) -> Vec<ActorLayer> {
+        let params = to_host(&self.actor);
+        let layers = self.actor_net.host_layers(&params);
+        let last = layers.len() - 1;
+        layers
+            .into_iter()
+            .enumerate()
+            .map(|(i, (inputs, outputs, weight, bias))| {
+                if i < last {
+                    return ActorLayer {
+                        inputs,
+                        outputs,
+                        weight: weight.to_vec(),
+                        bias: bias.to_vec(),
+                    };
+                }
+                // The outputs are [mean, log_std], `action_dim` each: keep each row's means.
+                let keep = self.action_dim;
+                ActorLayer {
+                    inputs,
+                    outputs: keep,
+                    weight: weight
+                        .chunks_exact(outputs)
+                        .flat_map(|row| &row[..keep])
+                        .copied()
+                        .collect(),
+                    bias: bias[..keep].to_vec(),
                 }
             })
             .collect()

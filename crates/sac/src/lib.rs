@@ -58,7 +58,7 @@ mod config;
 mod executor;
 mod nn;
 
-pub use agent::{Sac, UpdateStats};
+pub use agent::{ActorLayer, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
 pub use checkpoint::{Checkpoint, load_checkpoint, previous_checkpoint, save_checkpoint};
 pub use config::{Device, Entropy, SacConfig};

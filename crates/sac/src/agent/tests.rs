@@ -525,3 +525,55 @@ mod reference {
         })
     }
 }
+
+#[test]
+fn the_deterministic_actor_is_what_act_computes() {
+    // After some updates, so the weights are no longer their initial draw.
+    let cfg = small();
+    let mut agent = Sac::new(3, 2, &cfg, 11).unwrap();
+    let mut buffer = crate::ReplayBuffer::new(3, 2, 64);
+    for i in 0..32 {
+        let x = i as f32 / 32.0;
+        let a = agent.act(&[x, -x, 0.5], false);
+        buffer.push(&vts_core::Transition {
+            obs: &[x, -x, 0.5],
+            action: &a,
+            reward: x,
+            next_obs: &[x, x, 0.5],
+            terminated: false,
+            truncated: false,
+            discount: 0.99,
+        });
+    }
+    let mut rng = Pcg64::seed_from_u64(5);
+    for _ in 0..10 {
+        let batch = buffer.sample(cfg.batch_size, &mut rng, tch::Device::Cpu);
+        agent.update(&batch).unwrap();
+    }
+    let layers = agent.deterministic_actor();
+    let widths: Vec<_> = layers.iter().map(|l| (l.inputs, l.outputs)).collect();
+    assert_eq!(widths, [(3, 16), (16, 16), (16, 2)]);
+    for obs in [[0.1f32, -0.4, 0.9], [-1.0, 0.0, 2.5]] {
+        // In f64 from the exported layers: the mean head's tanh, to f32 rounding.
+        let mut h: Vec<f64> = obs.iter().map(|&x| x.into()).collect();
+        for (i, l) in layers.iter().enumerate() {
+            h = (0..l.outputs)
+                .map(|j| {
+                    let y = f64::from(l.bias[j])
+                        + (0..l.inputs)
+                            .map(|k| h[k] * f64::from(l.weight[k * l.outputs + j]))
+                            .sum::<f64>();
+                    if i + 1 < layers.len() {
+                        y.max(0.0)
+                    } else {
+                        y.tanh()
+                    }
+                })
+                .collect();
+        }
+        let act = agent.act(&obs, true);
+        for (a, b) in act.iter().zip(&h) {
+            assert!((f64::from(*a) - b).abs() < 1e-5, "{act:?} vs {h:?}");
+        }
+    }
+}

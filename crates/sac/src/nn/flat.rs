@@ -122,6 +122,27 @@ impl FlatMlp {
         super::passes::Net::new(layers)
     }
 
+    /// Each layer of a single network in `params` (a host copy of the flat tensor) as its
+    /// input and output widths, its weight (row-major `[in, out]`) and its bias.
+    pub(crate) fn host_layers<'a>(
+        &self,
+        params: &'a [f32],
+    ) -> Vec<(usize, usize, &'a [f32], &'a [f32])> {
+        debug_assert!(self.ensemble.is_none());
+        self.layers
+            .iter()
+            .map(|l| {
+                let (n_in, n_out) = (l.weight_shape[0] as usize, l.weight_shape[1] as usize);
+                (
+                    n_in,
+                    n_out,
+                    &params[l.weight_offset as usize..][..n_in * n_out],
+                    &params[l.bias_offset as usize..][..n_out],
+                )
+            })
+            .collect()
+    }
+
     /// The forward pass for one input on the host, from `params` (a copy of the flat tensor),
     /// for a single network: acting needs one small forward pass per environment step, and
     /// libtorch's per-operation overhead would be most of its cost.
