@@ -22,7 +22,10 @@
 //!   message names the key by its dotted path (`sac.tau`, `reward.t_min`) and what is valid.
 //! - `trainer`: [`Trainer`], Algorithm 1 of the paper (act, step, store, update every `k_update`
 //!   steps with as many gradient steps, scheduler check), checkpoints that resume bit for bit,
-//!   evaluation.
+//!   and the deterministic policy exported as a `vts-policy` file ([`Trainer::export_policy`],
+//!   with [`action_mapping`]; [`policy_run`] reads one's configuration back).
+//! - `evaluate`: [`Evaluator`], a deterministic policy's episodes on given tasks, one loop for
+//!   the learner and for a policy file, so both give the same [`EpisodeResult`]s.
 //!
 //! The design decision a newcomer asks about: the algorithms are configurations of one loop, not
 //! five programs. Everything they share (the learner, replay, the schedule of updates, evaluation,
@@ -44,6 +47,7 @@
 mod action;
 mod decision;
 mod error;
+mod evaluate;
 mod preset;
 mod reward;
 mod run;
@@ -52,7 +56,8 @@ mod trainer;
 pub use action::{ActionConfig, OptionReward};
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use error::ConfigError;
+pub use evaluate::{EpisodeResult, EvalSummary, Evaluator, PolicyFn};
 pub use preset::{Preset, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
-pub use trainer::{EpisodeResult, EvalSummary, StepReport, TrainError, Trainer};
+pub use trainer::{StepReport, TrainError, Trainer, action_mapping, policy_run};

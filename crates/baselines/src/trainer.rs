@@ -7,11 +7,12 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use sac::{ReplayBuffer, Sac, UpdateStats};
 use serde::{Deserialize, Serialize};
-use vts_core::{EpisodeStats, Event, RewardScheme, Transition, UpdateTick, VtsEnv};
+use vts_core::{EpisodeStats, RewardScheme, Transition, UpdateTick, VtsEnv};
 use vts_env::{KinematicsEnv, Task};
+use vts_policy::{ActionMapping, Dense, PolicyFile, PolicyInfo};
 
 use crate::decision::{Outcome, execute};
-use crate::{ActionConfig, Reward, RunConfig, Warmup};
+use crate::{ActionConfig, EpisodeResult, Evaluator, Reward, RunConfig, Warmup};
 
 /// What can stop training.
 #[derive(Debug, thiserror::Error)]
@@ -25,7 +26,7 @@ pub enum TrainError {
     /// The environment refused an action (a NaN from the policy).
     #[error("the environment refused an action at step {step}: {source}")]
     Env {
-        /// The environment step.
+        /// The environment step in training; in an evaluation, the decision of its episode.
         step: u64,
         /// Why.
         source: vts_core::StepError,
@@ -33,58 +34,12 @@ pub enum TrainError {
     /// A checkpoint's training state does not fit this build.
     #[error("checkpoint state: {0}")]
     State(String),
-}
-
-/// The result of one evaluation episode (deterministic policy).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeResult {
-    /// The episode reached the goal.
-    pub success: bool,
-    /// The episode hit the obstacle.
-    pub crash: bool,
-    /// Decisions taken (the paper's energy).
-    pub energy: u64,
-    /// Seconds that passed.
-    pub time_s: f64,
-    /// The sum of shaped rewards under the run's reward scheme.
-    pub episode_return: f64,
-    /// The sum of task rewards.
-    pub task_return: f64,
-    /// The agent's position after each decision and the decision's commanded duration.
-    pub path: Vec<(f64, f64, f64)>,
-}
-
-/// The averages of an evaluation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-pub struct EvalSummary {
-    /// Mean shaped return.
-    pub avg_return: f64,
-    /// Mean task return.
-    pub avg_task_return: f64,
-    /// Mean decisions per episode.
-    pub avg_energy: f64,
-    /// Mean seconds per episode.
-    pub avg_time_s: f64,
-    /// Fraction of episodes that reached the goal.
-    pub success_rate: f64,
-    /// Fraction of episodes that hit the obstacle.
-    pub crash_rate: f64,
-}
-
-impl EvalSummary {
-    /// Averages a set of episode results.
-    pub fn of(results: &[EpisodeResult]) -> Self {
-        let n = results.len().max(1) as f64;
-        let mean = |f: &dyn Fn(&EpisodeResult) -> f64| results.iter().map(f).sum::<f64>() / n;
-        Self {
-            avg_return: mean(&|r| r.episode_return),
-            avg_task_return: mean(&|r| r.task_return),
-            avg_energy: mean(&|r| r.energy as f64),
-            avg_time_s: mean(&|r| r.time_s),
-            success_rate: mean(&|r| r.success as u8 as f64),
-            crash_rate: mean(&|r| r.crash as u8 as f64),
-        }
-    }
+    /// A policy file cannot be read, or refused an observation.
+    #[error(transparent)]
+    Policy(#[from] vts_policy::PolicyError),
+    /// A policy file that does not fit the run configuration it carries.
+    #[error("the policy file does not fit its own run configuration: {0}")]
+    PolicyConfig(String),
 }
 
 /// The loop's own state, saved with every checkpoint.
@@ -110,7 +65,7 @@ pub struct Trainer {
     buffer: ReplayBuffer,
     reward: Reward,
     state: LoopState,
-    eval_env: KinematicsEnv,
+    eval: Evaluator,
 }
 
 /// What one [`Trainer::step`] did.
@@ -156,7 +111,7 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
     }
 }
 
-fn env_for(config: &RunConfig) -> Result<KinematicsEnv, crate::ConfigError> {
+pub(crate) fn env_for(config: &RunConfig) -> Result<KinematicsEnv, crate::ConfigError> {
     let mut env_cfg = config.env.clone();
     if let ActionConfig::Ctco { dt, .. } = config.action {
         // The loop counts options against max_steps; the env must let an episode's base steps
@@ -179,7 +134,7 @@ impl Trainer {
         // The loop's generator is seeded apart from the learner's (which uses `seed` itself).
         let mut rng = Pcg64::seed_from_u64(config.seed ^ 0x9E37_79B9_7F4A_7C15);
         let obs = reset(&mut env, &mut rng, &config.train.tasks);
-        let eval_env = env_for(&config)?;
+        let eval = Evaluator::new(config.clone())?;
         let state = LoopState {
             env,
             obs,
@@ -200,7 +155,7 @@ impl Trainer {
             buffer,
             reward,
             state,
-            eval_env,
+            eval,
         })
     }
 
@@ -223,14 +178,14 @@ impl Trainer {
         config.validate()?;
         let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
-        let eval_env = env_for(&config)?;
+        let eval = Evaluator::new(config.clone())?;
         Ok(Self {
             config,
             agent: ckpt.agent,
             buffer: ckpt.buffer,
             reward,
             state,
-            eval_env,
+            eval,
         })
     }
 
@@ -300,26 +255,56 @@ impl Trainer {
         self.state.env_steps >= self.config.total_steps
     }
 
-    fn policy_input(&self, obs: &[f64]) -> Vec<f32> {
-        let f_max = self.config.env.max_force;
-        obs.iter()
-            .enumerate()
-            .map(|(i, &x)| {
-                // Observation entries 9 and 10 are the last force, in newtons.
-                if self.config.train.normalize_obs && i >= 9 {
-                    (x / f_max) as f32
-                } else {
-                    x as f32
-                }
-            })
-            .collect()
+    /// The normalised action (each entry in `[-1, 1]`) the evaluation takes on the
+    /// environment's observation `obs`: the policy's input made as in training, then
+    /// `tanh(mean)`. An exported policy file ([`Trainer::export_policy`]) gives the same.
+    pub fn act_deterministic(&mut self, obs: &[f64]) -> Vec<f32> {
+        self.agent.act(&policy_input(&self.config, obs), true)
+    }
+
+    /// The deterministic policy as a policy file's values (`vts export`): the actor's hidden
+    /// layers and mean head, the observation's scaling, the action mapping, and where it comes
+    /// from (this run's configuration and step, the reward scheme's state, `commit`).
+    pub fn export_policy(&self, commit: Option<String>) -> Result<PolicyFile, TrainError> {
+        let dense = |l: sac::ActorLayer| Dense {
+            inputs: l.inputs,
+            outputs: l.outputs,
+            weight: l.weight,
+            bias: l.bias,
+        };
+        let mut layers: Vec<Dense> = self
+            .agent
+            .deterministic_actor()
+            .into_iter()
+            .map(dense)
+            .collect();
+        let mean = layers.pop().expect("an actor has an output layer");
+        let reward_state = serde_json::to_string(&self.reward)
+            .map_err(|e| TrainError::State(format!("the reward scheme's state: {e}")))?;
+        let file = PolicyFile {
+            hidden: layers,
+            mean,
+            obs_divisor: (0..self.config.env_obs_dim())
+                .map(|i| obs_divisor(&self.config, i))
+                .collect(),
+            mapping: action_mapping(&self.config),
+            info: PolicyInfo {
+                algorithm: self.config.algo.to_string(),
+                env_step: self.state.env_steps,
+                config_toml: self.config.to_toml(),
+                commit,
+                reward_state: Some(reward_state),
+            },
+        };
+        file.validate()?;
+        Ok(file)
     }
 
     /// One decision: act, step, store, and update when due.
     pub fn step(&mut self) -> Result<StepReport, TrainError> {
         let cfg = &self.config;
         let train = &cfg.train;
-        let obs = self.policy_input(&self.state.obs);
+        let obs = policy_input(cfg, &self.state.obs);
         let u: Vec<f32> = if self.state.env_steps < train.random_steps {
             warmup_action(cfg, &mut self.state.rng)
         } else {
@@ -345,7 +330,7 @@ impl Trainer {
         // Options count against max_steps (CTCO); for the others this is the env's own limit.
         let truncated =
             !out.terminated && (out.truncated || ep.steps >= u64::from(cfg.env.max_steps));
-        let next = self.policy_input(&out.obs);
+        let next = policy_input(cfg, &out.obs);
         let stored_terminal = train.truncation.stored_terminal(out.terminated, truncated);
         self.buffer.push(&Transition {
             obs: &obs,
@@ -406,10 +391,10 @@ impl Trainer {
 
     /// Runs the deterministic policy (`tanh(mean)`) once on each task, leaving training untouched.
     pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
-        tasks
-            .iter()
-            .map(|task| self.rollout(*task, &mut |_, _| {}))
-            .collect()
+        let (agent, config) = (&mut self.agent, &self.config);
+        self.eval.evaluate(tasks, &self.reward, &mut |obs| {
+            Ok(agent.act(&policy_input(config, obs), true))
+        })
     }
 
     /// Runs the deterministic policy on one task, calling `on_decision` with the environment and
@@ -419,44 +404,13 @@ impl Trainer {
         task: Task,
         on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
     ) -> Result<EpisodeResult, TrainError> {
-        let max_steps = u64::from(self.config.env.max_steps);
-        let mut obs = self.eval_env.reset_to(task);
-        let mut r = EpisodeResult {
-            success: false,
-            crash: false,
-            energy: 0,
-            time_s: 0.0,
-            episode_return: 0.0,
-            task_return: 0.0,
-            path: Vec::new(),
-        };
-        loop {
-            let u = self.agent.act(&self.policy_input(&obs), true);
-            let out = execute(
-                &mut self.eval_env,
-                &self.config.action,
-                &u,
-                &self.reward,
-                self.config.sac.gamma,
-            )
-            .map_err(|source| TrainError::Env {
-                step: self.state.env_steps,
-                source,
-            })?;
-            on_decision(&self.eval_env, &out);
-            r.energy += 1;
-            r.time_s += out.elapsed;
-            r.episode_return += out.reward;
-            r.task_return += out.task_reward;
-            let [x, y] = self.eval_env.position();
-            r.path.push((x, y, out.duration));
-            r.success = out.event == Event::Goal;
-            r.crash = out.event == Event::Obstacle;
-            if out.terminated || out.truncated || r.energy >= max_steps {
-                return Ok(r);
-            }
-            obs = out.obs;
-        }
+        let (agent, config) = (&mut self.agent, &self.config);
+        self.eval.rollout(
+            task,
+            &self.reward,
+            &mut |obs| Ok(agent.act(&policy_input(config, obs), true)),
+            on_decision,
+        )
     }
 
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set
@@ -468,6 +422,78 @@ impl Trainer {
             &self.config.env,
         )
     }
+}
+
+/// What observation entry `i` is divided by to make the policy's input: the maximum force for
+/// entries 9 and 10 (the last force, in newtons) under `train.normalize_obs`, else 1 (which
+/// leaves the value as it is, bit for bit).
+fn obs_divisor(config: &RunConfig, i: usize) -> f64 {
+    if config.train.normalize_obs && i >= 9 {
+        config.env.max_force
+    } else {
+        1.0
+    }
+}
+
+/// The policy's input for the environment's observation `obs`: each entry divided by its
+/// [`obs_divisor`] in `f64`, then rounded to `f32` once.
+fn policy_input(config: &RunConfig, obs: &[f64]) -> Vec<f32> {
+    obs.iter()
+        .enumerate()
+        .map(|(i, &x)| (x / obs_divisor(config, i)) as f32)
+        .collect()
+}
+
+/// How `config`'s policy outputs become seconds and newtons: what [`execute`] does, as a policy
+/// file states it.
+pub fn action_mapping(config: &RunConfig) -> ActionMapping {
+    let (t_min, t_max, max_force) = (config.env.t_min, config.env.t_max, config.env.max_force);
+    match config.action {
+        ActionConfig::Variable {} => ActionMapping::Variable {
+            t_min,
+            t_max,
+            max_force,
+        },
+        ActionConfig::Fixed { duration } => ActionMapping::Fixed {
+            duration,
+            max_force,
+        },
+        ActionConfig::Ctco { n_basis, dt, .. } => ActionMapping::Ctco {
+            t_min,
+            t_max,
+            max_force,
+            n_basis,
+            dt,
+        },
+    }
+}
+
+/// The run configuration and the reward scheme's state a policy file carries, checked against
+/// the policy's own shape, for [`Evaluator`] (`vts eval --policy`).
+pub fn policy_run(file: &PolicyFile) -> Result<(RunConfig, Reward), TrainError> {
+    let config = RunConfig::from_toml(&file.info.config_toml)?;
+    let reward = match &file.info.reward_state {
+        Some(json) => serde_json::from_str(json)
+            .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,
+        None => Reward::new(config.reward).map_err(crate::ConfigError::section("reward"))?,
+    };
+    let mapping = action_mapping(&config);
+    if file.mapping != mapping {
+        return Err(TrainError::PolicyConfig(format!(
+            "its action mapping is {:?}, its configuration's {mapping:?}",
+            file.mapping
+        )));
+    }
+    let divisor: Vec<f64> = (0..config.env_obs_dim())
+        .map(|i| obs_divisor(&config, i))
+        .collect();
+    if file.obs_divisor != divisor {
+        return Err(TrainError::PolicyConfig(format!(
+            "its observation divisor is {:?}, its configuration's {divisor:?}",
+            file.obs_divisor
+        )));
+    }
+    Ok((config, reward))
 }
 
 /// Starts a training episode: one of the explicit tasks if there are any, else a random one.
