@@ -1,5 +1,5 @@
-//! The `vts` binary as a researcher uses it: train, kill, resume, evaluate, roll out, and the
-//! errors for bad input.
+//! The `vts` binary as a researcher uses it: train, kill, resume, evaluate, export a policy and
+//! evaluate that, roll out, and the errors for bad input.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -523,6 +523,31 @@ fn eval_reads_a_run_while_it_trains_and_leaves_the_training_undisturbed() {
     // final checkpoint's.
     let live = std::fs::read_to_string(watched.join("eval_step400.csv")).unwrap();
     assert!(!watched.join("eval.csv").exists());
+    // `vts export` reads the run as `vts eval` does: the newest complete checkpoint's policy,
+    // which evaluates as that checkpoint did.
+    let exported = base.join("live.safetensors");
+    let out = run_ok(
+        vts()
+            .args(["export", "--run"])
+            .arg(&watched)
+            .arg("--out")
+            .arg(&exported),
+    );
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("of step 400")
+            && said.contains(&format!("(pid {}) writes the run", writer.id())),
+        "{said}"
+    );
+    run_ok(
+        vts()
+            .args(["eval", "--tasks", "3", "--policy"])
+            .arg(&exported),
+    );
+    assert_eq!(
+        std::fs::read_to_string(base.join("live.eval.csv")).unwrap(),
+        live
+    );
 
     // The writer goes on and finishes as if never watched.
     use std::io::Write;
@@ -557,6 +582,142 @@ fn eval_reads_a_run_while_it_trains_and_leaves_the_training_undisturbed() {
         eval(&quiet, &base.join("quiet.csv"))
     );
     assert_eq!(eval(&snap, &base.join("snap.csv")), live);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn export_writes_the_policy_and_eval_policy_gives_the_runs_eval_csv() {
+    let base = scratch("export");
+    let dir = base.join("run");
+    run_ok(&mut tiny_train("moseac", 800, 5, &dir));
+    let out = run_ok(vts().args(["export", "--run"]).arg(&dir));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("moseac policy of step 800 (11 -> 32 -> 32 -> 3)"),
+        "{said}"
+    );
+    let policy = dir.join("policy.safetensors");
+    assert!(policy.exists());
+
+    // The checkpoint and the policy file exported from it, evaluated on the same 300 tasks: the
+    // same file, byte for byte. The two act through different code (the learner's host copy of
+    // the actor, vts-policy's loops) doing the same f32 operations in the same order, which
+    // rounds alike on any CPU (Rust neither reorders float sums nor fuses a multiply and an add),
+    // and the evaluation loop is one.
+    let eval = ["eval", "--tasks", "300", "--seed", "2024"];
+    run_ok(vts().args(eval).arg("--run").arg(&dir));
+    run_ok(vts().args(eval).arg("--policy").arg(&policy));
+    let from_run = std::fs::read_to_string(dir.join("eval.csv")).unwrap();
+    let from_policy = std::fs::read_to_string(dir.join("policy.eval.csv")).unwrap();
+    assert_eq!(from_run.lines().count(), 301);
+    assert_eq!(from_run, from_policy);
+
+    // --checkpoint: the previous checkpoint's policy, which acts as that checkpoint does.
+    let prev = base.join("prev.safetensors");
+    let out = run_ok(
+        vts()
+            .args(["export", "--run"])
+            .arg(&dir)
+            .arg("--checkpoint")
+            .arg(dir.join("checkpoint.prev.ckpt"))
+            .arg("--out")
+            .arg(&prev),
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("of step 400"));
+    let small = ["eval", "--tasks", "20", "--seed", "3", "--out"];
+    run_ok(
+        vts()
+            .args(small)
+            .arg(base.join("a.csv"))
+            .arg("--run")
+            .arg(&dir)
+            .arg("--checkpoint")
+            .arg(dir.join("checkpoint.prev.ckpt")),
+    );
+    run_ok(
+        vts()
+            .args(small)
+            .arg(base.join("b.csv"))
+            .arg("--policy")
+            .arg(&prev),
+    );
+    let read = |name: &str| std::fs::read_to_string(base.join(name)).unwrap();
+    assert_eq!(read("a.csv"), read("b.csv"));
+
+    // Bad input: exit code 2, naming the flag and the problem.
+    let bytes = std::fs::read(&policy).unwrap();
+    std::fs::write(base.join("cut.safetensors"), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(base.join("text.safetensors"), "not a policy at all").unwrap();
+    let mut flipped = bytes.clone();
+    let last = flipped.len() - 1;
+    flipped[last] ^= 0x40;
+    std::fs::write(base.join("flipped.safetensors"), &flipped).unwrap();
+    let policy_arg = |name: &str| base.join(name).display().to_string();
+    for (args, words) in [
+        (
+            vec![
+                "eval".into(),
+                "--policy".into(),
+                policy_arg("cut.safetensors"),
+            ],
+            vec!["--policy", "truncated"],
+        ),
+        (
+            vec![
+                "eval".into(),
+                "--policy".into(),
+                policy_arg("text.safetensors"),
+            ],
+            vec!["--policy", "not a safetensors file"],
+        ),
+        (
+            vec![
+                "eval".into(),
+                "--policy".into(),
+                policy_arg("flipped.safetensors"),
+            ],
+            vec!["--policy", "corrupted", "checksum"],
+        ),
+        (
+            vec![
+                "eval".into(),
+                "--policy".into(),
+                policy_arg("missing.safetensors"),
+            ],
+            vec!["--policy", "missing.safetensors"],
+        ),
+        (
+            vec![
+                "eval".into(),
+                "--policy".into(),
+                policy_arg("prev.safetensors"),
+                "--run".into(),
+                ".".into(),
+            ],
+            vec!["--policy", "--run"],
+        ),
+        (vec!["eval".into()], vec!["--run"]),
+        (
+            vec!["export".into(), "--run".into(), policy_arg("nowhere")],
+            vec!["--run", "no checkpoint"],
+        ),
+        (
+            vec![
+                "export".into(),
+                "--run".into(),
+                dir.display().to_string(),
+                "--out".into(),
+                policy_arg("no/such/dir/p.safetensors"),
+            ],
+            vec!["--out", "no/such/dir"],
+        ),
+    ] {
+        let out = vts().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(words.iter().all(|w| err.contains(w)), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
     let _ = std::fs::remove_dir_all(&base);
 }
 

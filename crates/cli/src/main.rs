@@ -3,11 +3,13 @@
 //! One run is one directory (`runs/<env>__<algo>__<seed>__<timestamp>` unless `--run-dir`
 //! names it) holding the resolved `config.toml`, `metrics.csv`, `train.log`, `checkpoint.ckpt`
 //! (and `checkpoint.prev.ckpt`, the one before it), a `status` file and a `lock` file (one
-//! process writes a run: see `rundir`). Exit codes: 0 success, 2 bad input (a directory another
+//! process writes a run: see `rundir`); `vts export` adds `policy.safetensors`, the
+//! deterministic policy for `vts-policy`. Exit codes: 0 success, 2 bad input (a directory another
 //! process holds included), 1 failure during the run.
 
 mod bench;
 mod board;
+mod export;
 mod overrides;
 mod rollout;
 mod rundir;
@@ -31,8 +33,12 @@ struct Cli {
 enum Command {
     /// Train an agent: configs/<algo>.toml, then --config, then --set; or --resume a run.
     Train(train::TrainArgs),
-    /// Evaluate a trained policy deterministically on the seeded evaluation set, one CSV row per task.
+    /// Evaluate a trained policy (a run's checkpoint, or a policy file) deterministically on the
+    /// seeded evaluation set, one CSV row per task.
     Eval(train::EvalArgs),
+    /// Write a run's deterministic policy as one safetensors file, which vts-policy loads and
+    /// acts on without libtorch: `vts export --run RUN` writes RUN/policy.safetensors.
+    Export(export::ExportArgs),
     /// Roll out actions from a CSV file (or a trained policy) on one task, one JSON line per step.
     Rollout(rollout::RolloutArgs),
     /// Measure the SAC update, action selection, the env step and training throughput.
@@ -99,6 +105,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Train(args) => train::train(args),
         Command::Eval(args) => train::eval(args),
+        Command::Export(args) => export::export(args),
         Command::Rollout(args) => rollout::rollout(args),
         Command::Bench(args) => bench::bench(args),
         Command::Config(args) => overrides::print_config(args),

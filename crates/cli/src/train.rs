@@ -78,19 +78,23 @@ pub struct TrainArgs {
 /// Arguments of `vts eval`.
 #[derive(Args)]
 pub struct EvalArgs {
-    /// The run directory.
-    #[arg(long)]
-    run: PathBuf,
+    /// The run directory: evaluates its checkpoint.
+    #[arg(long, required_unless_present = "policy")]
+    run: Option<PathBuf>,
     /// A checkpoint file instead of the run's checkpoint.ckpt.
-    #[arg(long)]
+    #[arg(long, requires = "run")]
     checkpoint: Option<PathBuf>,
+    /// A policy file (`vts export`) instead of a run: the same evaluation, acting through
+    /// vts-policy without libtorch, gives the same CSV as the checkpoint it came from.
+    #[arg(long, conflicts_with_all = ["run", "checkpoint"])]
+    policy: Option<PathBuf>,
     /// The number of tasks (at least 1).
     #[arg(long, default_value_t = 300, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
     tasks: usize,
     /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
     #[arg(long, default_value_t = 2024)]
     seed: u64,
-    /// Output CSV (default <run>/eval.csv).
+    /// Output CSV (default <run>/eval.csv; with --policy FILE, FILE's name with .eval.csv).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Threads for libtorch, 1 to 64 (evaluation only acts, on the host: 1 is plenty).
@@ -471,27 +475,68 @@ fn run(
 /// `eval_step<N>.csv` for the checkpoint of step N, so the run's final `eval.csv` is never a
 /// mid-run one.
 pub fn eval(args: EvalArgs) -> Result<(), Failure> {
+    if let Some(path) = &args.policy {
+        return eval_policy(path, &args);
+    }
+    let run = args
+        .run
+        .as_ref()
+        .expect("clap requires --run without --policy");
     let ckpt = args
         .checkpoint
         .clone()
-        .unwrap_or_else(|| args.run.join(CHECKPOINT));
-    let live = rundir::writer(&args.run);
+        .unwrap_or_else(|| run.join(CHECKPOINT));
+    let live = rundir::writer(run);
     let mut trainer = load_beside(&ckpt, live.is_some())?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
     let step = trainer.env_steps();
     let out = args.out.clone().unwrap_or_else(|| match &live {
-        Some(_) => args.run.join(vts_run::files::eval_at(step)),
-        None => args.run.join(EVAL),
+        Some(_) => run.join(vts_run::files::eval_at(step)),
+        None => run.join(EVAL),
     });
     if let Some(w) = &live {
         let pid = w.pid.map_or_else(String::new, |p| format!(" (pid {p})"));
         eprintln!(
             "`vts train`{pid} is writing {}: evaluating its newest complete checkpoint, of step {step}",
-            args.run.display()
+            run.display()
         );
     }
+    write_results(&out, &results, args.seed)
+}
+
+/// `vts eval --policy`: the evaluation of `vts eval --run`, its policy a policy file acting
+/// through `vts-policy`, in the run configuration and under the reward scheme's state that the
+/// file carries.
+fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
+    let bad =
+        |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
+    let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
+        // The error names the file already.
+        vts_policy::PolicyError::Io { .. } => Failure::input(anyhow!("--policy: {e}")),
+        e => bad(&e),
+    })?;
+    let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
+    let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+    let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
+        Ok(policy.act_normalised(obs)?.to_vec())
+    })?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
+    write_results(&out, &results, args.seed)
+}
+
+/// Writes an evaluation's rows to `out` and its summary to stderr.
+fn write_results(
+    out: &Path,
+    results: &[baselines::EpisodeResult],
+    seed: u64,
+) -> Result<(), Failure> {
     let rows: Vec<EvalRow> = results
         .iter()
         .enumerate()
@@ -505,12 +550,12 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
             task_return: r.task_return,
         })
         .collect();
-    vts_run::write_eval(&out, &rows)?;
-    let s = EvalSummary::of(&results);
+    vts_run::write_eval(out, &rows)?;
+    let s = EvalSummary::of(results);
     eprintln!(
         "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
         results.len(),
-        args.seed,
+        seed,
         100.0 * s.success_rate,
         100.0 * s.crash_rate,
         s.avg_energy,
@@ -524,7 +569,7 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
 /// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`), the file can be
 /// missing for an instant (between the two renames of a checkpoint's replacement, or gone under
 /// the read), so a failure is tried again for up to a second before it counts.
-fn load_beside(ckpt: &Path, live: bool) -> Result<Trainer, Failure> {
+pub(crate) fn load_beside(ckpt: &Path, live: bool) -> Result<Trainer, Failure> {
     let tries = if live { 100 } else { 1 };
     let mut attempt = 1;
     loop {

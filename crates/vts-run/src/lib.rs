@@ -7,6 +7,7 @@
 //! | `config.toml` | `vts train` | the resolved configuration, every key |
 //! | `metrics.csv` | `vts train`, one [`MetricsRow`] per evaluation | the training curves |
 //! | `eval.csv` | `vts eval`, one [`EvalRow`] per task | the final evaluation |
+//! | `policy.safetensors` | `vts export` | the deterministic policy, for `vts-policy` |
 //! | `status` | `vts train` ([`Status`]) | running, finished, stopped or failed, and why |
 //! | `checkpoint.ckpt`, `checkpoint.prev.ckpt` | `vts train` | the newest checkpoint and the one before |
 //! | `lock` | `vts train`, `vts eval` | the advisory lock of the process using the run |
@@ -70,6 +71,14 @@ pub mod files {
     /// final [`EVAL`].
     pub fn eval_at(step: u64) -> String {
         format!("eval_step{step}.csv")
+    }
+    /// The deterministic policy of the run's checkpoint, one safetensors file: what `vts
+    /// export --run` writes by default (its format is `vts-policy`'s).
+    pub const POLICY: &str = "policy.safetensors";
+    /// Where `vts eval --policy FILE` writes by default: beside the file, named after it
+    /// (`policy.eval.csv` for `policy.safetensors`), never over the run's [`EVAL`].
+    pub fn eval_of_policy(policy: &std::path::Path) -> std::path::PathBuf {
+        policy.with_extension("eval.csv")
     }
     /// The run's state.
     pub const STATUS: &str = "status";
