@@ -54,6 +54,12 @@ struct Figures {
     peak_fraction_2t: Option<f64>,
     update_gflop: f64,
     act_us: f64,
+    /// The deterministic action through `Sac::act` (the learner's host copy of the actor).
+    act_deterministic_us: f64,
+    /// The deterministic action through `vts-policy` from the exported file (no libtorch).
+    policy_act_us: f64,
+    /// `act_deterministic_us / policy_act_us`.
+    policy_speedup: f64,
     env_step_us: f64,
     train_steps_per_s: f64,
     train_steps_per_s_2t: f64,
@@ -308,6 +314,20 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         * time(s, || {
             black_box(agent.act(&obs, false));
         });
+    // The deterministic action, through the learner and through its exported policy file.
+    let trainer = Trainer::new(baselines::paper_config(Algo::Moseac)).map_err(Failure::run)?;
+    let file = trainer.export_policy(None).map_err(Failure::run)?;
+    let mut policy = vts_policy::Policy::new(file).map_err(Failure::run)?;
+    let mut learner = trainer;
+    let obs64: Vec<f64> = obs.iter().map(|&x| f64::from(x)).collect();
+    let act_deterministic_us = 1e6
+        * time(s, || {
+            black_box(learner.act_deterministic(&obs64));
+        });
+    let policy_act_us = 1e6
+        * time(s, || {
+            black_box(policy.act_normalised(&obs64).expect("a valid observation"));
+        });
 
     let mut env = KinematicsEnv::new(EnvConfig::default()).map_err(Failure::run)?;
     let actions: Vec<Action> = (0..4096)
@@ -352,6 +372,9 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         peak_fraction_2t: peak[1].map(|(_, _, f)| f),
         update_gflop: flop / 1e9,
         act_us,
+        act_deterministic_us,
+        policy_act_us,
+        policy_speedup: act_deterministic_us / policy_act_us,
         env_step_us,
         train_steps_per_s,
         train_steps_per_s_2t,
@@ -398,6 +421,10 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             }
         }
         println!("action selection (one observation): {:.1} us", f.act_us);
+        println!(
+            "deterministic action: {:.1} us through the learner (Sac::act), {:.1} us through vts-policy: {:.2}x",
+            f.act_deterministic_us, f.policy_act_us, f.policy_speedup
+        );
         println!("environment step: {:.3} us", f.env_step_us);
         println!(
             "training throughput, one MOSEAC run: {:.0} env steps/s on one thread, {:.0} on two: {:.2}x",

@@ -157,19 +157,96 @@ impl Policy {
     }
 }
 
-/// `y = x W + b`: each output starts from its bias and adds `x[k] * W[k, :]` for `k` in order.
+/// `y = x W + b`: each output starts from its bias and adds `x[k] * W[k, j]` for `k` in order,
+/// the learner's own order (`sac`'s host forward pass), so the result is the same to the bit.
+///
+/// Built for AVX2 where the CPU has it (checked at run time), eight outputs a vector instead of
+/// four. That changes no bit: each output's sum keeps its order, and Rust never contracts a
+/// multiply and an add into an FMA.
 fn dense(layer: &Dense, x: &[f32], y: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[allow(unsafe_code)]
+        // SAFETY: the CPU has AVX2, the only requirement of `dense_avx2`.
+        unsafe {
+            dense_avx2(layer, x, y)
+        };
+        return;
+    }
+    dense_blocks(layer, x, y);
+}
+
+/// [`dense_blocks`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dense_avx2(layer: &Dense, x: &[f32], y: &mut [f32]) {
+    dense_blocks(layer, x, y);
+}
+
+/// The loop of [`dense`]: `y` starts from the bias and takes `x[k] * W[k, :]` for each `k` in
+/// turn. Four inputs at a time pass over `y` once (`y_j + x_0 W_0j + x_1 W_1j + ...`, added in
+/// that order, so each output's sum is the one-at-a-time sum), which quarters the loads and
+/// stores of `y`; the loop over `y` vectorises across outputs.
+#[inline(always)]
+fn dense_blocks(layer: &Dense, x: &[f32], y: &mut [f32]) {
+    let n = layer.outputs;
     y.copy_from_slice(&layer.bias);
-    for (&xk, row) in x.iter().zip(layer.weight.chunks_exact(layer.outputs)) {
-        axpy(y, xk, row);
+    let mut rows = layer.weight.chunks_exact(n);
+    let mut xs = x.chunks_exact(4);
+    for x4 in xs.by_ref() {
+        let (w0, w1, w2, w3) = (
+            rows.next().expect("a row per input"),
+            rows.next().expect("a row per input"),
+            rows.next().expect("a row per input"),
+            rows.next().expect("a row per input"),
+        );
+        let [x0, x1, x2, x3] = [x4[0], x4[1], x4[2], x4[3]];
+        for ((((yj, &a), &b), &c), &d) in y.iter_mut().zip(w0).zip(w1).zip(w2).zip(w3) {
+            *yj = *yj + x0 * a + x1 * b + x2 * c + x3 * d;
+        }
+    }
+    for (&xk, row) in xs.remainder().iter().zip(rows) {
+        for (yj, &w) in y.iter_mut().zip(row) {
+            *yj += xk * w;
+        }
     }
 }
 
-/// `y += a * x`. Its own function so that `y` is a `&mut` argument the compiler knows aliases
-/// nothing, and vectorises the loop across outputs (each output's sum keeps its order).
-#[inline(never)]
-fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plain order, one input at a time: `y = b; y += x[k] * W[k, :]`.
+    fn reference(layer: &Dense, x: &[f32]) -> Vec<f32> {
+        let mut y = layer.bias.clone();
+        for (&xk, row) in x.iter().zip(layer.weight.chunks_exact(layer.outputs)) {
+            for (yi, &w) in y.iter_mut().zip(row) {
+                *yi += xk * w;
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn blocks_and_avx2_sum_in_the_plain_order_to_the_bit() {
+        // Widths around the block (a whole block, a tail, less than one) and the paper's 256.
+        for (inputs, outputs) in [(11, 256), (256, 256), (256, 3), (7, 45), (3, 32), (5, 1)] {
+            let wave =
+                |n: usize, k: f32| -> Vec<f32> { (0..n).map(|i| (i as f32 * k).sin()).collect() };
+            let layer = Dense {
+                inputs,
+                outputs,
+                weight: wave(inputs * outputs, 0.37),
+                bias: wave(outputs, 0.11),
+            };
+            let x = wave(inputs, 0.23);
+            let want: Vec<u32> = reference(&layer, &x).iter().map(|v| v.to_bits()).collect();
+            let mut y = vec![0f32; outputs];
+            dense(&layer, &x, &mut y);
+            assert_eq!(y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want);
+            let mut plain = vec![0f32; outputs];
+            dense_blocks(&layer, &x, &mut plain);
+            assert_eq!(plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), want);
+        }
     }
 }
