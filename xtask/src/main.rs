@@ -3,10 +3,11 @@
 //!
 //! xtask links no libtorch: it provisions libtorch on a bare machine (`setup`) and drives the
 //! `vts` binary as processes (`experiments`), so it builds before libtorch exists. The
-//! statistics, figures and report are the `vts-report` library; `stats` and `report` only parse
-//! their arguments and call it.
+//! statistics, figures and report are the `vts-report` library and the optimum of a task the
+//! `vts-optimum` library; `stats`, `report` and `bounds` only parse their arguments and call them.
 
 mod bench;
+mod bounds;
 mod cargo;
 mod cpu_levels;
 mod experiments;
@@ -54,6 +55,9 @@ enum Task {
     Experiments(experiments::Args),
     /// Rebuild a results folder's report (figures, statistics, report.md) from its finished runs.
     Report(report::Args),
+    /// The optimum of each evaluation task as a CSV: a lower bound on the time to the goal and
+    /// the best plan of a few actions found by search (docs/optimum.md).
+    Bounds(bounds::Args),
     /// Print the speed figures: SAC update (1 and 2 threads) against sgemm, action, env step, training.
     Bench(bench::Args),
     /// Run the `--emit slurm` script under a local one-node Slurm: a two-run matrix, one task
@@ -95,6 +99,7 @@ fn run(task: Task) -> Result<()> {
         Task::Stats(args) => stats::run(args),
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Report(args) => report::run(&root, args),
+        Task::Bounds(args) => bounds::run(args),
         Task::Bench(args) => bench::run(&root, args),
         Task::SlurmCheck(args) => slurm_check::run(&root, args),
         Task::Py => py::run(&root),

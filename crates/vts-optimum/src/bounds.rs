@@ -72,6 +72,29 @@ pub enum Error {
     },
 }
 
+/// The environment a run was trained and evaluated in: the `[env]` table of its resolved
+/// configuration (a run's `config.toml`, or `configs/<algo>.toml`), the default for the keys it
+/// leaves out, and the default environment when it has no `[env]` table.
+///
+/// ```
+/// let run: toml::Table = "algo = \"moseac\"\n[env]\nsurface = \"snow\"\n".parse().unwrap();
+/// assert_eq!(vts_optimum::run_env(&run).unwrap().mu(), 0.28);
+/// let err = vts_optimum::run_env(&"[env]\nmas = 1.0".parse().unwrap()).unwrap_err();
+/// assert!(err.contains("mas"), "{err}");
+/// ```
+pub fn run_env(config: &toml::Table) -> Result<EnvConfig, String> {
+    let env: EnvConfig = match config.get("env") {
+        Some(table) => table
+            .clone()
+            .try_into()
+            .map_err(|e| format!("its [env] table: {e}"))?,
+        None => EnvConfig::default(),
+    };
+    env.validate()
+        .map_err(|e| format!("its [env] table: {e}"))?;
+    Ok(env)
+}
+
 /// The optimum of the evaluation set `evaluation_tasks(seed, n, config)`, the tasks `vts eval
 /// --seed SEED --tasks N` evaluates a run on (with the run's environment), one row per task in
 /// order, searched on `threads` threads.

@@ -44,8 +44,8 @@ mod search;
 
 pub use bound::{chebyshev_gap, fewest_actions_bound, lower_bound, reach_time};
 pub use bounds::{
-    BOUNDS_COLUMNS, BoundsRow, Error, Summary, evaluation_bounds, read_bounds, write_bounds,
-    write_bounds_file,
+    BOUNDS_COLUMNS, BoundsRow, Error, Summary, evaluation_bounds, read_bounds, run_env,
+    write_bounds, write_bounds_file,
 };
 pub use plan::{Ending, Plan, PlanAction, Rollout, rollout};
 pub use search::{Found, Optimum, SearchConfig, optima, optimum};
