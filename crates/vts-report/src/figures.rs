@@ -6,7 +6,7 @@
 //! the same code that draws the `vts rollout --svg` trajectory.
 //!
 //! One module per figure: the training curves ([`curves`]), the raincloud plots of the
-//! evaluation ([`mod@raincloud`]), MOSEAC's coefficient schedule ([`alpha`]) and the example
+//! evaluation ([`mod@raincloud`]), policy time against the best plan's ([`mod@optimum`]), MOSEAC's coefficient schedule ([`alpha`]) and the example
 //! trajectory ([`trajectory`], drawn by `vts`). The statistics behind them (the mean and 95%
 //! band over seeds, the Gaussian kernel density estimate with Silverman's bandwidth, the
 //! box-plot quartiles) are plain functions in those modules, tested without drawing anything;
@@ -14,6 +14,7 @@
 
 mod alpha;
 mod curves;
+mod optimum;
 mod palette;
 mod raincloud;
 pub(crate) mod style;
@@ -21,6 +22,7 @@ mod trajectory;
 
 pub use alpha::{AlphaSeries, alpha_points, alpha_schedule};
 pub use curves::{CurveSeries, Metric, training_curves};
+pub use optimum::{OptimumSeries, optimum_scatter};
 pub(crate) use palette::algorithm_colour;
 pub use raincloud::raincloud;
 pub use trajectory::rollout;

@@ -33,6 +33,7 @@ mod evaluation;
 mod figures;
 mod manifest;
 mod markdown;
+mod optimum;
 mod paper;
 mod report;
 mod runs;

@@ -18,11 +18,12 @@
 //! finish, or statistics that are undefined (all differences zero) is said so in the report.
 
 mod claims;
-mod context;
+pub(crate) mod context;
 mod evaluation;
 mod figures;
 mod hyperparameters;
 mod notes;
+mod optimum;
 mod paper;
 mod statistics;
 mod summary;
@@ -43,7 +44,7 @@ pub use context::{Provenance, Report};
 pub type Section = fn(&Report<'_>, &mut String);
 
 /// The sections of `report.md`, in order.
-pub const SECTIONS: [Section; 9] = [
+pub const SECTIONS: [Section; 10] = [
     title::write,
     what_ran::write,
     hyperparameters::write,
@@ -52,6 +53,7 @@ pub const SECTIONS: [Section; 9] = [
     statistics::write,
     paper::write,
     claims::write,
+    optimum::write,
     notes::write,
 ];
 
@@ -121,8 +123,12 @@ fn build_runs(
     std::fs::create_dir_all(&fig_dir)
         .with_context(|| format!("cannot create {}", fig_dir.display()))?;
     let figures = figures::draw(&groups, &fig_dir, vts);
+    let optima = crate::optimum::load(dir, manifest, &groups, &mut notes);
+    let mut against = crate::optimum::against(&groups, &optima);
+    against.figure = Some(optimum::figure(&against, &fig_dir));
     let provenance = Provenance::of(manifest, root);
-    let report = Report::new(dir, manifest, provenance, &runs, groups, figures, notes);
+    let mut report = Report::new(dir, manifest, provenance, &runs, groups, figures, notes);
+    report.optimum = against;
     let path = dir.join("report.md");
     std::fs::write(&path, markdown(&report))
         .with_context(|| format!("cannot write {}", path.display()))?;
@@ -171,6 +177,8 @@ mod tests {
             "## MOSEAC against SEAC on all 8 tasks (the paper's Tables 3-5)",
             "## MOSEAC against SEAC on the 7 tasks both solved (the paper's basis)",
             "## The paper beside this run",
+            "## The paper's claims about its algorithms",
+            "## Against the optimum",
         ];
         assert!(md.starts_with(headings[0]), "{md}");
         let mut at = 0;
@@ -213,6 +221,12 @@ mod tests {
         assert_eq!(summary["tasks_solved_by_both"], 7);
         assert!(dir.join("figures/energy_raincloud.png").is_file());
         assert!(dir.join("figures/training_return.svg").is_file());
+        // The optimum of the 8 tasks, computed (no bounds.csv) in the default environment.
+        assert!(
+            md.contains("## Against the optimum\n") && md.contains("| moseac | 8 | "),
+            "{md}"
+        );
+        assert!(dir.join("figures/optimum.png").is_file());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

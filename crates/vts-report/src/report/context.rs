@@ -1,6 +1,7 @@
 //! What the report's sections show, computed once from the loaded runs ([`Report`]): the
 //! comparisons on both bases, each algorithm's pooled evaluation, the budget against the
-//! paper's, and where the runs were made ([`Provenance`]).
+//! paper's, the policies against the optimum of their tasks, and where the runs were made
+//! ([`Provenance`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -9,6 +10,7 @@ use crate::comparison::{Basis, Comparison, compare, moseac_and_seac, solved_by_b
 use crate::evaluation::{EvalSummary, eval_summary};
 use crate::manifest::{self, Manifest};
 use crate::markdown::rate;
+use crate::optimum::AgainstOptimum;
 use crate::paper::{PAPER_STEPS, SOLVED_RATE, verdict};
 use crate::runs::{Group, Run};
 
@@ -89,6 +91,9 @@ pub struct Report<'a> {
     pub both_solve: bool,
     /// The paper's four claims about its algorithms, each decided from the runs.
     pub claims: Vec<crate::claims::Claim>,
+    /// The policies against the optimum of their tasks; set after construction
+    /// ([`crate::optimum::against`]), since computing the optimum runs a search.
+    pub optimum: AgainstOptimum,
 }
 
 impl<'a> Report<'a> {
@@ -148,6 +153,7 @@ impl<'a> Report<'a> {
             short_budget,
             both_solve,
             claims,
+            optimum: AgainstOptimum::missing("The optimum was not computed."),
         }
     }
 
