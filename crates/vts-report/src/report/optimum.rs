@@ -150,7 +150,7 @@ fn pairs_table(r: &Report<'_>, w: &mut String) {
             let _ = writeln!(
                 w,
                 "The paper's {} s and {} actions are {} and {} times the optimum's means here \
-                 (the paper's tasks are not these, but they are drawn the same way).\n",
+                 (the paper's tasks are not these, but they are drawn from the same distribution).\n",
                 f3(time.moseac.0),
                 f3(energy.moseac.0),
                 f3(time.moseac.0 / m.plan_time()),
