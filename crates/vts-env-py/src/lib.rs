@@ -207,11 +207,118 @@ fn _restore(state: &str) -> PyResult<NativeEnv> {
     Ok(NativeEnv::from_env(env))
 }
 
+/// A trained policy loaded from the file `vts export` writes: `vts-policy` itself, so a Python
+/// user runs a policy with no torch, and its actions are those of `vts eval --policy`.
+#[pyclass(module = "vts_env._native", name = "Policy")]
+struct NativePolicy {
+    policy: vts_policy::Policy,
+}
+
+/// A policy file's or an observation's error as the Python exception a user expects: a missing
+/// or unreadable file is an `OSError` (`FileNotFoundError` for a missing one), everything else a
+/// `ValueError` naming the problem.
+fn policy_error(e: vts_policy::PolicyError) -> PyErr {
+    use pyo3::exceptions::{PyFileNotFoundError, PyOSError};
+    match &e {
+        vts_policy::PolicyError::Io { source, .. }
+            if source.kind() == std::io::ErrorKind::NotFound =>
+        {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        vts_policy::PolicyError::Io { .. } => PyOSError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+#[pymethods]
+impl NativePolicy {
+    /// Loads a policy file (`vts export --run RUN` writes `RUN/policy.safetensors`), checking
+    /// its format version, checksum, tensors and values.
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        let policy = vts_policy::Policy::load(&path).map_err(policy_error)?;
+        Ok(Self { policy })
+    }
+
+    /// The deterministic action for an observation of the environment (its 11 numbers as
+    /// `reset` and `step` give them), in physical units: `[duration in s, fx in N, fy in N]`, the
+    /// action `vts/Kinematics-v0` takes.
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let obs = self.read(obs)?;
+        let a = self.policy.act_physical(&obs).map_err(policy_error)?;
+        Ok(PyArray1::from_slice(py, a))
+    }
+
+    /// The same action as the training loop sees it, each entry in [-1, 1] (float32).
+    fn act_normalised<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let obs = self.read(obs)?;
+        let u = self.policy.act_normalised(&obs).map_err(policy_error)?;
+        Ok(PyArray1::from_slice(py, u))
+    }
+
+    /// The algorithm that trained the policy (`moseac`, `seac`, ...).
+    #[getter]
+    fn algorithm(&self) -> String {
+        self.policy.info().algorithm.clone()
+    }
+
+    /// The environment step of the checkpoint it was exported from.
+    #[getter]
+    fn env_step(&self) -> u64 {
+        self.policy.info().env_step
+    }
+
+    /// The whole configuration of the run that trained it, as TOML.
+    #[getter]
+    fn config_toml(&self) -> String {
+        self.policy.info().config_toml.clone()
+    }
+
+    /// The number of observation values it takes.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.policy.obs_dim()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Policy(algorithm={:?}, env_step={})",
+            self.policy.info().algorithm,
+            self.policy.info().env_step
+        )
+    }
+}
+
+impl NativePolicy {
+    /// An observation as numbers (a numpy array or any sequence); its length and values are
+    /// checked by the policy, whose errors name what is wrong.
+    fn read(&self, obs: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+        obs.extract().map_err(|_| {
+            let shown = obs
+                .repr()
+                .map_or_else(|_| "?".to_owned(), |r| r.to_string());
+            PyValueError::new_err(format!(
+                "obs must be a sequence of {} numbers, got {shown}",
+                self.policy.obs_dim()
+            ))
+        })
+    }
+}
+
 /// The module `vts_env._native`.
 #[pymodule]
 #[pyo3(name = "_native")]
 fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
+    m.add_class::<NativePolicy>()?;
     m.add_function(wrap_pyfunction!(_restore, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

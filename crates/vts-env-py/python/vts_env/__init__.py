@@ -18,6 +18,13 @@ physical units): duration (s) in [t_min, t_max], force x and y (N) in [-max_forc
 values outside are clamped. The reward is the task reward R_t; ``info`` holds the event (``none``,
 ``goal``, ``obstacle``, ``wall``) and the reward parts (``task_reward``, ``duration``,
 ``elapsed``, ``terminal``) that SEAC's and MOSEAC's rewards are computed from.
+
+A trained policy runs with no torch: ``vts export --run RUN`` writes ``RUN/policy.safetensors``,
+and ``Policy.load(path).act(obs)`` gives its deterministic action in the environment's units::
+
+    policy = vts_env.Policy.load("runs/moseac/policy.safetensors")
+    obs, task = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(policy.act(obs))
 """
 
 from __future__ import annotations
@@ -29,9 +36,9 @@ import numpy as np
 from gymnasium import spaces
 
 from vts_env._native import KinematicsEnv as NativeKinematicsEnv
-from vts_env._native import __version__
+from vts_env._native import Policy, __version__
 
-__all__ = ["ENV_ID", "CONFIG_KEYS", "KinematicsEnv", "NativeKinematicsEnv", "__version__"]
+__all__ = ["ENV_ID", "CONFIG_KEYS", "KinematicsEnv", "NativeKinematicsEnv", "Policy", "__version__"]
 
 #: The id under which importing this package registers the environment.
 ENV_ID = "vts/Kinematics-v0"
