@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import vts_env
-from test_rollout import vts_binary
+from test_rollout import step_line, vts_binary
 
 STEPS = 800
 
@@ -64,20 +64,7 @@ def rollout_of_file(policy, task):
     while True:
         action = policy.act(obs)
         obs, reward, terminated, truncated, info = env.step(action)
-        lines.append(
-            {
-                "step": len(lines) + 1,
-                "x": obs[0],
-                "y": obs[1],
-                "vx": obs[6],
-                "vy": obs[7],
-                "task_reward": reward,
-                "elapsed": info["elapsed"],
-                "event": info["event"],
-                "terminated": terminated,
-                "truncated": truncated,
-            }
-        )
+        lines.append(step_line(len(lines) + 1, obs, reward, terminated, truncated, info))
         if terminated or truncated:
             return lines
 

@@ -48,23 +48,26 @@ def python_steps(task, actions, options):
     for i, action in enumerate(actions):
         obs, reward, terminated, truncated, info = env.step(np.array(action))
         assert reward == info["task_reward"]
-        lines.append(
-            {
-                "step": i + 1,
-                "x": obs[0],
-                "y": obs[1],
-                "vx": obs[6],
-                "vy": obs[7],
-                "task_reward": reward,
-                "elapsed": info["elapsed"],
-                "event": info["event"],
-                "terminated": terminated,
-                "truncated": truncated,
-            }
-        )
+        lines.append(step_line(i + 1, obs, reward, terminated, truncated, info))
         if terminated or truncated:
             break
     return lines
+
+
+def step_line(step, obs, reward, terminated, truncated, info):
+    """One step of the Gymnasium environment as `vts rollout` prints it."""
+    return {
+        "step": step,
+        "x": obs[0],
+        "y": obs[1],
+        "vx": obs[6],
+        "vy": obs[7],
+        "task_reward": reward,
+        "elapsed": info["elapsed"],
+        "event": info["event"],
+        "terminated": terminated,
+        "truncated": truncated,
+    }
 
 
 def random_actions(rng, n):
