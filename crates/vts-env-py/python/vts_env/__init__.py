@@ -37,8 +37,17 @@ from gymnasium import spaces
 
 from vts_env._native import KinematicsEnv as NativeKinematicsEnv
 from vts_env._native import Policy, __version__
+from vts_env import wrappers
 
-__all__ = ["ENV_ID", "CONFIG_KEYS", "KinematicsEnv", "NativeKinematicsEnv", "Policy", "__version__"]
+__all__ = [
+    "ENV_ID",
+    "CONFIG_KEYS",
+    "KinematicsEnv",
+    "NativeKinematicsEnv",
+    "Policy",
+    "wrappers",
+    "__version__",
+]
 
 #: The id under which importing this package registers the environment.
 ENV_ID = "vts/Kinematics-v0"
