@@ -44,7 +44,8 @@ pub enum Emit {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The budget: quick (smoke scale, about six minutes on two cores), short (3e5 steps per
-    /// run) or paper (3e6 steps per run, the paper's).
+    /// run), converge (3e6 steps per run at the published learning rates, with which MOSEAC and
+    /// SEAC converge) or paper (3e6 steps per run, the configs as they are).
     #[arg(long, value_enum, default_value_t = Profile::Quick)]
     pub profile: Profile,
     /// Where every run's values come from: paper (as written) or published (the authors' code).
