@@ -331,7 +331,7 @@ fn config_prints_what_train_would_run_or_its_error() {
 }
 
 #[test]
-fn two_threads_split_the_batch_and_agree_with_one() {
+fn two_threads_split_the_batch_on_a_second_thread() {
     let base = scratch("threads");
     let train = |dir: &Path, threads: &str| {
         let out = run_ok(tiny_train("moseac", 800, 4, dir).args(["--threads", threads]));
@@ -352,21 +352,16 @@ fn two_threads_split_the_batch_and_agree_with_one() {
     // Every update joins the threads four times, one job on the second each time.
     assert!(two_jobs >= 4 * 400 && two_jobs % 4 == 0, "{two_jobs} jobs");
     assert_eq!(one_jobs, 0);
-    // The split sums the gradients in another grouping: the same learning to float rounding.
+    // The split sums the gradients in another grouping, so over hundreds of closed-loop steps
+    // the runs may part ways (other actions, other replay): agreement is checked on fixed
+    // batches by sac's `two_threads_agree_with_one`, not here. Both runs learned:
     let losses = |row: &str| -> Vec<f64> {
         row.rsplit(',')
             .take(2)
             .filter_map(|v| v.parse().ok())
             .collect()
     };
-    for (a, b) in two.iter().zip(&one).skip(1) {
-        for (x, y) in losses(a).iter().zip(losses(b)) {
-            // Relative to the larger loss, with a floor: a loss near zero (the actor's can
-            // change sign) must not make the bound vanish.
-            let scale = x.abs().max(y.abs()).max(1.0);
-            assert!((x - y).abs() <= 1e-3 * scale, "{a} against {b}");
-        }
-    }
+    assert_eq!(losses(&one[4]).len(), 2, "updates ran: {}", one[4]);
     assert_eq!(losses(&two[4]).len(), 2, "updates ran: {}", two[4]);
     let _ = std::fs::remove_dir_all(&base);
 }

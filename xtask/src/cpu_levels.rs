@@ -9,7 +9,7 @@
 //! | level | what it sets |
 //! |---|---|
 //! | `native` | nothing: what this CPU chooses |
-//! | `host-baseline` | `VTS_HOST_SIMD=baseline`: sac's host loops without AVX2 (`sac::SIMD_ENV`) |
+//! | `host-baseline` | `VTS_HOST_SIMD=baseline`: sac's host loops and vts-policy's layers without AVX2 (`sac::SIMD_ENV`) |
 //! | `aten-default` | `ATEN_CPU_CAPABILITY=default`: libtorch's kernels without vector extensions |
 //! | `mkl-sse4-2` | `MKL_ENABLE_INSTRUCTIONS=SSE4_2`: MKL's SSE4.2 kernels |
 //! | `mkl-avx2` | `MKL_ENABLE_INSTRUCTIONS=AVX2` |
@@ -29,16 +29,17 @@ use anyhow::{Context, Result, bail};
 
 use crate::repeat::{self, TestBinary};
 
-/// The packages whose tests run at every level: the learner, the training loop, the `vts`
-/// binary and the end-to-end tests (which train, resume and evaluate through `vts`).
-pub const PACKAGES: [&str; 4] = ["sac", "baselines", "cli", "workspace-tests"];
+/// The packages whose tests run at every level: the learner, the policy file's loops, the
+/// training loop, the `vts` binary and the end-to-end tests (which train, resume and evaluate
+/// through `vts`).
+pub const PACKAGES: [&str; 5] = ["sac", "vts-policy", "baselines", "cli", "workspace-tests"];
 
 /// One way to run the suite as another CPU would.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum)]
 pub enum Level {
     /// What this CPU chooses.
     Native,
-    /// sac's host loops without AVX2.
+    /// sac's host loops and vts-policy's layers without AVX2.
     HostBaseline,
     /// libtorch's kernels at their default (no vector extensions) capability.
     AtenDefault,
@@ -273,6 +274,7 @@ mod tests {
             bin("vts-report lib vts_report"),
         ];
         let names: Vec<String> = of_packages(&all).into_iter().map(|b| b.name).collect();
+        // (vts-policy's binaries run too; the list above has none.)
         assert_eq!(
             names,
             [

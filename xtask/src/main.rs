@@ -43,8 +43,8 @@ enum Task {
         /// clippy and rustfmt still run once, after.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
         repeat: u32,
-        /// Instead of the whole suite, run the tests of sac, baselines, cli and the end-to-end
-        /// tests once per CPU level, as other CPUs would (comma-separated; none named: all):
+        /// Instead of the whole suite, run the tests of sac, vts-policy, baselines, cli and the
+        /// end-to-end tests once per CPU level, as other CPUs would (comma-separated; none named: all):
         /// native, host-baseline, aten-default, mkl-sse4-2, mkl-avx2, mkl-avx512, oldest.
         #[arg(long, value_enum, value_delimiter = ',', num_args = 0.., value_name = "LEVELS", conflicts_with = "repeat")]
         cpu_levels: Option<Vec<cpu_levels::Level>>,

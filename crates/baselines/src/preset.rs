@@ -142,10 +142,14 @@ pub fn merge(base: &mut toml::Table, over: toml::Table, path: &str) -> Result<()
                 // A section that changes its kind (an internally tagged enum, `kind = "..."`),
                 // or a one-key table that names another variant (an externally tagged enum:
                 // `check_every = { episodes = 10 }` over `{ env_steps = 50 }`, `entropy =
-                // { fixed = { alpha = 0.1 } }` over `{ auto = {...} }`), is replaced whole.
+                // { fixed = { alpha = 0.1 } }` over `{ auto = {...} }`), is replaced whole. A
+                // section holding only its `kind` is not a variant: a key added to it stays an
+                // unknown key.
                 let other_kind = o.get("kind").is_some_and(|k| Some(k) != b.get("kind"));
-                let other_variant =
-                    b.len() == 1 && o.len() == 1 && b.keys().next() != o.keys().next();
+                let other_variant = b.len() == 1
+                    && o.len() == 1
+                    && !b.contains_key("kind")
+                    && b.keys().next() != o.keys().next();
                 if other_kind || other_variant {
                     *b = o;
                 } else {

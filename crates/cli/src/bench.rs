@@ -159,13 +159,6 @@ impl Product {
 /// The floating-point operations of one 256x256x256 product.
 const PRODUCT_FLOP: f64 = 2.0 * 256.0 * 256.0 * 256.0;
 
-/// The update on `threads` threads against the sgemm limit of as many cores: returns the
-/// update's milliseconds and the limit's GFLOP/s (medians over the rounds), and the median over
-/// the rounds of the update's fraction of the limit, each round's update against its own limit.
-///
-/// For two threads the limit is the better of MKL splitting each product over both cores and
-/// two threads multiplying at once with one libtorch thread each (the way `Sac::update` uses
-/// two threads): the most the two cores give.
 /// The update against its limits on `threads` threads, medians over the alternating rounds.
 struct AgainstLimits {
     /// The update's milliseconds.
@@ -179,6 +172,14 @@ struct AgainstLimits {
     peak: Option<(crate::peak::Isa, f64, f64)>,
 }
 
+/// The update on `threads` threads against the sgemm limit and the FMA peak of as many cores:
+/// the update's milliseconds and each limit's GFLOP/s (medians over the rounds), and the
+/// medians over the rounds of the update's fraction of each limit, each round's update against
+/// its own round's limit.
+///
+/// For two threads the sgemm limit is the better of MKL splitting each product over both cores
+/// and two threads multiplying at once with one libtorch thread each (the way `Sac::update` uses
+/// two threads): the most the two cores give.
 fn update_against_sgemm(
     threads: usize,
     seconds: f64,
@@ -302,7 +303,8 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let mut fraction = [0.0; 2];
     let mut peak = [None; 2];
     for (i, threads) in [1usize, 2].into_iter().enumerate() {
-        // Three times the time of a figure: the update and its limits share it.
+        // Three times the time of a figure, shared by the update and its limits (two on one
+        // thread, three on two: their slices are shorter there).
         let a = update_against_sgemm(threads, 3.0 * s, &mut buf, &mut rng)?;
         (update[i], sgemm[i], fraction[i], peak[i]) =
             (a.update_ms, a.sgemm_gflops, a.sgemm_fraction, a.peak);

@@ -34,7 +34,12 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| args.run.join(CHECKPOINT));
     let live = rundir::writer(&args.run);
-    let trainer = train::load_beside(&ckpt, live.is_some())?;
+    let flag = if args.checkpoint.is_some() {
+        "--checkpoint names no file"
+    } else {
+        "is --run a run directory?"
+    };
+    let trainer = train::load_beside(&ckpt, live.is_some(), flag)?;
     let file = trainer.export_policy(commit()).map_err(Failure::run)?;
     let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
     file.write(&out)
@@ -58,10 +63,12 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The git commit of the checkout this `vts` was built from, as it is now, marked when it has
-/// uncommitted changes (as `cargo xtask experiments` records it); `None` away from a git
-/// checkout (a copied binary) or without git. It is read when exporting, not built into the
-/// binary, which would rebuild `vts` on every commit.
+/// The git commit of the source checkout this `vts` was built in, as that checkout is at the
+/// time of the export (not necessarily the commit the binary or the run was built from: a copied
+/// binary whose checkout has moved on records the newer commit), marked when it has uncommitted
+/// changes (as `cargo xtask experiments` records it); `None` where the checkout is gone or git is
+/// missing. It is read when exporting, not built into the binary, which would rebuild `vts` on
+/// every commit.
 fn commit() -> Option<String> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let git = |args: &[&str]| {

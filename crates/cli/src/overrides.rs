@@ -65,13 +65,17 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
         cursor = t;
     }
     cursor.insert(parts[parts.len() - 1].to_owned(), value);
+    // Whether the key is one a configuration may have: serde alone (its unknown-field checks),
+    // not the range checks, which run once every flag is in (`resolve`), so that a value may
+    // wait for a later flag that makes it valid, and a bad value is reported as one.
     let text = toml::to_string(&with).expect("a TOML table serialises");
-    match RunConfig::from_toml(&text) {
+    match toml::from_str::<RunConfig>(&text) {
         Ok(_) => {
             *table = with;
             Ok(())
         }
-        Err(_) => Err(unknown),
+        Err(e) if e.to_string().contains("unknown field") => Err(unknown),
+        Err(e) => Err(anyhow::Error::new(e).context(format!("--set {key}"))),
     }
 }
 
@@ -234,7 +238,32 @@ mod tests {
         };
         assert_eq!(m.check_every, moseac_sched::CheckEvery::Episodes(10));
         assert_eq!(cfg.sac.entropy, sac::Entropy::Fixed { alpha: 0.05 });
-        // The same range checks as a file: a bad value of an added key is refused by name.
+        // The same range checks as a file: a bad value of an added key is refused by name, as
+        // a range error, not as an unknown key.
+        let err = resolve(
+            Algo::Moseac,
+            Preset::Paper,
+            None,
+            &sets(&["reward.alpha_max=-1"]),
+            &[],
+        )
+        .unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(
+            msg.contains("alpha_max") && !msg.contains("unknown"),
+            "{msg}"
+        );
+        // Flags that are valid together are accepted in any order, an added key among them
+        // while the others are still inconsistent (reward.t_min must equal env.t_min).
+        for order in [[0, 1, 2], [2, 1, 0]] {
+            let flags = [
+                "env.t_min=0.02",
+                "reward.alpha_max=5.0",
+                "reward.t_min=0.02",
+            ];
+            let flags: Vec<String> = order.iter().map(|&i| flags[i].to_owned()).collect();
+            resolve(Algo::Moseac, Preset::Paper, None, &flags, &[]).unwrap();
+        }
         let err = resolve(
             Algo::Moseac,
             Preset::Paper,

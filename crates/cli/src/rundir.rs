@@ -74,7 +74,8 @@ fn with_retries(mut attempt: impl FnMut() -> Result<(), TryLockError>) -> Result
 /// A process writing a run directory, as [`writer`] finds it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Writer {
-    /// Its pid, as it wrote it into the lock file (`None` if the file holds none yet).
+    /// Its pid, as it wrote it into the lock file (`None` if the file holds none; in the instant
+    /// after a writer takes the lock and before it writes its pid, the previous writer's).
     pub pid: Option<u32>,
 }
 
@@ -85,7 +86,9 @@ pub fn writer(dir: &Path) -> Option<Writer> {
     let file = File::open(&path).ok()?;
     match file.try_lock_shared() {
         Ok(()) => None, // released when `file` closes, now
-        Err(_) => Some(Writer { pid: pid_in(&path) }),
+        Err(TryLockError::WouldBlock) => Some(Writer { pid: pid_in(&path) }),
+        // The lock cannot be asked about (a file system without locks): no writer is known.
+        Err(TryLockError::Error(_)) => None,
     }
 }
 

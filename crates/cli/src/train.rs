@@ -487,7 +487,12 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| run.join(CHECKPOINT));
     let live = rundir::writer(run);
-    let mut trainer = load_beside(&ckpt, live.is_some())?;
+    let flag = if args.checkpoint.is_some() {
+        "--checkpoint names no file"
+    } else {
+        "is --run a run directory?"
+    };
+    let mut trainer = load_beside(&ckpt, live.is_some(), flag)?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
@@ -566,27 +571,22 @@ fn write_results(
     Ok(())
 }
 
-/// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`), the file can be
-/// missing for an instant (between the two renames of a checkpoint's replacement, or gone under
-/// the read), so a failure is tried again for up to a second before it counts.
-pub(crate) fn load_beside(ckpt: &Path, live: bool) -> Result<Trainer, Failure> {
-    let tries = if live { 100 } else { 1 };
-    let mut attempt = 1;
-    loop {
-        let loaded = if ckpt.exists() {
-            Trainer::load(ckpt).map_err(Failure::input)
-        } else {
-            Err(Failure::input(anyhow!(
-                "no checkpoint at {} (is --run a run directory?)",
-                ckpt.display()
-            )))
-        };
-        if loaded.is_ok() || attempt == tries {
-            return loaded;
-        }
-        attempt += 1;
+/// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`) the file can be
+/// missing for an instant, between the two renames that replace it, so a missing file is waited
+/// for, up to a second; any other failure (a damaged file, a bad configuration) counts at once,
+/// since a replacement is atomic and the read takes the file whole.
+pub(crate) fn load_beside(ckpt: &Path, live: bool, flag: &str) -> Result<Trainer, Failure> {
+    let start = Instant::now();
+    while live && !ckpt.exists() && start.elapsed() < std::time::Duration::from_secs(1) {
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
+    if !ckpt.exists() {
+        return Err(Failure::input(anyhow!(
+            "no checkpoint at {} ({flag})",
+            ckpt.display()
+        )));
+    }
+    Trainer::load(ckpt).map_err(Failure::input)
 }
 
 #[cfg(test)]

@@ -87,9 +87,14 @@ def test_the_reward_is_the_sum_of_the_wrapped_environments():
 
 
 def test_gymnasiums_checker_passes_on_wrapped_environments():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the duration's Box is not symmetric, as intended
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         check_env(VariableTimeStep(gym.make("Pendulum-v1").unwrapped, 0.05, 0.5), skip_render_check=True)
+    # The two warnings expected: the duration's Box is in seconds, not symmetric, as intended;
+    # and the checker is told it checks a wrapper, which it does on purpose. Nothing else.
+    expected = ("symmetric and normalized", "is different from the unwrapped version")
+    others = [str(w.message) for w in caught if not any(e in str(w.message) for e in expected)]
+    assert others == []
 
 
 @pytest.mark.parametrize(
@@ -133,6 +138,8 @@ def test_bad_durations_raise_and_step_nothing():
 
 
 def test_sb3_sac_trains_on_a_wrapped_pendulum():
+    # A smoke test: SB3 builds its policy on the wrapped spaces, learns 600 steps through the
+    # wrapper, and its action steps the wrapper; it does not ask the agent to learn anything.
     sb3 = pytest.importorskip("stable_baselines3")
     env = VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.05, t_max=0.5)
     model = sb3.SAC("MlpPolicy", env, learning_starts=100, seed=0, verbose=0)

@@ -165,15 +165,32 @@ impl Policy {
 /// multiply and an add into an FMA.
 fn dense(layer: &Dense, x: &[f32], y: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if uses_avx2() {
         #[allow(unsafe_code)]
-        // SAFETY: the CPU has AVX2, the only requirement of `dense_avx2`.
+        // SAFETY: the CPU has AVX2 (`uses_avx2` checked it), the only requirement of
+        // `dense_avx2`.
         unsafe {
             dense_avx2(layer, x, y)
         };
         return;
     }
     dense_blocks(layer, x, y);
+}
+
+/// Whether the layers run their AVX2 build: the CPU has it and `VTS_HOST_SIMD` (the switch
+/// `sac`'s host loops read, for `cargo xtask test --cpu-levels`) is not `baseline`. Read once.
+fn uses_avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| {
+        let allowed = std::env::var("VTS_HOST_SIMD").as_deref() != Ok("baseline");
+        #[cfg(target_arch = "x86_64")]
+        return allowed && std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        return {
+            let _ = allowed;
+            false
+        };
+    })
 }
 
 /// [`dense_blocks`] compiled with AVX2.

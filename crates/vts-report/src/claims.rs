@@ -144,19 +144,30 @@ pub fn decide(
     ]
 }
 
-/// Claim 1: MOSEAC's energy curve settles at or below [`SETTLED_ENERGY`] before SEAC's.
+/// The first step from which an algorithm's energy curve stays at or below [`SETTLED_ENERGY`]
+/// and its success curve at or above [`CONVERGED_SUCCESS`] (both smoothed), the later of the
+/// two: low energy alone is also what a policy that crashes or gives up early shows.
+fn energy_settled(groups: &[Group<'_>], algo: &str) -> Option<Option<u64>> {
+    let energy = algo_settled(groups, algo, |r| r.avg_energy, |v| v <= SETTLED_ENERGY)?;
+    let success = algo_settled(groups, algo, |r| r.success_rate, |v| v >= CONVERGED_SUCCESS)?;
+    Some(energy.zip(success).map(|(e, s)| e.max(s)))
+}
+
+/// Claim 1: MOSEAC's energy curve settles at or below [`SETTLED_ENERGY`], while it succeeds,
+/// before SEAC's.
 fn trains_faster(groups: &[Group<'_>]) -> Claim {
     let claim =
         "MOSEAC trains slightly faster than SEAC (the paper's Figure 1b, energy against steps)";
-    let decided_by = "figures/training_energy.svg";
-    let low = |v: f64| v <= SETTLED_ENERGY;
+    let decided_by = "figures/training_energy.svg and figures/training_success.svg";
     let (m, s) = (
-        algo_settled(groups, "moseac", |r| r.avg_energy, low),
-        algo_settled(groups, "seac", |r| r.avg_energy, low),
+        energy_settled(groups, "moseac"),
+        energy_settled(groups, "seac"),
     );
     let rule = format!(
         "the first step from which the energy curve, a moving mean over {WINDOW} evaluations, \
-         stays at or below {SETTLED_ENERGY} actions per episode"
+         stays at or below {SETTLED_ENERGY} actions per episode while the success curve stays \
+         at or above {:.0}%",
+        100.0 * CONVERGED_SUCCESS
     );
     let (decision, evidence) = match (m, s) {
         (None, _) | (_, None) => (
@@ -241,8 +252,7 @@ fn sac_late_and_worse(
     }
     let at = |a: &str| settled(a).flatten();
     let success = |a: &str| rate(a).unwrap_or(f64::NAN);
-    // Never settling counts as the latest; a step is later than any that never came only if
-    // both never came (then "late" cannot be told apart).
+    // Never settling counts as the latest; when neither settled, which is later cannot be told.
     let later = |x: Option<u64>, y: Option<u64>| match (x, y) {
         (None, Some(_)) => Some(true),
         (Some(x), Some(y)) => Some(x > y),
@@ -252,13 +262,17 @@ fn sac_late_and_worse(
     let mut parts = Vec::new();
     let mut verdicts = Vec::new();
     for sac in ["sac-20hz", "sac-60hz"] {
+        // Three-valued: false as soon as one part is known to be false.
         let late = [later(at(sac), at("moseac")), later(at(sac), at("seac"))];
-        let worse = success(sac) < success("moseac").min(success("seac"));
-        let late = match late {
-            [Some(a), Some(b)] => Some(a && b),
-            _ => None,
+        let late = if late.contains(&Some(false)) {
+            Some(false)
+        } else if late.contains(&None) {
+            None
+        } else {
+            Some(true)
         };
-        verdicts.push(late.map(|l| l && worse));
+        let worse = success(sac) < success("moseac").min(success("seac"));
+        verdicts.push(if worse { late } else { Some(false) });
         parts.push(format!(
             "{sac} settles at {} and solves {}",
             step_words(at(sac)),
@@ -420,6 +434,39 @@ mod tests {
             run_of("sac-60hz", &learns_at(3), 10),
         ];
         assert_eq!(&decisions(&reverse)[..3], [Decision::DoesNotHold; 3]);
+        // Never settling: when nothing settles, claim 1 cannot be told; SACs that solve more
+        // than MOSEAC and SEAC are not worse, whatever settled.
+        let never = [
+            run_of("moseac", &learns_at(40), 5),
+            run_of("seac", &learns_at(40), 5),
+            run_of("ctco", &learns_at(40), 1),
+            run_of("sac-20hz", &learns_at(40), 9),
+            run_of("sac-60hz", &learns_at(40), 9),
+        ];
+        let d = decisions(&never);
+        assert_eq!(
+            d[0],
+            Decision::CannotTell,
+            "neither MOSEAC nor SEAC settled"
+        );
+        assert_eq!(
+            d[2],
+            Decision::DoesNotHold,
+            "the SACs solve more, so are not worse"
+        );
+        // A MOSEAC whose episodes end at once (low energy) without success has not settled,
+        // so a SEAC that learns is first.
+        let mut fails_fast = run_of("moseac", &learns_at(40), 10);
+        for m in &mut fails_fast.metrics {
+            m.success_rate = 0.0;
+            m.avg_energy = 1.0;
+        }
+        let with_seac = [fails_fast, run_of("seac", &learns_at(8), 10)];
+        assert_eq!(
+            decisions(&with_seac)[0],
+            Decision::DoesNotHold,
+            "low energy without success is not settling"
+        );
         // Only MOSEAC: nothing can be told.
         assert_eq!(
             decisions(&papers[..1]),

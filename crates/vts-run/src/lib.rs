@@ -7,10 +7,12 @@
 //! | `config.toml` | `vts train` | the resolved configuration, every key |
 //! | `metrics.csv` | `vts train`, one [`MetricsRow`] per evaluation | the training curves |
 //! | `eval.csv` | `vts eval`, one [`EvalRow`] per task | the final evaluation |
+//! | `eval_step<N>.csv` | `vts eval` beside a running `vts train` | the evaluation of the checkpoint of step N |
 //! | `policy.safetensors` | `vts export` | the deterministic policy, for `vts-policy` |
 //! | `status` | `vts train` ([`Status`]) | running, finished, stopped or failed, and why |
 //! | `checkpoint.ckpt`, `checkpoint.prev.ckpt` | `vts train` | the newest checkpoint and the one before |
-//! | `lock` | `vts train`, `vts eval` | the advisory lock of the process using the run |
+//! | `lock` | `vts train` | the advisory lock of the process writing the run (readers take none) |
+//! | `stdout.log` | `cargo xtask experiments` | the `vts` processes' output |
 //! | `train.log` | `vts train` | the log |
 //! | `events.out.tfevents.vts` | `vts train` | the same curves and more, for TensorBoard |
 //!

@@ -26,7 +26,7 @@ const QUICK_CHECKPOINT_EVERY: u64 = 4_000;
 const SHORT_STEPS: u64 = 300_000;
 
 /// Environment steps per run in the `converge` profile: the paper's 3e6, for all five
-/// algorithms (the paper's Figure 2). The shipped MOSEAC run met the targets at 2.13e6 steps
+/// algorithms (the paper's Figure 1). The shipped MOSEAC run met the targets at 2.13e6 steps
 /// (97.7% success, 3.01 actions and 1.27 s over the tasks both solve; docs/results/converge-2m)
 /// but its time was still falling, and the fixed-rate SACs and CTCO need about 3e6 in the
 /// published code's own curves. One run trains at 85-170 environment steps per second on one

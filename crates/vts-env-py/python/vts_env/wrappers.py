@@ -43,9 +43,10 @@ class VariableTimeStep(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ``info["base_steps"]`` how many steps ran (fewer than ``k`` when the episode ended inside
     them). ``info["duration"]`` is the duration asked for.
 
-    The period is ``dt`` if given, else the wrapped environment's own ``dt`` (Gymnasium's classic
-    control and MuJoCo environments have one); an environment without one needs ``dt``. The
-    wrapped action space must be a one-dimensional ``Box``.
+    The period is ``dt`` if given, else the wrapped environment's own ``dt`` (Pendulum and the
+    MuJoCo environments have one; MountainCarContinuous, for one, does not); an environment
+    without one needs ``dt``. The wrapped action space must be a one-dimensional ``Box`` of
+    floats.
     """
 
     def __init__(self, env: gym.Env, t_min: float, t_max: float, dt: float | None = None):
@@ -56,9 +57,13 @@ class VariableTimeStep(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.t_max < self.t_min:
             raise ValueError(f"t_max must be >= t_min = {self.t_min}, got {t_max!r}")
         base = env.action_space
-        if not isinstance(base, spaces.Box) or len(base.shape) != 1:
+        if (
+            not isinstance(base, spaces.Box)
+            or len(base.shape) != 1
+            or not np.issubdtype(base.dtype, np.floating)
+        ):
             raise ValueError(
-                f"the wrapped action space must be a one-dimensional Box, got {base}"
+                f"the wrapped action space must be a one-dimensional Box of floats, got {base}"
             )
         if dt is None:
             dt = getattr(env.unwrapped, "dt", None)
@@ -68,7 +73,7 @@ class VariableTimeStep(gym.Wrapper, gym.utils.RecordConstructorArgs):
                     "dt=<seconds per base step>"
                 )
         self.dt = _finite_positive("dt", dt)
-        dtype = base.dtype if np.issubdtype(base.dtype, np.floating) else np.float64
+        dtype = base.dtype
         self.action_space = spaces.Box(
             low=np.concatenate([[self.t_min], base.low]).astype(dtype),
             high=np.concatenate([[self.t_max], base.high]).astype(dtype),
