@@ -30,6 +30,8 @@ impl Policy {
     /// A policy from a file's values, after [`PolicyFile::validate`].
     pub fn new(file: PolicyFile) -> Result<Self, PolicyError> {
         file.validate()?;
+        // Decided here, once, so that acting never reads the environment (which allocates).
+        uses_avx2();
         let widest = file
             .hidden
             .iter()
@@ -178,7 +180,8 @@ fn dense(layer: &Dense, x: &[f32], y: &mut [f32]) {
 }
 
 /// Whether the layers run their AVX2 build: the CPU has it and `VTS_HOST_SIMD` (the switch
-/// `sac`'s host loops read, for `cargo xtask test --cpu-levels`) is not `baseline`. Read once.
+/// `sac`'s host loops read, for `cargo xtask test --cpu-levels`) is not `baseline`. Read once,
+/// when the first policy is built.
 fn uses_avx2() -> bool {
     static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *AVX2.get_or_init(|| {
