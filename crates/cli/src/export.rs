@@ -34,12 +34,7 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| args.run.join(CHECKPOINT));
     let live = rundir::writer(&args.run);
-    let flag = if args.checkpoint.is_some() {
-        "--checkpoint names no file"
-    } else {
-        "is --run a run directory?"
-    };
-    let trainer = train::load_beside(&ckpt, live.is_some(), flag)?;
+    let trainer = train::load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     let file = trainer.export_policy(commit()).map_err(Failure::run)?;
     let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
     file.write(&out)

@@ -487,12 +487,7 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| run.join(CHECKPOINT));
     let live = rundir::writer(run);
-    let flag = if args.checkpoint.is_some() {
-        "--checkpoint names no file"
-    } else {
-        "is --run a run directory?"
-    };
-    let mut trainer = load_beside(&ckpt, live.is_some(), flag)?;
+    let mut trainer = load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
     let results = trainer.evaluate(&tasks)?;
@@ -575,14 +570,20 @@ fn write_results(
 /// missing for an instant, between the two renames that replace it, so a missing file is waited
 /// for, up to a second; any other failure (a damaged file, a bad configuration) counts at once,
 /// since a replacement is atomic and the read takes the file whole.
-pub(crate) fn load_beside(ckpt: &Path, live: bool, flag: &str) -> Result<Trainer, Failure> {
+/// `given`: the path came from `--checkpoint` (else from `--run`), for the error's hint.
+pub(crate) fn load_beside(ckpt: &Path, live: bool, given: bool) -> Result<Trainer, Failure> {
     let start = Instant::now();
     while live && !ckpt.exists() && start.elapsed() < std::time::Duration::from_secs(1) {
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
     if !ckpt.exists() {
+        let hint = if given {
+            "--checkpoint names no file"
+        } else {
+            "is --run a run directory?"
+        };
         return Err(Failure::input(anyhow!(
-            "no checkpoint at {} ({flag})",
+            "no checkpoint at {} ({hint})",
             ckpt.display()
         )));
     }
