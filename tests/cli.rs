@@ -934,3 +934,59 @@ fn rollout_reads_actions_and_names_bad_lines() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.csv"));
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn a_step_log_has_one_row_per_decision_and_a_bad_path_is_refused_first() {
+    let base = scratch("steplog");
+    let (dir, log) = (base.join("run"), base.join("steps.csv"));
+    // SEAC's reward has no alpha_m; 60 warm-up decisions of at most 20 per episode.
+    let mut cmd = vts();
+    cmd.args([
+        "train",
+        "--algo",
+        "seac",
+        "--steps",
+        "60",
+        "--seed",
+        "2",
+        "--run-dir",
+    ])
+    .arg(&dir)
+    .args(TINY)
+    .args(["--set", "env.max_steps=20", "--step-log"])
+    .arg(&log);
+    run_ok(&mut cmd);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 17);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 60);
+    let mut episode = 0;
+    for (i, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), 17, "{row:?}");
+        assert_eq!(row[0], (i + 1).to_string());
+        let e: u64 = row[1].parse().unwrap();
+        assert!(e == episode || e == episode + 1, "{row:?}");
+        episode = e;
+        let duration: f64 = row[8].parse().unwrap();
+        assert!((0.01..=1.0).contains(&duration), "{row:?}");
+        assert!(row[9].parse::<f64>().unwrap().abs() <= 100.0, "{row:?}");
+        assert_eq!((row[15], row[16]), ("", ""), "no alpha_m for SEAC");
+    }
+    assert!(episode >= 2, "episodes of at most 20 decisions ended");
+
+    let bad = base.join("no-such-folder").join("steps.csv");
+    let other = base.join("other");
+    let out = vts()
+        .args(["train", "--algo", "moseac", "--steps", "10", "--run-dir"])
+        .arg(&other)
+        .arg("--step-log")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--step-log"));
+    assert!(!other.exists(), "nothing is made when the log cannot be");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -29,6 +29,9 @@ pub struct Outcome {
     pub discount: f64,
     /// Environment steps executed (1, or k for CTCO).
     pub base_steps: u32,
+    /// The force held through the decision (N per axis, before the environment's clamp), or
+    /// `None` for a CTCO option, whose force changes from one base step to the next.
+    pub force: Option<[f64; 2]>,
 }
 
 /// The force of normalised weights `w` (one per basis function, each in `[-1, 1]`) at phase `tau`
@@ -80,6 +83,7 @@ pub fn execute(
     let force = |x: f32| x as f64 * f_max;
     let single = |env: &mut KinematicsEnv, a: Action| -> Result<Outcome, StepError> {
         let s = env.step(&a)?;
+        let force = Some([a.control[0], a.control[1]]);
         Ok(Outcome {
             reward: reward.reward(&s.parts),
             task_reward: s.parts.task_reward,
@@ -90,6 +94,7 @@ pub fn execute(
             event: s.event,
             discount: gamma,
             base_steps: 1,
+            force,
             obs: s.obs,
         })
     };
@@ -120,6 +125,7 @@ pub fn execute(
                 event: Event::None,
                 discount: 1.0,
                 base_steps: 0,
+                force: None,
             };
             for i in 0..k {
                 let tau = i as f64 * dt / d;

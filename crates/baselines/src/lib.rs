@@ -60,4 +60,4 @@ pub use evaluate::{EpisodeResult, EvalSummary, Evaluator, PolicyFn};
 pub use preset::{Preset, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
-pub use trainer::{StepReport, TrainError, Trainer, action_mapping, policy_run};
+pub use trainer::{Decision, StepReport, TrainError, Trainer, action_mapping, policy_run};

@@ -81,6 +81,28 @@ pub struct StepReport {
     pub updated: bool,
     /// Whether the reward scheme changed itself at this step.
     pub reward_changed: bool,
+    /// What the decision was and what it gave, for a step log (`vts train --step-log`).
+    pub decision: Decision,
+}
+
+/// One training decision as a replay needs it: the task of its episode, the action in the
+/// environment's units, and the rewards and flags it produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decision {
+    /// The task of the episode the decision belongs to.
+    pub task: Task,
+    /// The commanded duration, in seconds.
+    pub duration: f64,
+    /// The force held (N per axis, before the environment's clamp); `None` for a CTCO option.
+    pub force: Option<[f64; 2]>,
+    /// The task reward R_t (summed over a CTCO option's base steps).
+    pub task_reward: f64,
+    /// The shaped reward the learner stored.
+    pub reward: f64,
+    /// The episode reached a terminal state.
+    pub terminated: bool,
+    /// The episode was cut (the environment's step limit, or `max_steps` decisions).
+    pub truncated: bool,
 }
 
 /// One random action of the warm-up, in the policy's normalised units (each in [-1, 1]), drawn
@@ -311,6 +333,7 @@ impl Trainer {
             self.agent.act(&obs, false)
         };
         let step_no = self.state.env_steps + 1;
+        let task = *self.state.env.task();
         let out: Outcome = execute(
             &mut self.state.env,
             &cfg.action,
@@ -343,6 +366,15 @@ impl Trainer {
         });
         self.state.env_steps = step_no;
         let episode_done = out.terminated || truncated;
+        let decision = Decision {
+            task,
+            duration: out.duration,
+            force: out.force,
+            task_reward: out.task_reward,
+            reward: out.reward,
+            terminated: out.terminated,
+            truncated,
+        };
         let mut ended = None;
         if episode_done {
             let finished = std::mem::replace(
@@ -386,6 +418,7 @@ impl Trainer {
             episode: ended,
             updated,
             reward_changed,
+            decision,
         })
     }
 

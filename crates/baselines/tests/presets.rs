@@ -90,3 +90,17 @@ fn a_bad_preset_name_lists_the_valid_ones() {
     let err = "code".parse::<Preset>().unwrap_err().to_string();
     assert!(err.contains("paper") && err.contains("published"), "{err}");
 }
+
+/// `MoseacConfig::default()` and `MoseacConfig::published()` are what a user of moseac-sched alone
+/// (the Python `MoseacReward(preset=...)`, say) gets for the two presets: they must be the run
+/// presets' `[reward]`, which come from the TOML files.
+#[test]
+fn moseac_sched_constructors_are_the_run_presets() {
+    for (preset, want) in [
+        (Preset::Paper, MoseacConfig::default()),
+        (Preset::Published, MoseacConfig::published()),
+    ] {
+        let cfg = preset.config(Algo::Moseac).unwrap();
+        assert_eq!(cfg.reward, RewardConfig::Moseac(want), "{preset}");
+    }
+}

@@ -14,6 +14,7 @@ mod overrides;
 mod peak;
 mod rollout;
 mod rundir;
+mod steplog;
 mod train;
 
 use std::path::PathBuf;

@@ -20,6 +20,7 @@ use vts_run::{EvalRow, MetricsRow, MetricsWriter, Status};
 
 use crate::board::Board;
 use crate::rundir;
+use crate::steplog::StepLog;
 use crate::{Failure, overrides};
 
 /// Arguments of `vts train`.
@@ -73,6 +74,11 @@ pub struct TrainArgs {
     /// of its choosing however loaded the machine is.
     #[arg(long, hide = true)]
     pause_at: Option<u64>,
+    /// Write every training decision of this process to FILE as CSV (the task, the action, the
+    /// task and shaped rewards, MOSEAC's alpha_m after the step): a replayable record of the
+    /// reward stream. Off by default; it costs a line per step.
+    #[arg(long, value_name = "FILE")]
+    step_log: Option<PathBuf>,
 }
 
 /// Arguments of `vts eval`.
@@ -203,6 +209,13 @@ fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
 
 /// `vts train`.
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
+    // First, so that a path that cannot be written leaves no run directory behind.
+    let step_log = args
+        .step_log
+        .as_deref()
+        .map(StepLog::create)
+        .transpose()
+        .map_err(Failure::input)?;
     let (mut trainer, dir, wall_offset, _lock, fallback) = if let Some(dir) = &args.resume {
         let ckpt = dir.join(CHECKPOINT);
         if !ckpt.exists() && !sac::previous_checkpoint(&ckpt).exists() {
@@ -303,7 +316,13 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         args.tensorboard_every,
     )
     .map_err(Failure::run)?;
-    match run(&mut trainer, &dir, wall_offset, bar, args.pause_at, board) {
+    let run_args = RunArgs {
+        wall_offset,
+        bar,
+        pause_at: args.pause_at,
+        step_log,
+    };
+    match run(&mut trainer, &dir, run_args, board) {
         Ok(Finish::Done) => {
             write_status(&dir, &Status::Finished);
             info!(dir = %dir.display(), "finished");
@@ -343,14 +362,23 @@ fn save(trainer: &Trainer, dir: &Path, board: &mut Board) -> Result<()> {
     })
 }
 
-fn run(
-    trainer: &mut Trainer,
-    dir: &Path,
+/// What `run` needs besides the trainer, its directory and its TensorBoard file.
+struct RunArgs {
+    /// Seconds of wall time the run had before this process (from metrics.csv).
     wall_offset: f64,
+    /// Whether to draw a progress bar.
     bar: bool,
     pause_at: Option<u64>,
-    mut board: Board,
-) -> Result<Finish> {
+    step_log: Option<StepLog>,
+}
+
+fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Result<Finish> {
+    let RunArgs {
+        wall_offset,
+        bar,
+        pause_at,
+        mut step_log,
+    } = args;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -379,10 +407,17 @@ fn run(
     while !trainer.finished() {
         if stop.load(Ordering::SeqCst) {
             save(trainer, dir, &mut board)?;
+            if let Some(log) = &mut step_log {
+                log.flush()?;
+            }
             return Ok(Finish::Interrupted);
         }
+        let episode = trainer.episodes();
         let report = trainer.step()?;
         board.step(trainer, &report)?;
+        if let Some(log) = &mut step_log {
+            log.write(trainer, episode, &report)?;
+        }
         let step = report.env_steps;
         if report.reward_changed
             && let Some((m, e)) = trainer.reward().alphas()
@@ -431,6 +466,9 @@ fn run(
         }
         if step % cfg.train.checkpoint_every == 0 || trainer.finished() {
             save(trainer, dir, &mut board)?;
+            if let Some(log) = &mut step_log {
+                log.flush()?;
+            }
         }
         if bar {
             span.pb_set_position(step);

@@ -145,6 +145,31 @@ impl Default for MoseacConfig {
 }
 
 impl MoseacConfig {
+    /// The authors' published code as it ran (github alpaficia/MOSEAC, commit 9f0eab3), where it
+    /// differs from the paper's defaults: psi 0.1 (`main.py`, `--increase_amount`), the gain on
+    /// the penalty too (`envs/dynamic_world.py`, `step`), an episode's sum over 500 zero-padded
+    /// slots (`main.py`, `reward_buffer`) and the slope over 50 zero-padded slots (`main.py`,
+    /// `reward_average_buffer`, `is_downtrend`). Every other value is the paper's. The `published`
+    /// preset of `vts train` (`configs/published/moseac.toml`) is this, which a test of the
+    /// `baselines` crate checks.
+    ///
+    /// ```
+    /// use moseac_sched::{MoseacConfig, SlopeOver};
+    /// let published = MoseacConfig::published();
+    /// assert_eq!((published.psi, published.slope), (0.1, SlopeOver::Padded(50)));
+    /// assert_eq!(published.t_min, MoseacConfig::default().t_min);
+    /// published.validate().unwrap();
+    /// ```
+    pub fn published() -> Self {
+        Self {
+            psi: 0.1,
+            form: RewardForm::GainOnPenalty,
+            episode_average: EpisodeAverage::PerSlots(500),
+            slope: SlopeOver::Padded(50),
+            ..Self::default()
+        }
+    }
+
     /// Checks every value, and names the first bad key with its valid range.
     ///
     /// ```

@@ -21,10 +21,12 @@
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use pyo3::{IntoPyObjectExt, intern};
 use vts_core::{Action, Event, StepError, VtsEnv};
 use vts_env::{EnvConfig, KinematicsEnv, Task};
+
+mod sched;
 
 /// The kinematics environment of the MOSEAC paper, the Rust `vts_env::KinematicsEnv` itself.
 ///
@@ -319,53 +321,83 @@ impl NativePolicy {
 fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
     m.add_class::<NativePolicy>()?;
+    m.add_class::<sched::NativeScheduler>()?;
     m.add_function(wrap_pyfunction!(_restore, m)?)?;
+    m.add_function(wrap_pyfunction!(sched::_restore_scheduler, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
 
-/// Builds an [`EnvConfig`] from keyword arguments, through serde as the TOML files are read: the
-/// arguments become a TOML table.
-///
-/// Each key is first deserialised alone, so that a wrong type or value is reported with the key
-/// it belongs to (serde's message for a whole struct does not name the field); then the whole
-/// table, then [`EnvConfig::validate`] for the ranges and the checks between keys.
+/// Builds an [`EnvConfig`] from keyword arguments, through serde as the TOML files are read (see
+/// [`from_kwargs`]), then checks it with [`EnvConfig::validate`] for the ranges and the checks
+/// between keys.
 fn config_from_kwargs(kwargs: &Bound<'_, PyDict>) -> PyResult<EnvConfig> {
-    let mut table = toml::Table::new();
-    for (key, value) in kwargs.iter() {
-        let key: String = key.extract()?;
-        let value = py_to_toml(&value).map_err(|what| {
-            PyValueError::new_err(format!("{key}: {what} is not a number, bool or string"))
-        })?;
-        let single = toml::Table::from_iter([(key.clone(), value.clone())]);
-        toml::Value::Table(single)
-            .try_into::<EnvConfig>()
-            .map_err(|e| {
-                // The message's first line; the next ones say where, which is `key`.
-                let text = e.to_string();
-                let message = text.lines().next().unwrap_or_default().trim();
-                // serde names an unknown key itself, with the list of valid ones; to a Python
-                // user the key is a keyword argument.
-                if let Some(rest) = message.strip_prefix("unknown field") {
-                    PyValueError::new_err(format!("unknown keyword argument{rest}"))
-                } else {
-                    PyValueError::new_err(format!("{key}: {message}"))
-                }
-            })?;
-        table.insert(key, value);
-    }
-    let config: EnvConfig = toml::Value::Table(table)
-        .try_into()
-        .map_err(|e: toml::de::Error| PyValueError::new_err(e.to_string()))?;
+    let config: EnvConfig = from_kwargs(kwargs)?;
     config
         .validate()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(config)
 }
 
+/// Deserialises a config struct from keyword arguments: they become a TOML table, as if read
+/// from a file. A `None` argument is left out (an optional key's absence).
+///
+/// Each key is first deserialised alone, so that a wrong type or value is reported with the key
+/// it belongs to (serde's message for a whole struct does not name the field); then the whole
+/// table. `T` must give every field a default (`#[serde(default)]`), or the single-key pass
+/// fails on the missing ones.
+fn from_kwargs<T: serde::de::DeserializeOwned>(kwargs: &Bound<'_, PyDict>) -> PyResult<T> {
+    let mut table = toml::Table::new();
+    for (key, value) in kwargs.iter() {
+        let key: String = key.extract()?;
+        if value.is_none() {
+            continue;
+        }
+        let value = py_to_toml(&value).map_err(|what| {
+            PyValueError::new_err(format!(
+                "{key}: {what} is not a number, bool, string, list or dict of them"
+            ))
+        })?;
+        let single = toml::Table::from_iter([(key.clone(), value.clone())]);
+        toml::Value::Table(single).try_into::<T>().map_err(|e| {
+            // The message's first line; the next ones say where, which is `key`.
+            let text = e.to_string();
+            let message = text.lines().next().unwrap_or_default().trim();
+            // serde names an unknown key itself, with the list of valid ones; to a Python
+            // user the key is a keyword argument.
+            if let Some(rest) = message.strip_prefix("unknown field") {
+                PyValueError::new_err(format!("unknown keyword argument{rest}"))
+            } else {
+                PyValueError::new_err(format!("{key}: {message}"))
+            }
+        })?;
+        table.insert(key, value);
+    }
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| PyValueError::new_err(e.to_string()))
+}
+
 /// A Python scalar as a TOML value: bool, int, float or str; numpy scalars through `__index__`
-/// and `__float__`. On failure, the value's type name for the message.
+/// and `__float__`; a dict with string keys as a table of them. On failure, the value's type name
+/// for the message.
 fn py_to_toml(value: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
+    if let Ok(dict) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in dict.iter() {
+            let k: String = k.extract().map_err(|_| "a dict key".to_owned())?;
+            table.insert(k, py_to_toml(&v)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        let items: Vec<Bound<'_, PyAny>> = value.extract().map_err(|e: PyErr| e.to_string())?;
+        return items
+            .iter()
+            .map(py_to_toml)
+            .collect::<Result<_, _>>()
+            .map(toml::Value::Array);
+    }
     if value.is_instance_of::<PyBool>() {
         return value
             .extract::<bool>()
@@ -387,19 +419,33 @@ fn py_to_toml(value: &Bound<'_, PyAny>) -> Result<toml::Value, String> {
     if let Ok(f) = value.extract::<f64>() {
         return Ok(toml::Value::Float(f));
     }
-    Err(value
-        .get_type()
-        .name()
-        .map_or_else(|_| "the value".to_owned(), |n| format!("a {n}")))
+    Err(value.get_type().name().map_or_else(
+        |_| "the value".to_owned(),
+        |n| format!("a value of type {n}"),
+    ))
 }
 
-/// A TOML scalar (a config value) as a Python object; `EnvConfig` has no tables or arrays.
+/// A TOML value (a config value) as a Python object: a table as a dict.
 fn toml_to_py<'py>(py: Python<'py>, value: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
     match value {
+        toml::Value::Table(table) => {
+            let dict = PyDict::new(py);
+            for (k, v) in table {
+                dict.set_item(k, toml_to_py(py, v)?)?;
+            }
+            dict.into_bound_py_any(py)
+        }
         toml::Value::Boolean(b) => b.into_bound_py_any(py),
         toml::Value::Integer(i) => i.into_bound_py_any(py),
         toml::Value::Float(f) => f.into_bound_py_any(py),
         toml::Value::String(s) => s.into_bound_py_any(py),
+        toml::Value::Array(items) => {
+            let list = items
+                .iter()
+                .map(|v| toml_to_py(py, v))
+                .collect::<PyResult<Vec<_>>>()?;
+            list.into_bound_py_any(py)
+        }
         other => other.to_string().into_bound_py_any(py),
     }
 }

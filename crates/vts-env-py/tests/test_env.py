@@ -98,7 +98,8 @@ def test_every_envconfig_key_is_a_keyword_argument():
         ({"max_steps": 1.5}, "max_steps: invalid type: floating point `1.5`, expected u32"),
         ({"surface": "mud"}, "surface: unknown surface 'mud': expected one of sunny, rain, snow"),
         ({"collision": "sideways"}, "collision: unknown variant `sideways`, expected `swept` or"),
-        ({"gravity": [9.8]}, "gravity: a list is not a number, bool or string"),
+        ({"gravity": [9.8]}, "gravity: invalid type: sequence, expected f64"),
+        ({"gravity": object()}, "gravity: a value of type object is not a number, bool, string,"),
     ],
 )
 def test_a_bad_keyword_raises_value_error_naming_the_key(config, says):

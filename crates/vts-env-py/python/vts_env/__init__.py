@@ -25,6 +25,13 @@ and ``Policy.load(path).act(obs)`` gives its deterministic action in the environ
     policy = vts_env.Policy.load("runs/moseac/policy.safetensors")
     obs, task = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+
+MOSEAC on any fixed-period environment: ``wrappers.VariableTimeStep`` adds the duration to its
+action, ``wrappers.MoseacReward`` replaces its reward with MOSEAC's, computed by the Rust
+moseac-sched (``MoseacScheduler``)::
+
+    from vts_env.wrappers import MoseacReward, VariableTimeStep
+    env = MoseacReward(VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.05, t_max=0.5))
 """
 
 from __future__ import annotations
@@ -36,13 +43,14 @@ import numpy as np
 from gymnasium import spaces
 
 from vts_env._native import KinematicsEnv as NativeKinematicsEnv
-from vts_env._native import Policy, __version__
+from vts_env._native import MoseacScheduler, Policy, __version__
 from vts_env import wrappers
 
 __all__ = [
     "ENV_ID",
     "CONFIG_KEYS",
     "KinematicsEnv",
+    "MoseacScheduler",
     "NativeKinematicsEnv",
     "Policy",
     "wrappers",

@@ -1,0 +1,251 @@
+"""vts_env.wrappers.MoseacReward: MOSEAC's reward through the Rust moseac-sched, equal bit for bit
+to the reward stream of `vts train`.
+
+`vts train --step-log FILE` writes every training decision (the task, the action, the task and
+shaped rewards, alpha_m after the step's trend check); replaying those actions on
+`gymnasium.make("vts/Kinematics-v0")` wrapped in `MoseacReward`, configured as the run was, must
+give the same rewards and the same alpha_m after every step, compared with ==.
+"""
+
+import csv
+import copy
+import math
+import pickle
+import subprocess
+import tomllib
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+from gymnasium.utils.env_checker import check_env
+
+import vts_env
+from test_policy import TINY
+from test_rollout import vts_binary
+from vts_env.wrappers import MoseacReward, VariableTimeStep
+
+STEPS = 1500
+
+
+def train_with_step_log(folder, preset):
+    """A tiny MOSEAC run with short episodes (many averages per check), a small world (random
+    actions reach the goal and the walls often, so that the published code's padded slope sees
+    positive averages too) and psi 0.1 (visible raises); returns its config and its step log's
+    rows."""
+    command = [str(vts_binary()), "train", "--algo", "moseac", "--preset", preset]
+    command += ["--steps", str(STEPS), "--seed", "5", "--run-dir", str(folder / "run"), *TINY]
+    command += ["--set", "env.max_steps=40", "--set", "env.world_half_extent=0.2"]
+    command += ["--set", "reward.psi=0.1"]
+    command += ["--step-log", str(folder / "steps.csv")]
+    subprocess.run(command, capture_output=True, check=True)
+    config = tomllib.loads((folder / "run" / "config.toml").read_text())
+    with open(folder / "steps.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return config, rows
+
+
+def wrapped_like(config):
+    """vts/Kinematics-v0 with the run's environment, in MoseacReward with the run's reward and
+    the trainer's update points."""
+    reward = dict(config["reward"])
+    assert reward.pop("kind") == "moseac"
+    env = gym.make(vts_env.ENV_ID, **config["env"])
+    return MoseacReward(
+        env,
+        learning_starts=config["train"]["learning_starts"],
+        update_every=config["train"]["update_every"],
+        **reward,
+    )
+
+
+@pytest.mark.parametrize("preset", ["paper", "published"])
+def test_the_reward_stream_is_vts_trains_bit_for_bit(tmp_path, preset):
+    config, rows = train_with_step_log(tmp_path, preset)
+    assert len(rows) == STEPS
+    env = wrapped_like(config)
+    episode = None
+    raises = 0
+    for row in rows:
+        if row["episode"] != episode:
+            episode = row["episode"]
+            task = {k: (float(row[k + "_x"]), float(row[k + "_y"])) for k in ("agent", "goal", "obstacle")}
+            env.reset(options={"task": task})
+        action = [float(row["duration"]), float(row["force_x"]), float(row["force_y"])]
+        _, reward, terminated, truncated, info = env.step(action)
+        step = row["step"]
+        assert info["task_reward"] == float(row["task_reward"]), step
+        assert reward == float(row["reward"]), step
+        assert (terminated, truncated) == (row["terminated"] == "true", row["truncated"] == "true"), step
+        assert env.alpha_m == float(row["alpha_m"]), step
+        assert env.alpha_eps == float(row["alpha_eps"]), step
+        raises += info["moseac"]["raised"]
+    # The stream went through checks that raised alpha_m, and episodes that ended: otherwise
+    # the equality above says nothing of Definitions 4 and 5.
+    assert raises >= 2 and env.alpha_m > 1.0
+    assert env.episodes >= 20
+    assert env.scheduler.checks > raises or preset == "published"
+
+
+class Ramp(gym.Env):
+    """dt 0.1 s; reward 1 on every base step, an episode of `end` base steps, no termination."""
+
+    dt = 0.1
+
+    def __init__(self, end=10):
+        self.end = end
+        self.observation_space = spaces.Box(-np.inf, np.inf, (1,), np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float64)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.n = 0
+        return np.array([0.0]), {}
+
+    def step(self, action):
+        self.n += 1
+        return np.array([float(self.n)]), 1.0, False, self.n >= self.end, {}
+
+
+def test_definition_1_on_a_wrapped_environment():
+    # t_min 0.1 from VariableTimeStep; a 0.3 s action is three base steps of reward 1, so
+    # R_t = 3, R_tau = 1/3 and the shaped reward is alpha_m * 1 - alpha_eps = 0.9.
+    env = MoseacReward(VariableTimeStep(Ramp(), t_min=0.1, t_max=1.0))
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step([0.3, 0.0])
+    assert reward == pytest.approx(1.0 * 3.0 * (0.1 / 0.3) - 0.1, rel=1e-15)
+    assert info["task_reward"] == 3.0
+    assert info["moseac"]["alpha_m"] == 1.0 and info["moseac"]["alpha_eps"] == 0.1
+    assert env.scheduler.config["t_min"] == 0.1
+
+
+def test_a_falling_trend_raises_alpha_m_at_the_check():
+    # Episodes of 10, 5 and 2 one-step actions with shrinking averages; check every 3 episodes.
+    env = MoseacReward(VariableTimeStep(Ramp(), 0.1, 1.0), psi=0.25, check_every={"episodes": 3})
+    averages = []
+    for length, duration in [(10, 0.1), (5, 0.1), (2, 1.0)]:
+        env.unwrapped.end = length
+        env.reset(seed=0)
+        rewards = []
+        while True:
+            _, reward, terminated, truncated, info = env.step([duration, 0.0])
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        averages.append(sum(rewards) / len(rewards))
+    # (10 x 0.9) / 10, (5 x 0.9) / 5, then 0.2 s held 1.0 s: R_t 10 would need 10 base steps,
+    # but the episode ends after 2, so R_t = 2 and R_tau = 0.1: 2 * 0.1 - 0.1 = 0.1.
+    assert averages == pytest.approx([0.9, 0.9, 0.1])
+    assert info["moseac"]["raised"] and info["moseac"]["checks"] == 1
+    assert env.alpha_m == 1.25 and env.alpha_eps < 0.1
+    assert info["moseac"]["pending_averages"] == []
+
+
+def test_the_state_is_read_set_and_pickled_exactly():
+    def run(env, n, seed):
+        rng = np.random.default_rng(seed)
+        low, high = env.action_space.low, env.action_space.high
+        rewards = []
+        for _ in range(n):
+            _, reward, terminated, truncated, _ = env.step(rng.uniform(low, high))
+            rewards.append(reward)
+            if terminated or truncated:
+                env.reset()
+        return rewards
+
+    def fresh():
+        return MoseacReward(gym.make(vts_env.ENV_ID, max_steps=20), psi=0.1, check_every=20)
+
+    env = fresh()
+    env.reset(seed=1)
+    run(env, 230, 0)
+    assert env.scheduler.raises >= 1 and env.scheduler.pending_averages
+    saved = copy.deepcopy(env.state)
+    # Pickling copies the environment mid-episode too: both go on alike.
+    copied = pickle.loads(pickle.dumps(env))
+    assert copied.state == saved
+    assert run(env, 100, 7) == run(copied, 100, 7) and env.state == copied.state
+    # A fresh wrapper given the state goes on from a new episode as the original does.
+    restored = fresh()
+    restored.state = saved
+    assert restored.state == saved and restored.alpha_m == saved["scheduler"]["alpha_m"]
+    again = fresh()
+    again.state = saved
+    restored.reset(seed=9)
+    again.reset(seed=9)
+    assert run(restored, 150, 3) == run(again, 150, 3)
+    assert restored.state == again.state and restored.scheduler.checks > saved["scheduler"]["checks"]
+    # And a wrapper that was not given it does not.
+    other = fresh()
+    other.reset(seed=9)
+    run(other, 150, 3)
+    assert other.state != restored.state
+
+
+def test_the_state_setter_checks_what_it_is_given():
+    env = MoseacReward(gym.make(vts_env.ENV_ID))
+    state = env.state
+    with pytest.raises(ValueError, match="lacks"):
+        env.state = {"scheduler": state["scheduler"]}
+    bad = copy.deepcopy(state)
+    bad["scheduler"]["alpha_m"] = 0.5  # below alpha_m_init
+    with pytest.raises(ValueError, match="alpha_m"):
+        env.state = bad
+    assert env.state == state
+
+
+@pytest.mark.parametrize(
+    "kwargs, says",
+    [
+        ({"psi": -1.0}, "psi must be a finite number >= 0"),
+        ({"psi": float("nan")}, "psi"),
+        ({"psi": "big"}, "psi must be a number"),
+        ({"alpha_m_init": -0.5}, "alpha_m_init must be a finite number >= 0"),
+        ({"alpha_max": 0.5}, "alpha_max"),
+        ({"check_every": 0}, "check_every must be an integer >= 1"),
+        ({"check_every": {"decades": 2}}, "check_every"),
+        ({"preset": "code"}, 'preset must be "paper" or "published"'),
+        ({"form": "other"}, "form"),
+        ({"slope": {"padded": 1}}, "slope.padded"),
+        ({"t_min": 0.0}, "t_min"),
+        ({"update_every": 0}, "update_every must be an integer >= 1"),
+        ({"learning_starts": -1}, "learning_starts"),
+    ],
+)
+def test_bad_arguments_raise_naming_the_argument(kwargs, says):
+    with pytest.raises(ValueError, match=says):
+        MoseacReward(gym.make(vts_env.ENV_ID), **kwargs)
+
+
+def test_an_environment_without_durations_is_refused_at_its_first_step():
+    env = MoseacReward(Ramp(), t_min=0.1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="VariableTimeStep"):
+        env.step([0.0])
+
+
+def test_the_presets_are_the_run_presets():
+    paper = MoseacReward(gym.make(vts_env.ENV_ID)).scheduler.config
+    published = MoseacReward(gym.make(vts_env.ENV_ID), preset="published").scheduler.config
+    assert (paper["psi"], paper["form"], paper["slope"]) == (1e-4, "definition1", "collected")
+    assert published["psi"] == 0.1 and published["form"] == "gain_on_penalty"
+    assert published["episode_average"] == {"per_slots": 500}
+    assert published["slope"] == {"padded": 50}
+    # An argument overrides the preset's value; None keeps it.
+    mixed = MoseacReward(gym.make(vts_env.ENV_ID), psi=0.3, slope=None, preset="published")
+    assert mixed.scheduler.config["psi"] == 0.3 and mixed.scheduler.config["slope"] == {"padded": 50}
+
+
+def test_gymnasiums_checker_passes_on_wrapped_environments():
+    for env in [
+        MoseacReward(gym.make(vts_env.ENV_ID).unwrapped),
+        MoseacReward(VariableTimeStep(gym.make("Pendulum-v1").unwrapped, 0.05, 0.5)),
+    ]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(env, skip_render_check=True)
+        # As for VariableTimeStep: the duration's Box is in seconds, and a wrapper is checked.
+        expected = ("symmetric and normalized", "is different from the unwrapped version")
+        others = [str(w.message) for w in caught if not any(e in str(w.message) for e in expected)]
+        assert others == []
