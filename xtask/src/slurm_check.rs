@@ -387,18 +387,87 @@ fn submit(slurm: &Slurm, out: &Path, tiny: &Path) -> Result<String> {
     Ok(job)
 }
 
-/// Runs `cargo xtask slurm-check`.
+/// Runs `cargo xtask slurm-check`: each step below in turn, every verdict printed as it is
+/// reached and all of them summed up at the end.
 pub fn run(root: &Path, args: Args) -> Result<()> {
-    let started = Instant::now();
+    let clock = Clock(Instant::now());
     let timeout = Duration::from_secs(args.timeout);
-    let phase = |what: &str| {
+    let slurm = start_cluster(root, &clock)?;
+    let vts = match &args.vts {
+        Some(v) => std::fs::canonicalize(v).with_context(|| format!("--vts {}", v.display()))?,
+        None => {
+            clock.phase("building vts: cargo build --release -p cli");
+            crate::experiments::build_vts(root)?
+        }
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join("vts-slurm-check"));
+    let out = std::path::absolute(&out)?;
+    clear(&slurm, &out, timeout)?;
+    let (int_at, kill_at) = (args.steps * 3 / 10, args.steps * 7 / 20);
+    let tiny = write_wrappers(&out, &vts, args.steps, int_at, kill_at)?;
+    let matrix = emit_matrix(&out, &vts, &clock)?;
+    let mut check = Check {
+        slurm: &slurm,
+        clock,
+        timeout,
+        path: format!(
+            "{}:{}",
+            out.join("bin").display(),
+            std::env::var("PATH").unwrap_or_default()
+        ),
+        out,
+        tiny,
+        vts,
+        steps: args.steps,
+        matrix,
+        verdicts: Verdicts::default(),
+    };
+    let mut cleanup = Cleanup {
+        slurm: &slurm,
+        jobs: Vec::new(),
+        children: Vec::new(),
+    };
+    check.start_reference(&mut cleanup)?;
+    let job = check.submit(&mut cleanup)?;
+    check.clock.phase(&format!(
+        "submitted: sbatch slurm.sh with VTS={} (array job {job}, {} steps per run)",
+        check.tiny.display(),
+        check.steps
+    ));
+    let interrupted = check.interrupt(&job, int_at, kill_at)?;
+    check.first_array(&job, &interrupted)?;
+    check.resubmission(&mut cleanup)?;
+    check.clock.phase("waiting for the reference runs");
+    for child in &mut cleanup.children {
+        let ok = child.wait()?;
+        check
+            .verdicts
+            .check(ok.success(), format!("a reference run completed ({ok})"));
+    }
+    cleanup.children.clear();
+    check.compare_with_reference();
+    check.report();
+    check.verdict()
+}
+
+/// Seconds since the check started, for its progress lines.
+struct Clock(Instant);
+
+impl Clock {
+    fn phase(&self, what: &str) {
         eprintln!(
             "slurm-check [{:>5.1} s] {what}",
-            started.elapsed().as_secs_f64()
+            self.0.elapsed().as_secs_f64()
         );
-    };
+    }
+}
 
-    phase("starting the local cluster: scripts/slurm-local.sh start");
+/// Starts the one-node cluster of `scripts/slurm-local.sh` and returns its client side.
+fn start_cluster(root: &Path, clock: &Clock) -> Result<Slurm> {
+    clock.phase("starting the local cluster: scripts/slurm-local.sh start");
     let script = root.join("scripts").join("slurm-local.sh");
     let ok = Command::new("bash")
         .arg(&script)
@@ -414,24 +483,14 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         .trim()
         .strip_prefix("export SLURM_CONF=")
         .with_context(|| format!("{} env printed {env:?}", script.display()))?;
-    let slurm = Slurm {
+    Ok(Slurm {
         conf: PathBuf::from(conf),
-    };
+    })
+}
 
-    let vts = match &args.vts {
-        Some(v) => std::fs::canonicalize(v).with_context(|| format!("--vts {}", v.display()))?,
-        None => {
-            phase("building vts: cargo build --release -p cli");
-            crate::experiments::build_vts(root)?
-        }
-    };
-
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| std::env::temp_dir().join("vts-slurm-check"));
-    let out = std::path::absolute(&out)?;
-    // A job of an earlier check still writing into the folder would spoil this one.
+/// Cancels the jobs of an earlier check still writing into `out` (they would spoil this one),
+/// waits for them to end, and empties the folder.
+fn clear(slurm: &Slurm, out: &Path, timeout: Duration) -> Result<()> {
     let script_path = out.join("slurm.sh");
     let mut earlier = Vec::new();
     for line in slurm.output("squeue", &["-h", "-o", "%F %o"])?.lines() {
@@ -450,25 +509,48 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             .try_fold(true, |all, job| Ok(all && slurm.ended(job)?))
     })?;
     if out.exists() {
-        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+        std::fs::remove_dir_all(out).with_context(|| format!("cannot clear {}", out.display()))?;
     }
     std::fs::create_dir_all(out.join("bin"))?;
+    Ok(())
+}
+
+/// Writes `out/bin/vts` (the [`wrapper`] at the check's budget, pausing the two runs where they
+/// are interrupted) and `out/bin/srun` (which runs its command, for the reference runs outside
+/// Slurm); returns the wrapper's path.
+fn write_wrappers(
+    out: &Path,
+    vts: &Path,
+    steps: u64,
+    int_at: u64,
+    kill_at: u64,
+) -> Result<PathBuf> {
     let tiny = out.join("bin").join("vts");
-    let (int_at, kill_at) = (args.steps * 3 / 10, args.steps * 7 / 20);
     write_executable(
         &tiny,
-        &wrapper(&vts, args.steps, &[(STOPPED, int_at), (KILLED, kill_at)]),
+        &wrapper(vts, steps, &[(STOPPED, int_at), (KILLED, kill_at)]),
     )?;
-    // For the uninterrupted reference: the same script outside Slurm, srun running its command.
     write_executable(&out.join("bin").join("srun"), "#!/bin/sh\nexec \"$@\"\n")?;
+    Ok(tiny)
+}
 
-    phase(&format!(
+/// The two runs of the emitted matrix: their folders and array task numbers.
+struct Matrix {
+    stopped: PathBuf,
+    stopped_task: usize,
+    killed: PathBuf,
+    killed_task: usize,
+}
+
+/// Emits the matrix's script twice, into `out` (for Slurm) and `out/reference` (for the
+/// uninterrupted runs), and finds the two runs in it.
+fn emit_matrix(out: &Path, vts: &Path, clock: &Clock) -> Result<Matrix> {
+    clock.phase(&format!(
         "writing the matrix: cargo xtask experiments --emit slurm --algos moseac,seac --out {}",
         out.display()
     ));
     let vts_arg = vts.display().to_string();
-    let reference = out.join("reference");
-    for dir in [&out, &reference] {
+    for dir in [out.to_owned(), out.join("reference")] {
         xtask(
             &[
                 "experiments",
@@ -486,8 +568,8 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             &dir.with_extension("emit.log"),
         )?;
     }
-    let text = read(&script_path);
-    let dirs = run_dirs(&text);
+    let script_path = out.join("slurm.sh");
+    let dirs = run_dirs(&read(&script_path));
     let task_of = |name: &str| dirs.iter().position(|d| d.ends_with(name));
     let (Some(stopped_task), Some(killed_task)) = (task_of(STOPPED), task_of(KILLED)) else {
         bail!(
@@ -495,261 +577,341 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             script_path.display()
         );
     };
-    let (stopped, killed) = (dirs[stopped_task].clone(), dirs[killed_task].clone());
+    Ok(Matrix {
+        stopped: dirs[stopped_task].clone(),
+        stopped_task,
+        killed: dirs[killed_task].clone(),
+        killed_task,
+    })
+}
 
-    let mut cleanup = Cleanup {
-        slurm: &slurm,
-        jobs: Vec::new(),
-        children: Vec::new(),
-    };
-    phase(&format!(
-        "training the reference runs without Slurm or interruption, in {}",
-        reference.display()
-    ));
-    let path = format!(
-        "{}:{}",
-        out.join("bin").display(),
-        std::env::var("PATH").unwrap_or_default()
-    );
-    for task in [stopped_task, killed_task] {
-        let log = std::fs::File::create(reference.join(format!("task-{task}.log")))?;
-        let mut command = Command::new("bash");
-        #[cfg(unix)]
-        {
-            // A group of its own, so that an early end of the check can stop it all.
-            use std::os::unix::process::CommandExt as _;
-            command.process_group(0);
+/// What the interruptions did: the steps at which the two runs were stopped, and the states
+/// squeue showed for the stopped task.
+struct Interrupted {
+    int_step: u64,
+    kill_step: u64,
+    states: Vec<String>,
+}
+
+/// The check under way: where it works, what it submits, and its verdicts.
+struct Check<'a> {
+    slurm: &'a Slurm,
+    clock: Clock,
+    timeout: Duration,
+    out: PathBuf,
+    /// `PATH` with `out/bin` first, for the reference runs' `srun`.
+    path: String,
+    tiny: PathBuf,
+    vts: PathBuf,
+    steps: u64,
+    matrix: Matrix,
+    verdicts: Verdicts,
+}
+
+impl Check<'_> {
+    /// Starts the uninterrupted reference runs: the same script outside Slurm, as plain bash
+    /// processes, at the same time as the cluster's.
+    fn start_reference(&self, cleanup: &mut Cleanup<'_>) -> Result<()> {
+        let reference = self.out.join("reference");
+        self.clock.phase(&format!(
+            "training the reference runs without Slurm or interruption, in {}",
+            reference.display()
+        ));
+        for task in [self.matrix.stopped_task, self.matrix.killed_task] {
+            let log = std::fs::File::create(reference.join(format!("task-{task}.log")))?;
+            let mut command = Command::new("bash");
+            #[cfg(unix)]
+            {
+                // A group of its own, so that an early end of the check can stop it all.
+                use std::os::unix::process::CommandExt as _;
+                command.process_group(0);
+            }
+            let child = command
+                .arg(reference.join("slurm.sh"))
+                .env("PATH", &self.path)
+                .env("VTS", &self.tiny)
+                .env("SLURM_ARRAY_TASK_ID", task.to_string())
+                .stdin(Stdio::null())
+                .stdout(log.try_clone()?)
+                .stderr(log)
+                .spawn()
+                .context("starting bash")?;
+            cleanup.children.push(child);
         }
-        let child = command
-            .arg(reference.join("slurm.sh"))
-            .env("PATH", &path)
-            .env("VTS", &tiny)
-            .env("SLURM_ARRAY_TASK_ID", task.to_string())
-            .stdin(Stdio::null())
-            .stdout(log.try_clone()?)
-            .stderr(log)
-            .spawn()
-            .context("starting bash")?;
-        cleanup.children.push(child);
+        Ok(())
     }
 
-    let mut v = Verdicts::default();
-    let job = submit(&slurm, &out, &tiny)?;
-    cleanup.jobs.push(job.clone());
-    phase(&format!(
-        "submitted: sbatch slurm.sh with VTS={} (array job {job}, {} steps per run)",
-        tiny.display(),
-        args.steps
-    ));
+    /// Submits the script, and remembers the job for cancelling if the check ends early.
+    fn submit(&self, cleanup: &mut Cleanup<'_>) -> Result<String> {
+        let job = submit(self.slurm, &self.out, &self.tiny)?;
+        cleanup.jobs.push(job.clone());
+        Ok(job)
+    }
 
-    // The two interruptions: SIGINT past 30% of the budget, SIGKILL past 35% (not a
-    // checkpoint step, so that rows past the last checkpoint are left behind for the resume to
-    // drop).
-    // Each run pauses at its step (`--pause-at`, set by the wrapper) and waits for the signal.
-    let (mut int_step, mut kill_step) = (None, None);
-    let stopped_id = format!("{job}_{stopped_task}");
-    let killed_id = format!("{job}_{killed_task}");
-    // The states squeue shows for the stopped task: it must be pending again after running.
-    let mut states = Vec::new();
-    wait_for(
-        "both runs to reach the steps at which they are interrupted",
-        timeout,
-        || {
-            note_states(&slurm, &job, &stopped_id, &mut states)?;
-            for run in [&stopped, &killed] {
-                match Status::read(run) {
-                    Status::Finished => bail!(
-                        "{} finished before it could be interrupted: raise --steps",
-                        run.display()
-                    ),
-                    Status::Failed(_) => bail!(
-                        "{} failed; see {}",
-                        run.display(),
-                        run.join(files::STDOUT_LOG).display()
-                    ),
-                    _ => {}
+    /// The two interruptions: SIGINT past 30% of the budget, SIGKILL past 35% (not a checkpoint
+    /// step, so that rows past the last checkpoint are left behind for the resume to drop). Each
+    /// run pauses at its step (`--pause-at`, set by the wrapper) and waits for the signal.
+    fn interrupt(&self, job: &str, int_at: u64, kill_at: u64) -> Result<Interrupted> {
+        let Matrix {
+            stopped,
+            stopped_task,
+            killed,
+            killed_task,
+        } = &self.matrix;
+        let (mut int_step, mut kill_step) = (None, None);
+        let stopped_id = format!("{job}_{stopped_task}");
+        let killed_id = format!("{job}_{killed_task}");
+        // The states squeue shows for the stopped task: it must be pending again after running.
+        let mut states = Vec::new();
+        wait_for(
+            "both runs to reach the steps at which they are interrupted",
+            self.timeout,
+            || {
+                note_states(self.slurm, job, &stopped_id, &mut states)?;
+                for run in [stopped, killed] {
+                    match Status::read(run) {
+                        Status::Finished => bail!(
+                            "{} finished before it could be interrupted: raise --steps",
+                            run.display()
+                        ),
+                        Status::Failed(_) => bail!(
+                            "{} failed; see {}",
+                            run.display(),
+                            run.join(files::STDOUT_LOG).display()
+                        ),
+                        _ => {}
+                    }
                 }
-            }
-            if slurm.ended(&job)? {
-                bail!(
-                    "array job {job} ended before both runs were interrupted; see {}",
-                    out.join("runs").display()
-                );
-            }
-            if int_step.is_none() && paused_at(&stopped, int_at) {
-                slurm.output("scancel", &["--signal=INT", &stopped_id])?;
-                int_step = Some(int_at);
-                phase(&format!(
-                    "sent SIGINT to the steps of task {stopped_id} ({STOPPED}) at step {}, as \
-                     --signal=INT@... does before the time limit",
-                    int_step.unwrap_or_default()
-                ));
-            }
-            if kill_step.is_none() && paused_at(&killed, kill_at) {
-                let pids = slurm.kill_all(&killed_id)?;
-                kill_step = Some(kill_at);
-                phase(&format!(
-                    "killed task {killed_id} ({KILLED}) at step {} with SIGKILL to its {pids} \
-                     processes (batch shell, srun, vts), as a node failure would",
-                    kill_step.unwrap_or_default()
-                ));
-            }
-            Ok(int_step.is_some() && kill_step.is_some())
-        },
-    )?;
-
-    // The stopped task requeues itself: it is pending again before it runs to the end.
-    wait_for("the array to end", timeout, || {
-        note_states(&slurm, &job, &stopped_id, &mut states)?;
-        slurm.ended(&job)
-    })?;
-    phase(&format!("array job {job} ended"));
-    let log0 = read(
-        &out.join("runs")
-            .join(format!("slurm-{job}_{stopped_task}.out")),
-    );
-    let killed_rows_left = last_step(&killed);
-    v.check(
-        Status::read(&stopped) == Status::Finished
-            && stopped.join(files::EVAL).exists()
-            && log0.contains(&format!("requeueing task {stopped_task}"))
-            && log0.contains(", restart 1): ")
-            && states
-                .iter()
-                .skip_while(|s| *s != "RUNNING")
-                .any(|s| s == "PENDING"),
-        format!(
-            "{STOPPED}: stopped by SIGINT at step {}, checkpointed, requeued itself ({}), \
-             resumed (restart 1), finished and evaluated in the same submission",
-            int_step.unwrap_or_default(),
-            states.join(" -> ")
-        ),
-    );
-    v.check(
-        Status::read(&killed) == Status::Running && killed.join(files::CHECKPOINT).exists(),
-        format!(
-            "{KILLED}: killed at step {}, left with status '{}' (must be 'running'), a \
-             checkpoint and metrics.csv up to step {killed_rows_left}",
-            kill_step.unwrap_or_default(),
-            Status::read(&killed).label()
-        ),
-    );
-
-    let job2 = submit(&slurm, &out, &tiny)?;
-    cleanup.jobs.push(job2.clone());
-    phase(&format!("submitted the script again (array job {job2})"));
-    wait_for("the second array to end", timeout, || slurm.ended(&job2))?;
-    phase(&format!("array job {job2} ended"));
-    let log_stopped = read(
-        &out.join("runs")
-            .join(format!("slurm-{job2}_{stopped_task}.out")),
-    );
-    let log_killed = read(
-        &out.join("runs")
-            .join(format!("slurm-{job2}_{killed_task}.out")),
-    );
-    v.check(
-        log_stopped.contains("training finished, skipped")
-            && !log_stopped.contains("resuming from its checkpoint"),
-        format!("resubmitted, {STOPPED} (finished) is skipped"),
-    );
-    v.check(
-        log_killed.contains("resuming from its checkpoint")
-            && Status::read(&killed) == Status::Finished
-            && killed.join(files::EVAL).exists(),
-        format!(
-            "resubmitted, {KILLED} resumes from its checkpoint (at step {}), finishes and is \
-             evaluated",
-            resumed_from(&killed).map_or("?".into(), |s| s.to_string())
-        ),
-    );
-
-    phase("waiting for the reference runs");
-    for child in &mut cleanup.children {
-        let ok = child.wait()?;
-        v.check(ok.success(), format!("a reference run completed ({ok})"));
-    }
-    cleanup.children.clear();
-    for run in [&stopped, &killed] {
-        let name = run.file_name().unwrap_or_default().to_string_lossy();
-        let reference_run = reference.join("runs").join(&*name);
-        let rows = metrics_rows(&run.join(files::METRICS)).unwrap_or_default();
-        let steps = steps_of(&rows);
-        let increasing = steps.windows(2).all(|w| w[0] < w[1]);
-        let reference_rows = metrics_rows(&reference_run.join(files::METRICS)).unwrap_or_default();
-        v.check(
-            increasing && steps.last() == Some(&args.steps),
-            format!(
-                "{name}: metrics.csv has {} rows, steps strictly increasing (no step twice) up \
-                 to {}",
-                rows.len(),
-                steps.last().copied().unwrap_or_default()
-            ),
-        );
-        let differs = rows
-            .iter()
-            .zip(&reference_rows)
-            .position(|(a, b)| a != b)
-            .or((rows.len() != reference_rows.len())
-                .then_some(rows.len().min(reference_rows.len())));
-        v.check(
-            differs.is_none() && !rows.is_empty(),
-            match differs {
-                None => format!(
-                    "{name}: metrics.csv equals the uninterrupted run's but for wall_time_s"
-                ),
-                Some(i) => format!(
-                    "{name}: metrics.csv differs from the uninterrupted run's ({}) from row {} on",
-                    reference_run.display(),
-                    i + 1
-                ),
+                if self.slurm.ended(job)? {
+                    bail!(
+                        "array job {job} ended before both runs were interrupted; see {}",
+                        self.out.join("runs").display()
+                    );
+                }
+                if int_step.is_none() && paused_at(stopped, int_at) {
+                    self.slurm
+                        .output("scancel", &["--signal=INT", &stopped_id])?;
+                    int_step = Some(int_at);
+                    self.clock.phase(&format!(
+                        "sent SIGINT to the steps of task {stopped_id} ({STOPPED}) at step \
+                         {int_at}, as --signal=INT@... does before the time limit"
+                    ));
+                }
+                if kill_step.is_none() && paused_at(killed, kill_at) {
+                    let pids = self.slurm.kill_all(&killed_id)?;
+                    kill_step = Some(kill_at);
+                    self.clock.phase(&format!(
+                        "killed task {killed_id} ({KILLED}) at step {kill_at} with SIGKILL to \
+                         its {pids} processes (batch shell, srun, vts), as a node failure would"
+                    ));
+                }
+                Ok(int_step.is_some() && kill_step.is_some())
             },
+        )?;
+        Ok(Interrupted {
+            int_step: int_step.unwrap_or_default(),
+            kill_step: kill_step.unwrap_or_default(),
+            states,
+        })
+    }
+
+    /// Waits for the first array to end: the stopped run must have requeued itself, resumed and
+    /// finished; the killed one must be left running, with a checkpoint.
+    fn first_array(&mut self, job: &str, interrupted: &Interrupted) -> Result<()> {
+        let Matrix {
+            stopped,
+            stopped_task,
+            killed,
+            ..
+        } = &self.matrix;
+        let stopped_id = format!("{job}_{stopped_task}");
+        let mut states = interrupted.states.clone();
+        // The stopped task requeues itself: it is pending again before it runs to the end.
+        wait_for("the array to end", self.timeout, || {
+            note_states(self.slurm, job, &stopped_id, &mut states)?;
+            self.slurm.ended(job)
+        })?;
+        self.clock.phase(&format!("array job {job} ended"));
+        let log0 = read(
+            &self
+                .out
+                .join("runs")
+                .join(format!("slurm-{job}_{stopped_task}.out")),
         );
-        let eval = read(&run.join(files::EVAL));
-        v.check(
-            !eval.is_empty() && eval == read(&reference_run.join(files::EVAL)),
+        let killed_rows_left = last_step(killed);
+        self.verdicts.check(
+            Status::read(stopped) == Status::Finished
+                && stopped.join(files::EVAL).exists()
+                && log0.contains(&format!("requeueing task {stopped_task}"))
+                && log0.contains(", restart 1): ")
+                && states
+                    .iter()
+                    .skip_while(|s| *s != "RUNNING")
+                    .any(|s| s == "PENDING"),
             format!(
-                "{name}: eval.csv ({} tasks) equals the uninterrupted run's",
-                eval.lines().count().saturating_sub(1)
+                "{STOPPED}: stopped by SIGINT at step {}, checkpointed, requeued itself ({}), \
+                 resumed (restart 1), finished and evaluated in the same submission",
+                interrupted.int_step,
+                states.join(" -> ")
             ),
         );
+        self.verdicts.check(
+            Status::read(killed) == Status::Running && killed.join(files::CHECKPOINT).exists(),
+            format!(
+                "{KILLED}: killed at step {}, left with status '{}' (must be 'running'), a \
+                 checkpoint and metrics.csv up to step {killed_rows_left}",
+                interrupted.kill_step,
+                Status::read(killed).label()
+            ),
+        );
+        Ok(())
     }
 
-    phase(&format!("collecting: cargo xtask report {}", out.display()));
-    let report_log = out.join("report.log");
-    let report = xtask(
-        &["report", &out.display().to_string(), "--vts", &vts_arg],
-        &report_log,
-    );
-    let md = read(&out.join("report.md"));
-    let names = |run: &str| {
-        md.split(|c: char| !(c.is_alphanumeric() || c == '_'))
-            .any(|w| w == run)
-    };
-    v.check(
-        report.is_ok() && names(STOPPED) && names(KILLED),
-        format!(
-            "cargo xtask report wrote {} naming both runs",
-            out.join("report.md").display()
-        ),
-    );
-    if let Err(e) = report {
-        eprintln!("  {e:#}");
+    /// Submits the script again: the finished run must be skipped, the killed one resumed from
+    /// its checkpoint, finished and evaluated.
+    fn resubmission(&mut self, cleanup: &mut Cleanup<'_>) -> Result<()> {
+        let job = self.submit(cleanup)?;
+        self.clock
+            .phase(&format!("submitted the script again (array job {job})"));
+        wait_for("the second array to end", self.timeout, || {
+            self.slurm.ended(&job)
+        })?;
+        self.clock.phase(&format!("array job {job} ended"));
+        let Matrix {
+            stopped_task,
+            killed,
+            killed_task,
+            ..
+        } = &self.matrix;
+        let log = |task: &usize| {
+            read(
+                &self
+                    .out
+                    .join("runs")
+                    .join(format!("slurm-{job}_{task}.out")),
+            )
+        };
+        let (log_stopped, log_killed) = (log(stopped_task), log(killed_task));
+        self.verdicts.check(
+            log_stopped.contains("training finished, skipped")
+                && !log_stopped.contains("resuming from its checkpoint"),
+            format!("resubmitted, {STOPPED} (finished) is skipped"),
+        );
+        self.verdicts.check(
+            log_killed.contains("resuming from its checkpoint")
+                && Status::read(killed) == Status::Finished
+                && killed.join(files::EVAL).exists(),
+            format!(
+                "resubmitted, {KILLED} resumes from its checkpoint (at step {}), finishes and is \
+                 evaluated",
+                resumed_from(killed).map_or("?".into(), |s| s.to_string())
+            ),
+        );
+        Ok(())
     }
 
-    eprintln!(
-        "slurm-check: {} in {:.0} s ({} passed, {} failed); results in {}; the cluster stays up \
-         (scripts/slurm-local.sh stop)",
-        if v.failed.is_empty() { "PASS" } else { "FAIL" },
-        started.elapsed().as_secs_f64(),
-        v.passed,
-        v.failed.len(),
-        out.display()
-    );
-    if !v.failed.is_empty() {
-        bail!("slurm-check failed:\n  {}", v.failed.join("\n  "));
+    /// Both runs' `metrics.csv` must have no step twice and equal the uninterrupted runs' but
+    /// for the wall time, and their `eval.csv` must be the same.
+    fn compare_with_reference(&mut self) {
+        let reference = self.out.join("reference");
+        for run in [&self.matrix.stopped, &self.matrix.killed] {
+            let name = run.file_name().unwrap_or_default().to_string_lossy();
+            let reference_run = reference.join("runs").join(&*name);
+            let rows = metrics_rows(&run.join(files::METRICS)).unwrap_or_default();
+            let steps = steps_of(&rows);
+            let increasing = steps.windows(2).all(|w| w[0] < w[1]);
+            let reference_rows =
+                metrics_rows(&reference_run.join(files::METRICS)).unwrap_or_default();
+            self.verdicts.check(
+                increasing && steps.last() == Some(&self.steps),
+                format!(
+                    "{name}: metrics.csv has {} rows, steps strictly increasing (no step twice) \
+                     up to {}",
+                    rows.len(),
+                    steps.last().copied().unwrap_or_default()
+                ),
+            );
+            let differs = rows
+                .iter()
+                .zip(&reference_rows)
+                .position(|(a, b)| a != b)
+                .or((rows.len() != reference_rows.len())
+                    .then_some(rows.len().min(reference_rows.len())));
+            self.verdicts.check(
+                differs.is_none() && !rows.is_empty(),
+                match differs {
+                    None => format!(
+                        "{name}: metrics.csv equals the uninterrupted run's but for wall_time_s"
+                    ),
+                    Some(i) => format!(
+                        "{name}: metrics.csv differs from the uninterrupted run's ({}) from row \
+                         {} on",
+                        reference_run.display(),
+                        i + 1
+                    ),
+                },
+            );
+            let eval = read(&run.join(files::EVAL));
+            self.verdicts.check(
+                !eval.is_empty() && eval == read(&reference_run.join(files::EVAL)),
+                format!(
+                    "{name}: eval.csv ({} tasks) equals the uninterrupted run's",
+                    eval.lines().count().saturating_sub(1)
+                ),
+            );
+        }
     }
-    Ok(())
+
+    /// `cargo xtask report` must collect the matrix and name both runs.
+    fn report(&mut self) {
+        self.clock.phase(&format!(
+            "collecting: cargo xtask report {}",
+            self.out.display()
+        ));
+        let report_log = self.out.join("report.log");
+        let report = xtask(
+            &[
+                "report",
+                &self.out.display().to_string(),
+                "--vts",
+                &self.vts.display().to_string(),
+            ],
+            &report_log,
+        );
+        let md = read(&self.out.join("report.md"));
+        let names = |run: &str| {
+            md.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .any(|w| w == run)
+        };
+        self.verdicts.check(
+            report.is_ok() && names(STOPPED) && names(KILLED),
+            format!(
+                "cargo xtask report wrote {} naming both runs",
+                self.out.join("report.md").display()
+            ),
+        );
+        if let Err(e) = report {
+            eprintln!("  {e:#}");
+        }
+    }
+
+    /// The summary line, and an error listing what failed.
+    fn verdict(&self) -> Result<()> {
+        let v = &self.verdicts;
+        eprintln!(
+            "slurm-check: {} in {:.0} s ({} passed, {} failed); results in {}; the cluster stays \
+             up (scripts/slurm-local.sh stop)",
+            if v.failed.is_empty() { "PASS" } else { "FAIL" },
+            self.clock.0.elapsed().as_secs_f64(),
+            v.passed,
+            v.failed.len(),
+            self.out.display()
+        );
+        if !v.failed.is_empty() {
+            bail!("slurm-check failed:\n  {}", v.failed.join("\n  "));
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -99,7 +99,13 @@ pub fn trajectory(
     )
 }
 
-/// Draws the trajectory picture on one backend.
+/// The colours of the picture.
+const RED: RGBColor = RGBColor(200, 30, 30);
+const GREEN: RGBColor = RGBColor(0, 150, 60);
+const PATH_BLUE: RGBColor = RGBColor(0, 90, 170);
+
+/// Draws the trajectory picture on one backend: the title, the world with the episode in it,
+/// and the legend beside.
 fn draw_trajectory<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     task: &TrajectoryTask,
@@ -121,9 +127,24 @@ where
         title_style,
     ))?;
     let (plot, legend) = body.split_horizontally(MARGIN + Y_AREA + SIDE + MARGIN);
+    draw_world(&plot, task, points)?;
+    draw_legend(&legend, points)?;
+    root.present()?;
+    Ok(())
+}
 
+/// The chart: the world's edge, the obstacle to scale, the path with one marker per action, and
+/// the start and the goal on top.
+fn draw_world<DB: DrawingBackend>(
+    plot: &DrawingArea<DB, Shift>,
+    task: &TrajectoryTask,
+    points: &[TrajectoryPoint],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let w = task.world_half;
-    let mut chart = ChartBuilder::on(&plot)
+    let mut chart = ChartBuilder::on(plot)
         .margin(MARGIN)
         .x_label_area_size(X_AREA)
         .y_label_area_size(Y_AREA)
@@ -156,23 +177,20 @@ where
             )
         })
         .collect();
-    let red = RGBColor(200, 30, 30);
-    let green = RGBColor(0, 150, 60);
-    let path_blue = RGBColor(0, 90, 170);
     chart.draw_series(std::iter::once(Polygon::new(
         disc.clone(),
-        red.mix(0.3).filled(),
+        RED.mix(0.3).filled(),
     )))?;
     let mut outline = disc;
     outline.push(outline[0]);
     chart.draw_series(std::iter::once(PathElement::new(
         outline,
-        red.stroke_width(2),
+        RED.stroke_width(2),
     )))?;
     chart.draw_series(std::iter::once(Cross::new(
         (clamp(task.obstacle[0]), clamp(task.obstacle[1])),
         4,
-        red.stroke_width(2),
+        RED.stroke_width(2),
     )))?;
 
     // The path, from the start through the position after each action.
@@ -185,11 +203,11 @@ where
     );
     chart.draw_series(std::iter::once(PathElement::new(
         line,
-        path_blue.mix(0.8).stroke_width(2),
+        PATH_BLUE.mix(0.8).stroke_width(2),
     )))?;
     // One marker per action, its area proportional to the action's duration: a translucent
     // disc, then its outline.
-    for style in [path_blue.mix(0.25).filled(), path_blue.stroke_width(1)] {
+    for style in [PATH_BLUE.mix(0.25).filled(), PATH_BLUE.stroke_width(1)] {
         chart.draw_series(
             points
                 .iter()
@@ -204,13 +222,23 @@ where
         EmptyElement::at(start) + Rectangle::new([(-6, -6), (6, 6)], BLACK.filled()),
     ))?;
     chart.draw_series(std::iter::once(
-        EmptyElement::at(goal) + Circle::new((0, 0), 8, green.filled()),
+        EmptyElement::at(goal) + Circle::new((0, 0), 8, GREEN.filled()),
     ))?;
     chart.draw_series(std::iter::once(
-        EmptyElement::at(goal) + Circle::new((0, 0), 11, green.stroke_width(2)),
+        EmptyElement::at(goal) + Circle::new((0, 0), 11, GREEN.stroke_width(2)),
     ))?;
+    Ok(())
+}
 
-    // The legend.
+/// The legend column: what each mark means, the two reference markers, and the episode's
+/// actions, time and range of durations.
+fn draw_legend<DB: DrawingBackend>(
+    legend: &DrawingArea<DB, Shift>,
+    points: &[TrajectoryPoint],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let font = (FONT, 16).into_font();
     let text = TextStyle::from(font.clone())
         .color(&BLACK)
@@ -226,18 +254,18 @@ where
     ))?;
     legend.draw(&Text::new("start", (tx, y), text.clone()))?;
     y += 30;
-    legend.draw(&Circle::new((x0, y), 8, green.filled()))?;
-    legend.draw(&Circle::new((x0, y), 11, green.stroke_width(2)))?;
+    legend.draw(&Circle::new((x0, y), 8, GREEN.filled()))?;
+    legend.draw(&Circle::new((x0, y), 11, GREEN.stroke_width(2)))?;
     legend.draw(&Text::new("goal", (tx, y), text.clone()))?;
     y += 30;
-    legend.draw(&Circle::new((x0, y), 10, red.mix(0.3).filled()))?;
-    legend.draw(&Circle::new((x0, y), 10, red.stroke_width(2)))?;
+    legend.draw(&Circle::new((x0, y), 10, RED.mix(0.3).filled()))?;
+    legend.draw(&Circle::new((x0, y), 10, RED.stroke_width(2)))?;
     legend.draw(&Text::new("obstacle (contact", (tx, y - 9), text.clone()))?;
     legend.draw(&Text::new("radius, to scale)", (tx, y + 9), text.clone()))?;
     y += 38;
     legend.draw(&PathElement::new(
         vec![(x0 - 14, y), (x0 + 14, y)],
-        path_blue.stroke_width(2),
+        PATH_BLUE.stroke_width(2),
     ))?;
     legend.draw(&Text::new("path", (tx, y), text.clone()))?;
     y += 34;
@@ -255,16 +283,13 @@ where
     for d in [0.1, 1.0] {
         let r = marker_radius(d);
         y += 12 + r.max(8);
-        legend.draw(&Circle::new((x0, y), r, path_blue.mix(0.25).filled()))?;
-        legend.draw(&Circle::new((x0, y), r, path_blue.stroke_width(1)))?;
+        legend.draw(&Circle::new((x0, y), r, PATH_BLUE.mix(0.25).filled()))?;
+        legend.draw(&Circle::new((x0, y), r, PATH_BLUE.stroke_width(1)))?;
         legend.draw(&Text::new(format!("{d:.1} s"), (tx, y), text.clone()))?;
         y += r.max(8);
     }
-    let total: f64 = points
-        .iter()
-        .map(|p| p.duration)
-        .filter(|d| d.is_finite())
-        .sum();
+    let durations = || points.iter().map(|p| p.duration).filter(|d| d.is_finite());
+    let total: f64 = durations().sum();
     y += 34;
     legend.draw(&Text::new(
         format!("actions: {}", points.len()),
@@ -277,18 +302,7 @@ where
         (x0 - 14, y),
         note.clone(),
     ))?;
-    if let (Some(lo), Some(hi)) = (
-        points
-            .iter()
-            .map(|p| p.duration)
-            .filter(|d| d.is_finite())
-            .reduce(f64::min),
-        points
-            .iter()
-            .map(|p| p.duration)
-            .filter(|d| d.is_finite())
-            .reduce(f64::max),
-    ) {
+    if let (Some(lo), Some(hi)) = (durations().reduce(f64::min), durations().reduce(f64::max)) {
         y += 22;
         legend.draw(&Text::new(
             format!("steps: {lo:.2}–{hi:.2} s"),
@@ -296,7 +310,6 @@ where
             note,
         ))?;
     }
-    root.present()?;
     Ok(())
 }
 

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use vts_plot::{FONT, render};
 
@@ -270,84 +271,8 @@ where
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()?;
 
-    // Layout of one group around its position i: rain on the left, box in the middle, cloud on
-    // the right.
-    const RAIN: (f64, f64) = (-0.42, -0.12);
-    const BOX_HALF: f64 = 0.05;
-    const CLOUD: (f64, f64) = (0.09, 0.44);
     for (gi, ((name, _), cloud)) in groups.iter().zip(clouds).enumerate() {
-        let colour = algorithm_colour(name, gi);
-        let x = gi as f64;
-        // The cloud: a half violin scaled to a common width.
-        let dmax = cloud.density.iter().map(|p| p.1).fold(0.0, f64::max);
-        if dmax > 0.0 {
-            let w = CLOUD.1 - CLOUD.0;
-            let mut poly: Vec<(f64, f64)> = cloud
-                .density
-                .iter()
-                .map(|&(v, d)| (x + CLOUD.0 + w * d / dmax, v))
-                .collect();
-            poly.push((x + CLOUD.0, cloud.density[cloud.density.len() - 1].0));
-            poly.push((x + CLOUD.0, cloud.density[0].0));
-            chart.draw_series(std::iter::once(Polygon::new(
-                poly.clone(),
-                tint(colour, 0.35).filled(),
-            )))?;
-            poly.push(poly[0]);
-            chart.draw_series(std::iter::once(PathElement::new(
-                poly,
-                colour.stroke_width(1),
-            )))?;
-        }
-        // The rain: every value, jittered sideways.
-        let rain = cloud.values.iter().enumerate().map(|(k, &v)| {
-            let j = jitter(gi as u64, k as u64);
-            Circle::new(
-                (x + RAIN.0 + (RAIN.1 - RAIN.0) * j, v),
-                2,
-                colour.mix(0.45).filled(),
-            )
-        });
-        chart.draw_series(rain)?;
-        // The box.
-        if let Some(s) = cloud.stats {
-            let line = BLACK.stroke_width(1);
-            chart.draw_series([
-                PathElement::new(vec![(x, s.q3), (x, s.whisker_hi)], line),
-                PathElement::new(vec![(x, s.q1), (x, s.whisker_lo)], line),
-                PathElement::new(
-                    vec![
-                        (x - BOX_HALF * 0.6, s.whisker_hi),
-                        (x + BOX_HALF * 0.6, s.whisker_hi),
-                    ],
-                    line,
-                ),
-                PathElement::new(
-                    vec![
-                        (x - BOX_HALF * 0.6, s.whisker_lo),
-                        (x + BOX_HALF * 0.6, s.whisker_lo),
-                    ],
-                    line,
-                ),
-            ])?;
-            chart.draw_series([
-                Rectangle::new(
-                    [(x - BOX_HALF, s.q1), (x + BOX_HALF, s.q3)],
-                    tint(colour, 0.3).filled(),
-                ),
-                Rectangle::new([(x - BOX_HALF, s.q1), (x + BOX_HALF, s.q3)], line),
-            ])?;
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(x - BOX_HALF, s.median), (x + BOX_HALF, s.median)],
-                BLACK.stroke_width(3),
-            )))?;
-            chart.draw_series(std::iter::once(Circle::new(
-                (x, s.mean),
-                4,
-                ShapeStyle::from(&WHITE).filled(),
-            )))?;
-            chart.draw_series(std::iter::once(Circle::new((x, s.mean), 4, line)))?;
-        }
+        draw_group(&mut chart, gi, algorithm_colour(name, gi), cloud)?;
     }
 
     let grey = RGBColor(110, 110, 110);
@@ -362,6 +287,97 @@ where
     ];
     draw_legend(&legend, 80, &entries)?;
     root.present()?;
+    Ok(())
+}
+
+/// Layout of one group around its position i: rain on the left, box in the middle, cloud on
+/// the right.
+const RAIN: (f64, f64) = (-0.42, -0.12);
+const BOX_HALF: f64 = 0.05;
+const CLOUD: (f64, f64) = (0.09, 0.44);
+
+/// Draws group `gi` at x = gi: its cloud (a half violin scaled to a common width), its rain (every
+/// value, jittered sideways) and its box (quartiles, whiskers, median and mean).
+fn draw_group<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    gi: usize,
+    colour: RGBColor,
+    cloud: &Cloud,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let x = gi as f64;
+    // The cloud: a half violin scaled to a common width.
+    let dmax = cloud.density.iter().map(|p| p.1).fold(0.0, f64::max);
+    if dmax > 0.0 {
+        let w = CLOUD.1 - CLOUD.0;
+        let mut poly: Vec<(f64, f64)> = cloud
+            .density
+            .iter()
+            .map(|&(v, d)| (x + CLOUD.0 + w * d / dmax, v))
+            .collect();
+        poly.push((x + CLOUD.0, cloud.density[cloud.density.len() - 1].0));
+        poly.push((x + CLOUD.0, cloud.density[0].0));
+        chart.draw_series(std::iter::once(Polygon::new(
+            poly.clone(),
+            tint(colour, 0.35).filled(),
+        )))?;
+        poly.push(poly[0]);
+        chart.draw_series(std::iter::once(PathElement::new(
+            poly,
+            colour.stroke_width(1),
+        )))?;
+    }
+    // The rain: every value, jittered sideways.
+    let rain = cloud.values.iter().enumerate().map(|(k, &v)| {
+        let j = jitter(gi as u64, k as u64);
+        Circle::new(
+            (x + RAIN.0 + (RAIN.1 - RAIN.0) * j, v),
+            2,
+            colour.mix(0.45).filled(),
+        )
+    });
+    chart.draw_series(rain)?;
+    // The box.
+    if let Some(s) = cloud.stats {
+        let line = BLACK.stroke_width(1);
+        chart.draw_series([
+            PathElement::new(vec![(x, s.q3), (x, s.whisker_hi)], line),
+            PathElement::new(vec![(x, s.q1), (x, s.whisker_lo)], line),
+            PathElement::new(
+                vec![
+                    (x - BOX_HALF * 0.6, s.whisker_hi),
+                    (x + BOX_HALF * 0.6, s.whisker_hi),
+                ],
+                line,
+            ),
+            PathElement::new(
+                vec![
+                    (x - BOX_HALF * 0.6, s.whisker_lo),
+                    (x + BOX_HALF * 0.6, s.whisker_lo),
+                ],
+                line,
+            ),
+        ])?;
+        chart.draw_series([
+            Rectangle::new(
+                [(x - BOX_HALF, s.q1), (x + BOX_HALF, s.q3)],
+                tint(colour, 0.3).filled(),
+            ),
+            Rectangle::new([(x - BOX_HALF, s.q1), (x + BOX_HALF, s.q3)], line),
+        ])?;
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(x - BOX_HALF, s.median), (x + BOX_HALF, s.median)],
+            BLACK.stroke_width(3),
+        )))?;
+        chart.draw_series(std::iter::once(Circle::new(
+            (x, s.mean),
+            4,
+            ShapeStyle::from(&WHITE).filled(),
+        )))?;
+        chart.draw_series(std::iter::once(Circle::new((x, s.mean), 4, line)))?;
+    }
     Ok(())
 }
 
