@@ -1,6 +1,6 @@
 //! The shipped configurations, read by every crate that reads them.
 
-use baselines::{Algo, Preset, RunConfig};
+use baselines::{Algo, Preset, PresetConfig, RunConfig};
 use vts_env::KinematicsEnv;
 
 #[test]

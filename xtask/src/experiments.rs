@@ -49,7 +49,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Profile::Quick)]
     pub profile: Profile,
     /// Where every run's values come from: paper (as written) or published (the authors' code).
-    #[arg(long, value_enum, default_value_t = Preset::Paper)]
+    #[arg(long, default_value_t = Preset::Paper, value_parser = str::parse::<Preset>)]
     pub preset: Preset,
     /// The algorithms to train, comma-separated, at least one (a name twice counts once): moseac,
     /// seac, ctco, sac-20hz, sac-60hz.

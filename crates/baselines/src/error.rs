@@ -72,14 +72,6 @@ pub enum ConfigError {
         /// Why its switches do not apply.
         error: Box<ConfigError>,
     },
-    /// A preset name that is not one of the presets.
-    #[error("unknown preset {name:?}; valid: {}", .valid.join(", "))]
-    UnknownPreset {
-        /// The name given.
-        name: String,
-        /// The presets' names.
-        valid: Vec<&'static str>,
-    },
 }
 
 impl ConfigError {

@@ -16,7 +16,7 @@
 //! - `preset`: where the values come from. [`paper_config`] loads `configs/<name>.toml`, which
 //!   holds every value of a [`RunConfig`] as the paper gives it; a [`Preset`] is `paper` (that
 //!   file) or `published` (the authors' code as it ran, laid over it with [`merge`]), and
-//!   [`Preset::config`] gives an algorithm's configuration under either.
+//!   [`PresetConfig::config`] gives an algorithm's configuration under either.
 //! - `error`: [`ConfigError`], why a configuration cannot run, one enum for every section and
 //!   layer. It wraps a section's own [`vts_core::ConfigError`] with the section's name, so each
 //!   message names the key by its dotted path (`sac.tau`, `reward.t_min`) and what is valid.
@@ -57,7 +57,7 @@ pub use action::{ActionConfig, OptionReward};
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use error::ConfigError;
 pub use evaluate::{EpisodeResult, EvalSummary, Evaluator, PolicyFn};
-pub use preset::{Preset, merge, paper_config, paper_toml};
+pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
 pub use trainer::{Decision, StepReport, TrainError, Trainer, action_mapping, policy_run};

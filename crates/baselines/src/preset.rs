@@ -1,11 +1,6 @@
 //! Where a run's values come from: the shipped `configs/<algo>.toml` ([`paper_toml`]), the
 //! [`Preset`]s laid over them, and [`merge`], which lays one TOML layer over another.
 
-use std::fmt;
-use std::str::FromStr;
-
-use serde::{Deserialize, Serialize};
-
 use crate::error::ConfigError;
 use crate::run::{Algo, RunConfig};
 
@@ -20,7 +15,7 @@ pub fn paper_toml(algo: Algo) -> &'static str {
     }
 }
 
-/// The `paper` preset of `algo` as a configuration: [`Preset::Paper`]`.config(algo)`, which
+/// The `paper` preset of `algo` as a configuration: `Preset::Paper.config(algo)`, which
 /// cannot fail for the shipped files.
 ///
 /// ```
@@ -32,43 +27,30 @@ pub fn paper_config(algo: Algo) -> RunConfig {
     RunConfig::from_toml(paper_toml(algo)).expect("the shipped presets are valid")
 }
 
-/// Where a run's values come from: the paper as written, or the authors' published code as it
-/// ran. A preset is a set of config switches laid over `configs/<algo>.toml` (which is the
-/// `paper` preset); `docs/algorithms.md` lists every switch with both values and their sources.
+pub use vts_run::Preset;
+
+/// What a [`Preset`] sets: the switches it lays over `configs/<algo>.toml` (which is the `paper`
+/// preset), and an algorithm's whole configuration under it. `docs/algorithms.md` lists every
+/// switch with both values and their sources.
 ///
 /// ```
-/// use baselines::{Algo, Preset};
+/// use baselines::{Algo, Preset, PresetConfig};
 /// let p: Preset = "published".parse().unwrap();
 /// let cfg = p.config(Algo::Moseac).unwrap();
 /// assert_eq!(cfg.sac.actor_lr, 2e-4);
 /// assert_eq!(Preset::Paper.config(Algo::Moseac).unwrap(), baselines::paper_config(Algo::Moseac));
-/// assert!("code".parse::<Preset>().unwrap_err().to_string().contains("published"));
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// The paper's tables and definitions as written (`configs/<algo>.toml`).
-    #[default]
-    Paper,
-    /// What the authors' code (github alpaficia/MOSEAC) ran, where it differs from the paper
-    /// (`configs/published/<algo>.toml` over the paper preset).
-    Published,
+pub trait PresetConfig {
+    /// The switches this preset lays over `configs/<algo>.toml`, as TOML (empty for `paper`).
+    fn overlay_toml(self, algo: Algo) -> &'static str;
+    /// `algo`'s configuration under this preset, as a TOML table (for further layering).
+    fn table(self, algo: Algo) -> Result<toml::Table, ConfigError>;
+    /// `algo`'s full configuration under this preset.
+    fn config(self, algo: Algo) -> Result<RunConfig, ConfigError>;
 }
 
-impl Preset {
-    /// Both presets, the default first.
-    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Published];
-
-    /// The command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Paper => "paper",
-            Preset::Published => "published",
-        }
-    }
-
-    /// The switches this preset lays over `configs/<algo>.toml`, as TOML (empty for `paper`).
-    pub fn overlay_toml(self, algo: Algo) -> &'static str {
+impl PresetConfig for Preset {
+    fn overlay_toml(self, algo: Algo) -> &'static str {
         match (self, algo) {
             (Preset::Paper, _) => "",
             (Preset::Published, Algo::Moseac) => {
@@ -85,8 +67,7 @@ impl Preset {
         }
     }
 
-    /// `algo`'s configuration under this preset, as a TOML table (for further layering).
-    pub fn table(self, algo: Algo) -> Result<toml::Table, ConfigError> {
+    fn table(self, algo: Algo) -> Result<toml::Table, ConfigError> {
         let mut table: toml::Table =
             toml::from_str(paper_toml(algo)).expect("the shipped presets are valid TOML");
         let in_preset = |error| ConfigError::Preset {
@@ -99,29 +80,9 @@ impl Preset {
         Ok(table)
     }
 
-    /// `algo`'s full configuration under this preset.
-    pub fn config(self, algo: Algo) -> Result<RunConfig, ConfigError> {
+    fn config(self, algo: Algo) -> Result<RunConfig, ConfigError> {
         let table = self.table(algo)?;
         RunConfig::from_toml(&toml::to_string(&table).expect("a TOML table serialises"))
-    }
-}
-
-impl fmt::Display for Preset {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Preset {
-    type Err = ConfigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Preset::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| ConfigError::UnknownPreset {
-                name: s.to_owned(),
-                valid: Preset::ALL.iter().map(|p| p.name()).collect(),
-            })
     }
 }
 

@@ -541,6 +541,7 @@ fn reset(env: &mut KinematicsEnv, rng: &mut Pcg64, tasks: &[Task]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::PresetConfig;
 
     /// Draws `n` warm-up actions of `algo` under `preset`.
     fn draws(algo: crate::Algo, preset: crate::Preset, n: usize) -> Vec<Vec<f32>> {

@@ -2,7 +2,8 @@
 //! switches docs/algorithms.md lists, each to the published code's value.
 
 use baselines::{
-    ActionConfig, Algo, OptionReward, Preset, RewardConfig, RunConfig, Truncation, Warmup,
+    ActionConfig, Algo, OptionReward, Preset, PresetConfig, RewardConfig, RunConfig, Truncation,
+    Warmup,
 };
 use moseac_sched::{EpisodeAverage, MoseacConfig, RewardForm, SlopeOver};
 use vts_env::Collision;

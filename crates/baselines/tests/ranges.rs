@@ -6,7 +6,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use baselines::{Algo, Preset, RunConfig};
+use baselines::{Algo, Preset, PresetConfig, RunConfig};
 use proptest::prelude::*;
 use toml::{Table, Value};
 

@@ -127,7 +127,7 @@ fn parse_algo(s: &str) -> Result<Algo, String> {
 }
 
 /// Parses `--preset`, naming the valid presets on a bad one.
-fn parse_preset(s: &str) -> Result<baselines::Preset, baselines::ConfigError> {
+fn parse_preset(s: &str) -> Result<baselines::Preset, String> {
     s.parse()
 }
 

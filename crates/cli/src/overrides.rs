@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use baselines::{Algo, Preset, RunConfig};
+use baselines::{Algo, Preset, PresetConfig, RunConfig};
 use toml::{Table, Value};
 
 /// Merges `over` into `base` ([`baselines::merge`]), as an `anyhow` error.

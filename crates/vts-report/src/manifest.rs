@@ -52,25 +52,7 @@ impl fmt::Display for Profile {
 }
 
 /// Where the runs' values come from, as `vts train --preset` names it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "lowercase")]
-pub enum Preset {
-    /// The paper's tables and definitions as written (configs/<algo>.toml).
-    #[default]
-    Paper,
-    /// What the authors' published code ran (configs/published/<algo>.toml over it).
-    Published,
-}
-
-impl fmt::Display for Preset {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Preset::Paper => "paper",
-            Preset::Published => "published",
-        })
-    }
-}
+pub use vts_run::Preset;
 
 /// One value a profile sets, as printed at the start and written into the report.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

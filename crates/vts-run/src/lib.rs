@@ -18,7 +18,7 @@
 //!
 //! This crate owns all of it: the file names ([`files`]), the columns of the two CSV files as
 //! serde structs written and read with `csv` (so a column list exists once), the words of the
-//! status file, and the names of the algorithms ([`Algo`]). It has no libtorch: `vts` writes runs
+//! status file, and the names of the algorithms ([`Algo`]) and presets ([`Preset`]). It has no libtorch: `vts` writes runs
 //! through it and `cargo xtask report` reads them through it.
 //!
 //! ```
@@ -33,10 +33,12 @@
 //! ```
 
 mod algo;
+mod preset;
 mod rows;
 mod status;
 
 pub use algo::Algo;
+pub use preset::Preset;
 pub use rows::{
     EVAL_COLUMNS, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter, last_metrics_step,
     read_eval, read_metrics, truncate_metrics, write_eval,
