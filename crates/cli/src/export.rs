@@ -8,7 +8,7 @@ use anyhow::anyhow;
 use clap::Args;
 use vts_run::files::{CHECKPOINT, POLICY};
 
-use crate::{Failure, rundir, train};
+use crate::{Failure, eval, rundir};
 
 /// Arguments of `vts export`.
 #[derive(Args)]
@@ -34,7 +34,7 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| args.run.join(CHECKPOINT));
     let live = rundir::writer(&args.run);
-    let trainer = train::load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
+    let trainer = eval::load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     let file = trainer.export_policy(commit()).map_err(Failure::run)?;
     let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
     file.write(&out)

@@ -9,7 +9,9 @@
 
 mod bench;
 mod board;
+mod eval;
 mod export;
+mod logging;
 mod overrides;
 mod peak;
 mod rollout;
@@ -37,7 +39,7 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained policy (a run's checkpoint, or a policy file) deterministically on the
     /// seeded evaluation set, one CSV row per task.
-    Eval(train::EvalArgs),
+    Eval(eval::EvalArgs),
     /// Write a run's deterministic policy as one safetensors file, which vts-policy loads and
     /// acts on without libtorch: `vts export --run RUN` writes RUN/policy.safetensors.
     Export(export::ExportArgs),
@@ -106,7 +108,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Train(args) => train::train(args),
-        Command::Eval(args) => train::eval(args),
+        Command::Eval(args) => eval::eval(args),
         Command::Export(args) => export::export(args),
         Command::Rollout(args) => rollout::rollout(args),
         Command::Bench(args) => bench::bench(args),

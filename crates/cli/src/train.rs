@@ -1,6 +1,7 @@
-//! `vts train` and `vts eval`.
+//! `vts train`: a new run or a resumed one, its loop of steps, evaluations and checkpoints, and
+//! its `status` file.
 
-use std::fs::{self, OpenOptions};
+use std::fs;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -14,11 +15,11 @@ use clap::builder::RangedU64ValueParser;
 use toml::Value;
 use tracing::{info, info_span, warn};
 use tracing_indicatif::span_ext::IndicatifSpanExt;
-use tracing_subscriber::layer::SubscriberExt;
-use tracing_subscriber::util::SubscriberInitExt;
-use vts_run::{EvalRow, MetricsRow, MetricsWriter, Status};
+use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, METRICS};
+use vts_run::{MetricsRow, MetricsWriter, Status};
 
 use crate::board::Board;
+use crate::logging::{init_logging, timestamp};
 use crate::rundir;
 use crate::steplog::StepLog;
 use crate::{Failure, overrides};
@@ -81,97 +82,12 @@ pub struct TrainArgs {
     step_log: Option<PathBuf>,
 }
 
-/// Arguments of `vts eval`.
-#[derive(Args)]
-pub struct EvalArgs {
-    /// The run directory: evaluates its checkpoint.
-    #[arg(long, required_unless_present = "policy")]
-    run: Option<PathBuf>,
-    /// A checkpoint file instead of the run's checkpoint.ckpt.
-    #[arg(long, requires = "run")]
-    checkpoint: Option<PathBuf>,
-    /// A policy file (`vts export`) instead of a run: the same evaluation, acting through
-    /// vts-policy without libtorch, gives the same CSV as the checkpoint it came from.
-    #[arg(long, conflicts_with_all = ["run", "checkpoint"])]
-    policy: Option<PathBuf>,
-    /// The number of tasks (at least 1).
-    #[arg(long, default_value_t = vts_run::protocol::EVAL_TASKS as usize, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
-    tasks: usize,
-    /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
-    #[arg(long, default_value_t = vts_run::protocol::EVAL_SEED)]
-    seed: u64,
-    /// Output CSV (default <run>/eval.csv; with --policy FILE, FILE's name with .eval.csv).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Threads for libtorch, 1 to 64 (evaluation only acts, on the host: 1 is plenty).
-    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=64))]
-    threads: usize,
-}
-
-use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, EVAL, METRICS, TRAIN_LOG};
-
 /// Records the run's state in its `status` file; a failure to write it is logged, not fatal
 /// (the run's checkpoint and metrics are what matter).
 fn write_status(dir: &Path, status: &Status) {
     if let Err(e) = status.write(dir) {
         warn!("{e}");
     }
-}
-
-/// Days since 1970-01-01 to a civil date (Howard Hinnant's algorithm).
-fn civil(days: i64) -> (i64, u32, u32) {
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (yoe + era * 400 + i64::from(m <= 2), m, d)
-}
-
-fn timestamp() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs() as i64);
-    let (y, m, d) = civil(secs.div_euclid(86_400));
-    let s = secs.rem_euclid(86_400);
-    format!(
-        "{y:04}{m:02}{d:02}-{:02}{:02}{:02}",
-        s / 3600,
-        s / 60 % 60,
-        s % 60
-    )
-}
-
-/// Logs to `<dir>/train.log` and to stderr; with a terminal, above a progress bar.
-fn init_logging(dir: &Path, bar: bool) -> Result<()> {
-    let file = OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join(TRAIN_LOG))
-        .with_context(|| format!("opening {}", dir.join(TRAIN_LOG).display()))?;
-    let filter = tracing_subscriber::EnvFilter::try_from_env("VTS_LOG")
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let file_layer = tracing_subscriber::fmt::layer()
-        .with_ansi(false)
-        .with_writer(Arc::new(file));
-    let registry = tracing_subscriber::registry().with(filter).with(file_layer);
-    if bar {
-        let indicatif = tracing_indicatif::IndicatifLayer::new();
-        let stderr = tracing_subscriber::fmt::layer().with_writer(indicatif.get_stderr_writer());
-        registry.with(stderr).with(indicatif).try_init()?;
-    } else {
-        registry
-            .with(
-                tracing_subscriber::fmt::layer()
-                    .with_ansi(false)
-                    .with_writer(std::io::stderr),
-            )
-            .try_init()?;
-    }
-    Ok(())
 }
 
 /// Loads the run's newest checkpoint; when it is damaged (or missing: a crash between the two
@@ -503,139 +419,4 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
         trainer.agent().worker_jobs()
     );
     Ok(Finish::Done)
-}
-
-/// `vts eval`.
-///
-/// It takes no lock: a `vts train` may be writing the run meanwhile. The checkpoint is only ever
-/// replaced by a rename, so the file read (whole, once) is the newest complete checkpoint, and
-/// the writer goes on undisturbed. Beside a writer, the default output is
-/// `eval_step<N>.csv` for the checkpoint of step N, so the run's final `eval.csv` is never a
-/// mid-run one.
-pub fn eval(args: EvalArgs) -> Result<(), Failure> {
-    if let Some(path) = &args.policy {
-        return eval_policy(path, &args);
-    }
-    let run = args
-        .run
-        .as_ref()
-        .expect("clap requires --run without --policy");
-    let ckpt = args
-        .checkpoint
-        .clone()
-        .unwrap_or_else(|| run.join(CHECKPOINT));
-    let live = rundir::writer(run);
-    let mut trainer = load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
-    trainer.set_threads(args.threads).map_err(Failure::input)?;
-    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
-    let results = trainer.evaluate(&tasks)?;
-    let step = trainer.env_steps();
-    let out = args.out.clone().unwrap_or_else(|| match &live {
-        Some(_) => run.join(vts_run::files::eval_at(step)),
-        None => run.join(EVAL),
-    });
-    if let Some(w) = &live {
-        let pid = w.pid.map_or_else(String::new, |p| format!(" (pid {p})"));
-        eprintln!(
-            "`vts train`{pid} is writing {}: evaluating its newest complete checkpoint, of step {step}",
-            run.display()
-        );
-    }
-    write_results(&out, &results, args.seed)
-}
-
-/// `vts eval --policy`: the evaluation of `vts eval --run`, its policy a policy file acting
-/// through `vts-policy`, in the run configuration and under the reward scheme's state that the
-/// file carries.
-fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
-    let bad =
-        |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
-    let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
-        // The error names the file already.
-        vts_policy::PolicyError::Io { .. } => Failure::input(anyhow!("--policy: {e}")),
-        e => bad(&e),
-    })?;
-    let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
-    let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
-    let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
-    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
-    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
-        Ok(policy.act_normalised(obs)?.to_vec())
-    })?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
-    write_results(&out, &results, args.seed)
-}
-
-/// Writes an evaluation's rows to `out` and its summary to stderr.
-fn write_results(
-    out: &Path,
-    results: &[baselines::EpisodeResult],
-    seed: u64,
-) -> Result<(), Failure> {
-    let rows: Vec<EvalRow> = results
-        .iter()
-        .enumerate()
-        .map(|(i, r)| EvalRow {
-            task_id: i as u64,
-            success: r.success,
-            crash: r.crash,
-            energy: r.energy as f64,
-            time_s: r.time_s,
-            episode_return: r.episode_return,
-            task_return: r.task_return,
-        })
-        .collect();
-    vts_run::write_eval(out, &rows)?;
-    let s = EvalSummary::of(results);
-    eprintln!(
-        "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
-        results.len(),
-        seed,
-        100.0 * s.success_rate,
-        100.0 * s.crash_rate,
-        s.avg_energy,
-        s.avg_time_s,
-        s.avg_return,
-        out.display()
-    );
-    Ok(())
-}
-
-/// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`) the file can be
-/// missing for an instant, between the two renames that replace it, so a missing file is waited
-/// for, up to a second; any other failure (a damaged file, a bad configuration) counts at once,
-/// since a replacement is atomic and the read takes the file whole.
-/// `given`: the path came from `--checkpoint` (else from `--run`), for the error's hint.
-pub(crate) fn load_beside(ckpt: &Path, live: bool, given: bool) -> Result<Trainer, Failure> {
-    let start = Instant::now();
-    while live && !ckpt.exists() && start.elapsed() < std::time::Duration::from_secs(1) {
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
-    if !ckpt.exists() {
-        let hint = if given {
-            "--checkpoint names no file"
-        } else {
-            "is --run a run directory?"
-        };
-        return Err(Failure::input(anyhow!(
-            "no checkpoint at {} ({hint})",
-            ckpt.display()
-        )));
-    }
-    Trainer::load(ckpt).map_err(Failure::input)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn civil_dates() {
-        assert_eq!(civil(0), (1970, 1, 1));
-        assert_eq!(civil(20_801), (2026, 12, 14));
-        assert_eq!(civil(11_016), (2000, 2, 29));
-    }
 }

@@ -1,0 +1,164 @@
+//! `vts eval`: a run's checkpoint (beside a running `vts train` too) or a policy file, on the
+//! seeded evaluation tasks, into `eval.csv`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::anyhow;
+use baselines::{EvalSummary, Trainer};
+use clap::Args;
+use clap::builder::RangedU64ValueParser;
+use vts_run::EvalRow;
+use vts_run::files::{CHECKPOINT, EVAL};
+
+use crate::{Failure, rundir};
+
+/// Arguments of `vts eval`.
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The run directory: evaluates its checkpoint.
+    #[arg(long, required_unless_present = "policy")]
+    run: Option<PathBuf>,
+    /// A checkpoint file instead of the run's checkpoint.ckpt.
+    #[arg(long, requires = "run")]
+    checkpoint: Option<PathBuf>,
+    /// A policy file (`vts export`) instead of a run: the same evaluation, acting through
+    /// vts-policy without libtorch, gives the same CSV as the checkpoint it came from.
+    #[arg(long, conflicts_with_all = ["run", "checkpoint"])]
+    policy: Option<PathBuf>,
+    /// The number of tasks (at least 1).
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_TASKS as usize, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    tasks: usize,
+    /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_SEED)]
+    seed: u64,
+    /// Output CSV (default <run>/eval.csv; with --policy FILE, FILE's name with .eval.csv).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Threads for libtorch, 1 to 64 (evaluation only acts, on the host: 1 is plenty).
+    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=64))]
+    threads: usize,
+}
+
+/// `vts eval`.
+///
+/// It takes no lock: a `vts train` may be writing the run meanwhile. The checkpoint is only ever
+/// replaced by a rename, so the file read (whole, once) is the newest complete checkpoint, and
+/// the writer goes on undisturbed. Beside a writer, the default output is
+/// `eval_step<N>.csv` for the checkpoint of step N, so the run's final `eval.csv` is never a
+/// mid-run one.
+pub fn eval(args: EvalArgs) -> Result<(), Failure> {
+    if let Some(path) = &args.policy {
+        return eval_policy(path, &args);
+    }
+    let run = args
+        .run
+        .as_ref()
+        .expect("clap requires --run without --policy");
+    let ckpt = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| run.join(CHECKPOINT));
+    let live = rundir::writer(run);
+    let mut trainer = load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
+    trainer.set_threads(args.threads).map_err(Failure::input)?;
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
+    let results = trainer.evaluate(&tasks)?;
+    let step = trainer.env_steps();
+    let out = args.out.clone().unwrap_or_else(|| match &live {
+        Some(_) => run.join(vts_run::files::eval_at(step)),
+        None => run.join(EVAL),
+    });
+    if let Some(w) = &live {
+        let pid = w.pid.map_or_else(String::new, |p| format!(" (pid {p})"));
+        eprintln!(
+            "`vts train`{pid} is writing {}: evaluating its newest complete checkpoint, of step {step}",
+            run.display()
+        );
+    }
+    write_results(&out, &results, args.seed)
+}
+
+/// `vts eval --policy`: the evaluation of `vts eval --run`, its policy a policy file acting
+/// through `vts-policy`, in the run configuration and under the reward scheme's state that the
+/// file carries.
+fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
+    let bad =
+        |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
+    let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
+        // The error names the file already.
+        vts_policy::PolicyError::Io { .. } => Failure::input(anyhow!("--policy: {e}")),
+        e => bad(&e),
+    })?;
+    let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
+    let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+    let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
+        Ok(policy.act_normalised(obs)?.to_vec())
+    })?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
+    write_results(&out, &results, args.seed)
+}
+
+/// Writes an evaluation's rows to `out` and its summary to stderr.
+fn write_results(
+    out: &Path,
+    results: &[baselines::EpisodeResult],
+    seed: u64,
+) -> Result<(), Failure> {
+    let rows: Vec<EvalRow> = results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| EvalRow {
+            task_id: i as u64,
+            success: r.success,
+            crash: r.crash,
+            energy: r.energy as f64,
+            time_s: r.time_s,
+            episode_return: r.episode_return,
+            task_return: r.task_return,
+        })
+        .collect();
+    vts_run::write_eval(out, &rows)?;
+    let s = EvalSummary::of(results);
+    eprintln!(
+        "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
+        results.len(),
+        seed,
+        100.0 * s.success_rate,
+        100.0 * s.crash_rate,
+        s.avg_energy,
+        s.avg_time_s,
+        s.avg_return,
+        out.display()
+    );
+    Ok(())
+}
+
+/// Loads the checkpoint at `ckpt` for evaluation. Beside a writer (`live`) the file can be
+/// missing for an instant, between the two renames that replace it, so a missing file is waited
+/// for, up to a second; any other failure (a damaged file, a bad configuration) counts at once,
+/// since a replacement is atomic and the read takes the file whole.
+/// `given`: the path came from `--checkpoint` (else from `--run`), for the error's hint.
+pub(crate) fn load_beside(ckpt: &Path, live: bool, given: bool) -> Result<Trainer, Failure> {
+    let start = Instant::now();
+    while live && !ckpt.exists() && start.elapsed() < std::time::Duration::from_secs(1) {
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    if !ckpt.exists() {
+        let hint = if given {
+            "--checkpoint names no file"
+        } else {
+            "is --run a run directory?"
+        };
+        return Err(Failure::input(anyhow!(
+            "no checkpoint at {} ({hint})",
+            ckpt.display()
+        )));
+    }
+    Trainer::load(ckpt).map_err(Failure::input)
+}
