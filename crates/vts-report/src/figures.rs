@@ -6,7 +6,7 @@
 //! the same code that draws the `vts rollout --svg` trajectory.
 //!
 //! One module per figure: the training curves ([`curves`]), the raincloud plots of the
-//! evaluation ([`mod@raincloud`]), policy time against the best plan's ([`mod@optimum`]), MOSEAC's coefficient schedule ([`alpha`]) and the example
+//! evaluation ([`mod@raincloud`]), policy time against the best plan's ([`mod@optimum`]), MOSEAC's coefficient schedule ([`alpha`]), a sweep's sensitivity ([`mod@sensitivity`]) and the example
 //! trajectory ([`trajectory`], drawn by `vts`). The statistics behind them (the mean and 95%
 //! band over seeds, the Gaussian kernel density estimate with Silverman's bandwidth, the
 //! box-plot quartiles) are plain functions in those modules, tested without drawing anything;
@@ -17,12 +17,13 @@ mod curves;
 mod optimum;
 mod palette;
 mod raincloud;
+mod sensitivity;
 pub(crate) mod style;
 mod trajectory;
 
 pub use alpha::{AlphaSeries, alpha_points, alpha_schedule};
 pub use curves::{CurveSeries, Metric, training_curves};
 pub use optimum::{OptimumSeries, optimum_scatter};
-pub(crate) use palette::algorithm_colour;
 pub use raincloud::raincloud;
+pub use sensitivity::figure as sensitivity_figure;
 pub use trajectory::rollout;

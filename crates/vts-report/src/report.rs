@@ -17,17 +17,17 @@
 //! Nothing missing stops the report: a figure that cannot be drawn, an algorithm that did not
 //! finish, or statistics that are undefined (all differences zero) is said so in the report.
 
-mod claims;
+mod against_optimum;
+mod against_paper;
+mod claims_table;
 pub(crate) mod context;
-mod evaluation;
-mod figures;
+mod evaluation_table;
+mod figures_section;
 mod hyperparameters;
 mod notes;
-mod optimum;
-mod paper;
 mod statistics;
 mod summary;
-mod sweep;
+mod sweep_report;
 mod title;
 mod what_ran;
 
@@ -48,12 +48,12 @@ pub const SECTIONS: [Section; 10] = [
     title::write,
     what_ran::write,
     hyperparameters::write,
-    figures::write,
-    evaluation::write,
+    figures_section::write,
+    evaluation_table::write,
     statistics::write,
-    paper::write,
-    claims::write,
-    optimum::write,
+    against_paper::write,
+    claims_table::write,
+    against_optimum::write,
     notes::write,
 ];
 
@@ -66,8 +66,8 @@ pub fn markdown(r: &Report<'_>) -> String {
     md
 }
 
-/// Checks that `dir` is a results folder (one holding `runs/`); the error names the argument
-/// `DIR` and what it accepts.
+/// Checks that `dir` is a results folder: one holding `runs/`, or a sweep's, holding `sweep/`
+/// (one results folder per point); the error names the argument `DIR` and what it accepts.
 pub fn check_results_dir(dir: &Path) -> Result<()> {
     let shown = dir.display();
     if !dir.is_dir() {
@@ -76,10 +76,10 @@ pub fn check_results_dir(dir: &Path) -> Result<()> {
              but there is no folder there"
         );
     }
-    if !dir.join("runs").is_dir() {
+    if !dir.join("runs").is_dir() && !dir.join("sweep").is_dir() {
         anyhow::bail!(
-            "DIR {shown}: must be a results folder holding runs/ (the --out of `cargo xtask \
-             experiments`), but it has no runs/"
+            "DIR {shown}: must be a results folder holding runs/, or a sweep's holding sweep/ \
+             (the --out of `cargo xtask experiments`), but it has neither"
         );
     }
     Ok(())
@@ -104,7 +104,7 @@ pub fn build(root: &Path, dir: &Path, vts: Option<&Path>) -> Result<PathBuf> {
     if let Some(m) = &manifest
         && !m.sweep.is_empty()
     {
-        return sweep::build(root, dir, m, vts);
+        return sweep_report::build(root, dir, m, vts);
     }
     build_runs(root, dir, manifest.as_ref(), notes, vts)
 }
@@ -122,10 +122,10 @@ fn build_runs(
     let fig_dir = dir.join("figures");
     std::fs::create_dir_all(&fig_dir)
         .with_context(|| format!("cannot create {}", fig_dir.display()))?;
-    let figures = figures::draw(&groups, &fig_dir, vts);
+    let figures = figures_section::draw(&groups, &fig_dir, vts);
     let optima = crate::optimum::load(dir, manifest, &groups, &mut notes);
     let mut against = crate::optimum::against(&groups, &optima);
-    against.figure = Some(optimum::figure(&against, &fig_dir));
+    against.figure = Some(against_optimum::figure(&against, &fig_dir));
     let provenance = Provenance::of(manifest, root);
     let mut report = Report::new(dir, manifest, provenance, &runs, groups, figures, notes);
     report.optimum = against;
@@ -155,9 +155,13 @@ mod tests {
         );
         let no_runs = err(scratch.clone());
         assert!(
-            no_runs.starts_with("DIR ") && no_runs.contains("has no runs/"),
+            no_runs.starts_with("DIR ") && no_runs.contains("runs/") && no_runs.contains("sweep/"),
             "{no_runs}"
         );
+        // A sweep's folder holds one results folder per point under sweep/.
+        std::fs::create_dir_all(scratch.join("sweep")).unwrap();
+        check_results_dir(&scratch).unwrap();
+        std::fs::remove_dir_all(scratch.join("sweep")).unwrap();
         std::fs::create_dir_all(scratch.join("runs")).unwrap();
         check_results_dir(&scratch).unwrap();
         std::fs::remove_dir_all(&scratch).ok();

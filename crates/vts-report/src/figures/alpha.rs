@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use vts_plot::{FONT, render};
 use vts_run::MetricsRow;
 
-use super::palette::algorithm_colour;
+use super::palette::{algorithm_colour, series_colour};
 use super::style::{
     AXIS_DESC_SIZE, Glyph, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps,
     format_tick, padded,
@@ -79,16 +79,7 @@ where
     let colour_of = |i: usize, label: &str| {
         if same_colour_labels {
             // Several runs of one algorithm (seeds): tell them apart.
-            let palette = [
-                RGBColor(213, 94, 0),
-                RGBColor(0, 114, 178),
-                RGBColor(0, 158, 115),
-                RGBColor(230, 159, 0),
-                RGBColor(204, 121, 167),
-                RGBColor(86, 180, 233),
-                RGBColor(0, 0, 0),
-            ];
-            palette[i % palette.len()]
+            series_colour(i)
         } else {
             algorithm_colour(label, i)
         }

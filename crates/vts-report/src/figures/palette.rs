@@ -1,5 +1,6 @@
-//! The colour of each algorithm in every figure: the paper's five in fixed colour-blind-safe
-//! colours (Okabe-Ito), others from their position.
+//! The colours of every figure: each algorithm's, the paper's five in fixed colour-blind-safe
+//! colours (Okabe-Ito), others from their position; and the colours that tell apart several
+//! series of one algorithm (its seeds).
 
 use plotters::style::RGBColor;
 
@@ -37,6 +38,23 @@ pub fn algorithm_colour(label: &str, index: usize) -> RGBColor {
         .find(|(name, _)| key.starts_with(name))
         .map(|(_, c)| *c)
         .unwrap_or(FALLBACK_COLOURS[index % FALLBACK_COLOURS.len()])
+}
+
+/// Colours for several series of one algorithm (seeds), in order: Okabe-Ito, then black.
+const SERIES_COLOURS: [RGBColor; 7] = [
+    RGBColor(213, 94, 0),
+    RGBColor(0, 114, 178),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+];
+
+/// The colour of the `index`-th of several series of one algorithm, so that seeds drawn
+/// together can be told apart.
+pub fn series_colour(index: usize) -> RGBColor {
+    SERIES_COLOURS[index % SERIES_COLOURS.len()]
 }
 
 #[cfg(test)]

@@ -9,10 +9,11 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use super::build_runs;
+use crate::figures::sensitivity_figure as figure;
 use crate::manifest::{Manifest, Setting};
 use crate::markdown::{cell, f3};
 use crate::runs::{by_algo, load_runs};
-use crate::sensitivity::{AlgoAtPoint, Band, PointResult, SweepMetric, figure};
+use crate::sensitivity::{AlgoAtPoint, Band, PointResult, SweepMetric};
 use crate::sweep::{Point, grid, point_dir};
 
 /// A point as the sweep report lists it: its results, and its own report if one was written.
