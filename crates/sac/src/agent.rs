@@ -10,13 +10,14 @@ use crate::executor::Executor;
 use crate::nn::{Adam, FlatMlp, ScalarAdam, flat, to_host};
 use crate::{Entropy, SacConfig, SacError};
 
+mod shard;
 mod update;
 
 #[cfg(test)]
 mod tests;
 
+use shard::{Nets, Scratch};
 pub use update::UpdateStats;
-use update::{Nets, Scratch};
 
 /// A Soft Actor-Critic learner (Haarnoja et al., 2018): a tanh-squashed Gaussian actor, twin
 /// critics with targets, and a learned temperature.

@@ -7,9 +7,8 @@ use rand_pcg::Pcg64;
 use tch::{Kind, Tensor};
 
 use super::Sac;
-use super::update::{
-    LN_2, LOG_SQRT_2PI, Shard, actor_phase, critic_gradient, sample, target, td_target,
-};
+use super::shard::Shard;
+use super::update::{LN_2, LOG_SQRT_2PI, actor_phase, critic_gradient, sample, target, td_target};
 use crate::nn::Pass;
 use crate::{Batch, SacConfig, UpdateStats};
 
