@@ -13,7 +13,7 @@
 //! on. `--emit slurm` writes a job-array script instead of running anything.
 //!
 //! `--sweep KEY=V1,V2,...` repeats the matrix at every point of a grid of config values, each
-//! point in a folder of its own ([`vts_report::sweep`]); the report is then the sweep's.
+//! point in a folder of its own ([`vts_run::sweep`]); the report is then the sweep's.
 
 mod plan;
 mod pool;
@@ -25,10 +25,10 @@ use std::process::Command;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
-use vts_report::sweep::{self, Axis, Point, point_dir};
 use vts_report::{Manifest, Preset, Profile, Setting};
 use vts_run::Algo;
 use vts_run::files;
+use vts_run::sweep::{self, Axis, Point, point_dir};
 
 use plan::{PlannedRun, Start, plan};
 use profile::{Budget, budget, settings};
@@ -83,7 +83,7 @@ impl Args {
     /// Checks what clap cannot: the values that refer to files, and that some algorithm is left.
     /// The error names the flag and what it accepts.
     pub fn validate(&self) -> Result<()> {
-        sweep::validate(&self.sweep)?;
+        sweep::validate(&self.sweep).map_err(anyhow::Error::msg)?;
         if self.algos.is_empty() {
             bail!(
                 "--algos: name at least one of {}",

@@ -7,11 +7,11 @@
 //! of the paper's Tables 3-5 on two paired columns, with SciPy's conventions, and
 //! [`columns_report`] does it for two columns of a CSV file (`cargo xtask stats`).
 //!
-//! Inside, one module per concern, each depending only on those before it: [`sweep`] (a sweep's
-//! grid and folders), `manifest` (what a matrix ran), `markdown` (how numbers are written), `stats` (descriptives, Wilcoxon,
+//! Inside, one module per concern, each depending only on those before it: `manifest` (what a matrix ran), `markdown` (how numbers are written), `stats` (descriptives, Wilcoxon,
 //! Shapiro-Wilk), `figures` (curves, rainclouds, coefficient schedule, trajectory), `runs` and
 //! `evaluation` (the runs as loaded and pooled over seeds), `comparison` (MOSEAC against SEAC on
-//! a basis of tasks), `sensitivity` (a sweep's points against its values), `paper` (the paper's
+//! a basis of tasks), `sensitivity` (a sweep's points against its values; the grid and its folders are
+//! `vts_run::sweep`), `paper` (the paper's
 //! numbers and the verdicts on its claims), and `report` (a context computed once, then one
 //! function per section; a sweep's report on top of its points').
 //!
@@ -39,7 +39,6 @@ mod report;
 mod runs;
 mod sensitivity;
 mod stats;
-pub mod sweep;
 
 pub use manifest::{
     EVAL_SEED, MANIFEST, Manifest, Preset, Profile, ROLLOUT_TASK, Setting, commit, machine,

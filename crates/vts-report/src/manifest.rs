@@ -11,7 +11,7 @@ use std::process::Command;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::sweep::Axis;
+use vts_run::sweep::Axis;
 
 /// The name of the file, in the output folder, that records what `experiments` ran.
 pub const MANIFEST: &str = "experiments.json";

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use crate::runs::{Group, Run, algo_rank};
 use crate::stats::mean_var;
-use crate::sweep::Point;
+use vts_run::sweep::Point;
 
 /// One evaluated seed's final numbers.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -16,6 +16,9 @@
 //! | `train.log` | `vts train` | the log |
 //! | `events.out.tfevents.vts` | `vts train` | the same curves and more, for TensorBoard |
 //!
+//! A matrix of runs is a folder holding `runs/<algo>__seed<k>/` ([`run_name`]); a sweep's holds
+//! one such folder per point, `sweep/<key>=<value>__.../` ([`sweep::point_dir`]).
+//!
 //! This crate owns all of it: the file names ([`files`]), the columns of the two CSV files as
 //! serde structs written and read with `csv` (so a column list exists once), the words of the
 //! status file, and the names of the algorithms ([`Algo`]) and presets ([`Preset`]). It has no libtorch: `vts` writes runs
@@ -36,6 +39,7 @@ mod algo;
 mod preset;
 mod rows;
 mod status;
+pub mod sweep;
 
 pub use algo::Algo;
 pub use preset::Preset;

@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use vts_report::sweep::{Point, point_dir};
 use vts_run::Algo;
 use vts_run::Status as RunStatus;
+use vts_run::sweep::{Point, point_dir};
 // `vts eval` writes to EVAL_PARTIAL first, renamed to EVAL once complete, so that an
 // interrupted evaluation is never taken for a finished one.
 use vts_run::files::{self, EVAL_PARTIAL};

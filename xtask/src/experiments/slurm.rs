@@ -226,7 +226,7 @@ mod tests {
             .map(|algo| PlannedRun {
                 algo,
                 seed: 0,
-                point: vts_report::sweep::Point::default(),
+                point: vts_run::sweep::Point::default(),
                 dir: out.join("runs").join(plan::run_name(algo, 0)),
                 start: plan::Start::Fresh,
             })

@@ -128,7 +128,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sweep::Point;
+    use vts_run::sweep::Point;
 
     #[test]
     fn a_figure_without_an_evaluated_point_is_refused() {

@@ -14,7 +14,7 @@ use crate::manifest::{Manifest, Setting};
 use crate::markdown::{cell, f3};
 use crate::runs::{by_algo, load_runs};
 use crate::sensitivity::{AlgoAtPoint, Band, PointResult, SweepMetric};
-use crate::sweep::{Point, grid, point_dir};
+use vts_run::sweep::{Point, grid, point_dir};
 
 /// A point as the sweep report lists it: its results, and its own report if one was written.
 struct PointReport {
@@ -303,7 +303,7 @@ fn summary_json(m: &Manifest, points: &[PointReport]) -> Result<String> {
         preset: String,
         commit: &'a str,
         machine: &'a str,
-        sweep: &'a [crate::sweep::Axis],
+        sweep: &'a [vts_run::sweep::Axis],
         points: Vec<PointSummary<'a>>,
     }
     let s = SweepSummary {
@@ -335,7 +335,7 @@ fn summary_json(m: &Manifest, points: &[PointReport]) -> Result<String> {
 mod tests {
     use super::*;
     use crate::report::context::tests::{manifest, runs};
-    use crate::sweep::Axis;
+    use vts_run::sweep::Axis;
 
     #[test]
     fn a_sweep_gets_a_report_per_point_and_the_sensitivity_section_on_top() {

@@ -12,7 +12,6 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 
 /// One swept key and its values.
@@ -104,14 +103,14 @@ pub fn point_dir(out: &Path, point: &Point) -> PathBuf {
     }
 }
 
-/// Checks that no key is swept twice.
-pub fn validate(axes: &[Axis]) -> Result<()> {
+/// Checks that no key is swept twice; the error names the key.
+pub fn validate(axes: &[Axis]) -> Result<(), String> {
     for (i, a) in axes.iter().enumerate() {
         if axes[..i].iter().any(|b| b.key == a.key) {
-            bail!(
+            return Err(format!(
                 "--sweep {}: the key is swept twice; give all its values in one --sweep",
                 a.key
-            );
+            ));
         }
     }
     Ok(())
@@ -166,7 +165,7 @@ mod tests {
             "reward.psi=1".parse().unwrap(),
             "reward.psi=2".parse().unwrap(),
         ];
-        let err = validate(&twice).unwrap_err().to_string();
+        let err = validate(&twice).unwrap_err();
         assert!(err.contains("swept twice"), "{err}");
     }
 
