@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use vts_core::Event;
 use vts_env::{KinematicsEnv, Task};
+use vts_run::{EvalAverages, EvalRow};
 
 use crate::decision::{Outcome, execute};
 use crate::{Reward, RunConfig, TrainError};
@@ -29,37 +30,38 @@ pub struct EpisodeResult {
     pub path: Vec<(f64, f64, f64)>,
 }
 
-/// The averages of an evaluation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-pub struct EvalSummary {
-    /// Mean shaped return.
-    pub avg_return: f64,
-    /// Mean task return.
-    pub avg_task_return: f64,
-    /// Mean decisions per episode.
-    pub avg_energy: f64,
-    /// Mean seconds per episode.
-    pub avg_time_s: f64,
-    /// Fraction of episodes that reached the goal.
-    pub success_rate: f64,
-    /// Fraction of episodes that hit the obstacle.
-    pub crash_rate: f64,
-}
-
-impl EvalSummary {
-    /// Averages a set of episode results.
-    pub fn of(results: &[EpisodeResult]) -> Self {
-        let n = results.len().max(1) as f64;
-        let mean = |f: &dyn Fn(&EpisodeResult) -> f64| results.iter().map(f).sum::<f64>() / n;
-        Self {
-            avg_return: mean(&|r| r.episode_return),
-            avg_task_return: mean(&|r| r.task_return),
-            avg_energy: mean(&|r| r.energy as f64),
-            avg_time_s: mean(&|r| r.time_s),
-            success_rate: mean(&|r| r.success as u8 as f64),
-            crash_rate: mean(&|r| r.crash as u8 as f64),
+impl EpisodeResult {
+    /// The episode as the `eval.csv` row of task `task_id`.
+    pub fn row(&self, task_id: u64) -> EvalRow {
+        EvalRow {
+            task_id,
+            success: self.success,
+            crash: self.crash,
+            energy: self.energy as f64,
+            time_s: self.time_s,
+            episode_return: self.episode_return,
+            task_return: self.task_return,
         }
     }
+}
+
+/// An evaluation's `eval.csv` rows, the tasks numbered in order from 0.
+pub fn eval_rows(results: &[EpisodeResult]) -> Vec<EvalRow> {
+    results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.row(i as u64))
+        .collect()
+}
+
+/// An evaluation's averages over its episodes (a `metrics.csv` row's evaluation columns).
+///
+/// ```
+/// let none = baselines::averages(&[]);
+/// assert_eq!(none.success_rate, 0.0);
+/// ```
+pub fn averages(results: &[EpisodeResult]) -> EvalAverages {
+    EvalAverages::of(&eval_rows(results))
 }
 
 /// A deterministic policy: the normalised action (each entry in `[-1, 1]`) for the

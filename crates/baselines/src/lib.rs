@@ -41,7 +41,7 @@
 //!     trainer.step().unwrap();
 //! }
 //! let results = trainer.evaluate(&trainer.eval_tasks()).unwrap();
-//! println!("success rate {}", baselines::EvalSummary::of(&results).success_rate);
+//! println!("success rate {}", baselines::averages(&results).success_rate);
 //! ```
 
 mod action;
@@ -56,7 +56,7 @@ mod trainer;
 pub use action::{ActionConfig, OptionReward};
 pub use decision::{Outcome, base_steps, execute, rbf_profile};
 pub use error::ConfigError;
-pub use evaluate::{EpisodeResult, EvalSummary, Evaluator, PolicyFn};
+pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
 pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};

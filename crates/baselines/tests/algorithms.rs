@@ -1,7 +1,7 @@
 //! Every algorithm trains and evaluates end to end through the one loop, and each keeps its
 //! defining property (fixed durations, SEAC's reward, CTCO's options).
 
-use baselines::{ActionConfig, Algo, EvalSummary, RunConfig, Trainer};
+use baselines::{ActionConfig, Algo, RunConfig, Trainer};
 
 /// The preset, shrunk to a test's budget: small networks, a few thousand steps.
 fn tiny(algo: Algo, steps: u64) -> RunConfig {
@@ -32,7 +32,7 @@ fn every_algorithm_trains_and_evaluates() {
         let tasks = trainer.eval_tasks();
         let results = trainer.evaluate(&tasks).unwrap();
         assert_eq!(results.len(), tasks.len());
-        let s = EvalSummary::of(&results);
+        let s = baselines::averages(&results);
         assert!(
             s.avg_energy >= 1.0 && s.avg_energy <= 500.0,
             "{algo}: {s:?}"

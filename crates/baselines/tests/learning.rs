@@ -14,11 +14,12 @@
 //! trains seeds 1 to 3 and asks that one of them reach a goal straight (in at most 15 actions).
 //! It fails if learning breaks, not if one seed's trajectory rounds otherwise.
 
-use baselines::{Algo, EvalSummary, RewardConfig, SeacConfig, Trainer};
+use baselines::{Algo, RewardConfig, SeacConfig, Trainer};
 use vts_env::Task;
+use vts_run::EvalAverages;
 
 /// The explicit tasks, and the evaluation on them before and after training the seed's run.
-fn train(seed: u64) -> (EvalSummary, Vec<baselines::EpisodeResult>) {
+fn train(seed: u64) -> (EvalAverages, Vec<baselines::EpisodeResult>) {
     let tasks = vec![
         Task {
             agent: [0.0, 0.0],
@@ -58,7 +59,7 @@ fn train(seed: u64) -> (EvalSummary, Vec<baselines::EpisodeResult>) {
         trainer.step().unwrap();
     }
     let after = trainer.evaluate(&tasks).unwrap();
-    (EvalSummary::of(&before), after)
+    (baselines::averages(&before), after)
 }
 
 #[test]

@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
-use baselines::{EvalSummary, Trainer};
+use baselines::Trainer;
 use clap::Args;
 use clap::builder::RangedU64ValueParser;
-use vts_run::EvalRow;
+use vts_run::EvalAverages;
 use vts_run::files::{CHECKPOINT, EVAL};
 
 use crate::{Failure, rundir};
@@ -110,21 +110,9 @@ fn write_results(
     results: &[baselines::EpisodeResult],
     seed: u64,
 ) -> Result<(), Failure> {
-    let rows: Vec<EvalRow> = results
-        .iter()
-        .enumerate()
-        .map(|(i, r)| EvalRow {
-            task_id: i as u64,
-            success: r.success,
-            crash: r.crash,
-            energy: r.energy as f64,
-            time_s: r.time_s,
-            episode_return: r.episode_return,
-            task_return: r.task_return,
-        })
-        .collect();
+    let rows = baselines::eval_rows(results);
     vts_run::write_eval(out, &rows)?;
-    let s = EvalSummary::of(results);
+    let s = EvalAverages::of(&rows);
     eprintln!(
         "{} tasks (seed {}): success {:.1}%, crash {:.1}%, energy {:.3} actions, time {:.3} s, return {:.2} -> {}",
         results.len(),

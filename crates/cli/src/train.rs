@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use baselines::{Algo, EvalSummary, Preset, TrainError, Trainer};
+use baselines::{Algo, Preset, TrainError, Trainer};
 use clap::Args;
 use clap::builder::RangedU64ValueParser;
 use toml::Value;
@@ -342,7 +342,7 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
         }
         let eval_due = step % cfg.train.eval_every == 0 || trainer.finished();
         if eval_due {
-            let s = EvalSummary::of(&trainer.evaluate(&tasks)?);
+            let s = baselines::averages(&trainer.evaluate(&tasks)?);
             let (m, e) = trainer
                 .reward()
                 .alphas()
@@ -351,18 +351,14 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
             let row = MetricsRow {
                 step,
                 wall_time_s: wall_offset + start.elapsed().as_secs_f64(),
-                avg_return: s.avg_return,
-                avg_task_return: s.avg_task_return,
-                avg_energy: s.avg_energy,
-                avg_time_s: s.avg_time_s,
-                success_rate: s.success_rate,
-                crash_rate: s.crash_rate,
                 alpha_m: m,
                 alpha_eps: e,
                 temperature: trainer.agent().alpha(),
                 critic_loss: u.map(|u| u.critic_loss),
                 actor_loss: u.map(|u| u.actor_loss),
-            };
+                ..MetricsRow::default()
+            }
+            .with_averages(s);
             metrics.write(&row)?;
             board.eval(&row)?;
             last_eval = Some(s);

@@ -44,8 +44,8 @@ pub mod sweep;
 pub use algo::Algo;
 pub use preset::Preset;
 pub use rows::{
-    EVAL_COLUMNS, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter, last_metrics_step,
-    read_eval, read_metrics, truncate_metrics, write_eval,
+    EVAL_COLUMNS, EvalAverages, EvalRow, METRICS_COLUMNS, MetricsRow, MetricsWriter,
+    last_metrics_step, read_eval, read_metrics, truncate_metrics, write_eval,
 };
 pub use status::Status;
 

@@ -72,6 +72,79 @@ pub struct MetricsRow {
     pub actor_loss: Option<f64>,
 }
 
+/// The averages of one evaluation over its episodes: the six evaluation columns of a
+/// `metrics.csv` row ([`MetricsRow::averages`], [`MetricsRow::with_averages`]), computed from the
+/// episodes' `eval.csv` rows ([`EvalAverages::of`]).
+///
+/// ```
+/// use vts_run::{EvalAverages, EvalRow};
+/// let rows = [
+///     EvalRow { success: true, energy: 3.0, time_s: 0.9, ..EvalRow::default() },
+///     EvalRow { crash: true, energy: 5.0, time_s: 1.1, ..EvalRow::default() },
+/// ];
+/// let a = EvalAverages::of(&rows);
+/// assert_eq!((a.success_rate, a.crash_rate, a.avg_energy), (0.5, 0.5, 4.0));
+/// ```
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalAverages {
+    /// The average episode return, the algorithm's own reward (penalties included).
+    pub avg_return: f64,
+    /// The average episode return of the task reward alone.
+    pub avg_task_return: f64,
+    /// The average number of actions per episode (the paper's energy).
+    pub avg_energy: f64,
+    /// The average episode duration in seconds.
+    pub avg_time_s: f64,
+    /// The fraction of episodes that reached the goal.
+    pub success_rate: f64,
+    /// The fraction of episodes that hit the obstacle.
+    pub crash_rate: f64,
+}
+
+impl EvalAverages {
+    /// The means over `rows`, each summed in order and divided by their number (by 1 for no
+    /// rows, which gives zeros).
+    pub fn of(rows: &[EvalRow]) -> Self {
+        let n = rows.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&EvalRow) -> f64| rows.iter().map(f).sum::<f64>() / n;
+        Self {
+            avg_return: mean(&|r| r.episode_return),
+            avg_task_return: mean(&|r| r.task_return),
+            avg_energy: mean(&|r| r.energy),
+            avg_time_s: mean(&|r| r.time_s),
+            success_rate: mean(&|r| f64::from(u8::from(r.success))),
+            crash_rate: mean(&|r| f64::from(u8::from(r.crash))),
+        }
+    }
+}
+
+impl MetricsRow {
+    /// The row's six evaluation averages.
+    pub fn averages(&self) -> EvalAverages {
+        EvalAverages {
+            avg_return: self.avg_return,
+            avg_task_return: self.avg_task_return,
+            avg_energy: self.avg_energy,
+            avg_time_s: self.avg_time_s,
+            success_rate: self.success_rate,
+            crash_rate: self.crash_rate,
+        }
+    }
+
+    /// The row with its six evaluation averages set to `a`.
+    pub fn with_averages(self, a: EvalAverages) -> Self {
+        Self {
+            avg_return: a.avg_return,
+            avg_task_return: a.avg_task_return,
+            avg_energy: a.avg_energy,
+            avg_time_s: a.avg_time_s,
+            success_rate: a.success_rate,
+            crash_rate: a.crash_rate,
+            ..self
+        }
+    }
+}
+
 /// One row of `eval.csv`: one evaluation task, the policy acting deterministically.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EvalRow {
