@@ -606,6 +606,15 @@ fn export_writes_the_policy_and_eval_policy_gives_the_runs_eval_csv() {
     let from_policy = std::fs::read_to_string(dir.join("policy.eval.csv")).unwrap();
     assert_eq!(from_run.lines().count(), 301);
     assert_eq!(from_run, from_policy);
+    // And one task step by step: `vts rollout --policy` prints `vts rollout --run`'s lines.
+    let task = "--task=-0.6,-0.6,0.6,0.5,0,0";
+    let by_run = run_ok(vts().args(["rollout", task, "--run"]).arg(&dir));
+    let by_policy = run_ok(vts().args(["rollout", task, "--policy"]).arg(&policy));
+    assert!(!by_run.stdout.is_empty());
+    assert_eq!(
+        String::from_utf8_lossy(&by_run.stdout),
+        String::from_utf8_lossy(&by_policy.stdout)
+    );
 
     // --checkpoint: the previous checkpoint's policy, which acts as that checkpoint does.
     let prev = base.join("prev.safetensors");

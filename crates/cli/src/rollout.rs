@@ -18,19 +18,23 @@ pub struct RolloutArgs {
     #[arg(long, allow_hyphen_values = true)]
     task: String,
     /// A CSV file of actions, one `duration,fx,fy` per line (seconds, newtons).
-    #[arg(long, required_unless_present = "run", conflicts_with = "run")]
+    #[arg(long, required_unless_present_any = ["run", "policy"], conflicts_with_all = ["run", "policy"])]
     actions: Option<PathBuf>,
     /// A run directory: roll out its trained policy (deterministic) instead of a file.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "policy")]
     run: Option<PathBuf>,
+    /// A policy file (`vts export`): roll out its deterministic policy, through vts-policy, in
+    /// the run configuration it carries; the same steps as `--run` on its checkpoint.
+    #[arg(long)]
+    policy: Option<PathBuf>,
     /// The surface (ice, snow, rain, sunny, or a friction coefficient); actions mode only.
-    #[arg(long, conflicts_with = "run")]
+    #[arg(long, conflicts_with_all = ["run", "policy"])]
     surface: Option<Surface>,
     /// swept or endpoint contact detection; actions mode only.
-    #[arg(long, conflicts_with = "run")]
+    #[arg(long, conflicts_with_all = ["run", "policy"])]
     collision: Option<Collision>,
     /// Truncate after this many actions (at least 1); actions mode only.
-    #[arg(long, conflicts_with = "run", value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, conflicts_with_all = ["run", "policy"], value_parser = clap::value_parser!(u32).range(1..))]
     max_steps: Option<u32>,
     /// Draw the trajectory to this SVG (or .png) file.
     #[arg(long)]
@@ -128,6 +132,30 @@ fn print_line(
     );
 }
 
+/// Prints one decision of a policy's rollout and keeps its point for the figure.
+fn decision(
+    env: &KinematicsEnv,
+    out: &baselines::Outcome,
+    step: u64,
+    points: &mut Vec<TrajectoryPoint>,
+) {
+    print_line(
+        env,
+        step,
+        out.task_reward,
+        out.elapsed,
+        out.event,
+        out.terminated,
+        out.truncated,
+    );
+    let [x, y] = env.position();
+    points.push(TrajectoryPoint {
+        x,
+        y,
+        duration: out.duration,
+    });
+}
+
 /// `vts rollout`.
 pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     let task = parse_task(&args.task).map_err(Failure::input)?;
@@ -141,22 +169,31 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         let mut step = 0;
         trainer.rollout(task, &mut |env, out| {
             step += 1;
-            print_line(
-                env,
-                step,
-                out.task_reward,
-                out.elapsed,
-                out.event,
-                out.terminated,
-                out.truncated,
-            );
-            let [x, y] = env.position();
-            points.push(TrajectoryPoint {
-                x,
-                y,
-                duration: out.duration,
-            });
+            decision(env, out, step, &mut points);
         })?;
+    } else if let Some(path) = &args.policy {
+        let bad =
+            |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
+        let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
+            // The error names the file already.
+            vts_policy::PolicyError::Io { .. } => Failure::input(anyhow!("--policy: {e}")),
+            e => bad(&e),
+        })?;
+        let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
+        env_cfg = config.env.clone();
+        task.validate(&env_cfg).map_err(Failure::input)?;
+        let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+        let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+        let mut step = 0;
+        evaluator.rollout(
+            task,
+            &reward,
+            &mut |obs| Ok(policy.act_normalised(obs)?.to_vec()),
+            &mut |env, out| {
+                step += 1;
+                decision(env, out, step, &mut points);
+            },
+        )?;
     } else {
         let mut cfg = EnvConfig::default();
         if let Some(s) = args.surface {
@@ -173,7 +210,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         let actions = read_actions(
             args.actions
                 .as_ref()
-                .expect("clap requires --actions or --run"),
+                .expect("clap requires --actions, --run or --policy"),
         )
         .map_err(Failure::input)?;
         let mut env = KinematicsEnv::new(cfg.clone()).map_err(Failure::input)?;
@@ -211,13 +248,14 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             obstacle: task.obstacle,
             contact_radius: env_cfg.contact_radius,
         };
-        let title = match &args.run {
-            Some(run) => format!(
-                "policy of {}",
-                run.file_name()
-                    .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
-            ),
-            None => "actions from file".to_owned(),
+        let name = |p: &PathBuf| {
+            p.file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        };
+        let title = match (&args.run, &args.policy) {
+            (Some(run), _) => format!("policy of {}", name(run)),
+            (_, Some(policy)) => format!("policy file {}", name(policy)),
+            _ => "actions from file".to_owned(),
         };
         vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }
