@@ -161,6 +161,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     let task = parse_task(&args.task).map_err(Failure::input)?;
     let mut points = Vec::new();
     let env_cfg;
+    let mut title = "actions from file".to_owned();
     if let Some(run) = &args.run {
         let ckpt = run.join(vts_run::files::CHECKPOINT);
         let mut trainer = baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
@@ -182,6 +183,10 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
         env_cfg = config.env.clone();
         task.validate(&env_cfg).map_err(Failure::input)?;
+        title = format!(
+            "policy of {}, step {}",
+            file.info.algorithm, file.info.env_step
+        );
         let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
         let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
         let mut step = 0;
@@ -252,11 +257,9 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             p.file_name()
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
         };
-        let title = match (&args.run, &args.policy) {
-            (Some(run), _) => format!("policy of {}", name(run)),
-            (_, Some(policy)) => format!("policy file {}", name(policy)),
-            _ => "actions from file".to_owned(),
-        };
+        if let Some(run) = &args.run {
+            title = format!("policy of {}", name(run));
+        }
         vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }
     Ok(())

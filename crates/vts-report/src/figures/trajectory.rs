@@ -1,6 +1,7 @@
 //! The example trajectory of a trained policy on [`ROLLOUT_TASK`], drawn by the `vts` binary
-//! itself (`vts rollout --svg`, with `vts-plot`'s trajectory figure), since acting needs the
-//! policy and so libtorch, which this crate does not link.
+//! itself (`vts rollout --svg`, with `vts-plot`'s trajectory figure): from the run's policy file
+//! when it has one (`vts export` wrote `RUN/policy.safetensors`, which is all a shipped results
+//! folder keeps of a policy), else from its checkpoint.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -9,12 +10,19 @@ use anyhow::{Context, Result};
 
 use crate::manifest::ROLLOUT_TASK;
 
-/// Draws a trained policy's trajectory on [`ROLLOUT_TASK`] with `vts rollout --svg`.
+/// Draws a trained policy's trajectory on [`ROLLOUT_TASK`] with `vts rollout --svg`: `--policy
+/// RUN/policy.safetensors` when the file is there, `--run RUN` otherwise.
 pub fn rollout(vts: &Path, run: &Path, svg: &Path) -> Result<()> {
+    let policy = run.join(vts_run::files::POLICY);
+    let (flag, source) = if policy.is_file() {
+        ("--policy", policy)
+    } else {
+        ("--run", run.to_owned())
+    };
     let out = Command::new(vts)
         .arg("rollout")
-        .arg("--run")
-        .arg(run)
+        .arg(flag)
+        .arg(source)
         .arg("--task")
         .arg(ROLLOUT_TASK)
         .arg("--svg")
@@ -79,6 +87,19 @@ mod tests {
                 "rollout --run runs/moseac__seed0 --task {ROLLOUT_TASK} --svg {}",
                 svg.display()
             )
+        );
+        // A run with a policy file is drawn from it.
+        let run = dir.join("run");
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::write(run.join(vts_run::files::POLICY), b"").unwrap();
+        rollout(&drawing, &run, &svg).unwrap();
+        let args = std::fs::read_to_string(dir.join("args")).unwrap();
+        assert!(
+            args.starts_with(&format!(
+                "rollout --policy {}",
+                run.join(vts_run::files::POLICY).display()
+            )),
+            "{args}"
         );
         std::fs::remove_dir_all(&dir).ok();
     }
