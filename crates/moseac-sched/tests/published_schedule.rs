@@ -22,6 +22,9 @@ use vts_core::{EpisodeStats, RewardScheme, UpdateTick};
 
 const FIXTURE: &str = include_str!("fixtures/published-schedule.csv");
 
+/// main.py's `reward_buffer` slots: `ep_max_length`, 500.
+const SLOTS: u64 = 500;
+
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
 }
@@ -41,6 +44,7 @@ fn the_published_preset_makes_the_published_codes_checks_and_raises() {
     );
     let (gain, gain_eps) = (col("gain"), col("gain_eps"));
     let (mut episodes, mut checks, mut raises, mut falls) = (0u64, 0u64, 0u64, 0u64);
+    let mut long_episodes = 0u64;
     let mut raised_last = false;
     for (i, line) in lines.enumerate() {
         let row: Vec<&str> = line.split(',').collect();
@@ -48,10 +52,23 @@ fn the_published_preset_makes_the_published_codes_checks_and_raises() {
         let at = format!("fixture row {} ({line})", i + 2);
         match row[kind] {
             "episode" => {
+                let length: u64 = row[steps].parse().unwrap();
+                // An episode longer than the 500 slots: main.py's ring buffer kept only its last
+                // 500 rewards. That happens only after the published evaluation, which runs on
+                // the training environment, reset Gymnasium's TimeLimit in the middle of a
+                // training episode (docs/algorithms.md); a loop that ends every episode at
+                // max_steps never gives one. The record has no per-step rewards to sum the
+                // last 500 of, so such an episode enters as the published code's average.
+                let long = length > SLOTS;
+                let shaped_return = if long {
+                    num(avg) * SLOTS as f64
+                } else {
+                    num(ret)
+                };
                 sched.on_episode_end(&EpisodeStats {
-                    shaped_return: num(ret),
+                    shaped_return,
                     task_return: 0.0,
-                    steps: row[steps].parse().unwrap(),
+                    steps: length,
                     elapsed: 0.0,
                 });
                 let ours = *sched.pending_averages().last().unwrap();
@@ -61,6 +78,7 @@ fn the_published_preset_makes_the_published_codes_checks_and_raises() {
                     num(avg)
                 );
                 episodes += 1;
+                long_episodes += u64::from(long);
             }
             "check" => {
                 assert_eq!(
@@ -107,5 +125,9 @@ fn the_published_preset_makes_the_published_codes_checks_and_raises() {
     assert!(
         episodes >= 30 && raises >= 5 && checks >= raises + 5,
         "{episodes} {checks} {raises}"
+    );
+    assert!(
+        long_episodes * 20 < episodes,
+        "{long_episodes} of {episodes} episodes were longer than the slots"
     );
 }
