@@ -10,8 +10,9 @@ use vts_policy::{ActionMapping, Policy, PolicyFile};
 
 /// A tiny run of `algo` trained for 400 steps: 100 gradient steps after the warm-up, so the
 /// weights are the learner's, not their initial draw.
-fn trained(algo: Algo, normalize_obs: bool) -> Trainer {
+fn trained(algo: Algo, normalize_obs: bool, squash: sac::FirstSquash) -> Trainer {
     let mut cfg: RunConfig = baselines::paper_config(algo);
+    cfg.sac.first_squash = squash;
     cfg.seed = 4;
     cfg.total_steps = 400;
     cfg.sac.hidden = vec![32, 32];
@@ -49,7 +50,11 @@ fn baselines_physical(cfg: &RunConfig, u: &[f32]) -> Vec<f64> {
     let force = |x: f32| x as f64 * cfg.env.max_force;
     match cfg.action {
         baselines::ActionConfig::Variable {} => {
-            vec![range.from_unit(u[0] as f64), force(u[1]), force(u[2])]
+            let duration = match cfg.sac.first_squash {
+                sac::FirstSquash::Tanh => range.from_unit(u[0] as f64),
+                sac::FirstSquash::Relu6 => baselines::relu6_duration(range, u[0]),
+            };
+            vec![duration, force(u[1]), force(u[2])]
         }
         baselines::ActionConfig::Fixed { duration } => vec![duration, force(u[0]), force(u[1])],
         baselines::ActionConfig::Ctco { .. } => std::iter::once(range.from_unit(u[0] as f64))
@@ -60,13 +65,16 @@ fn baselines_physical(cfg: &RunConfig, u: &[f32]) -> Vec<f64> {
 
 #[test]
 fn the_exported_policy_acts_as_the_learner_for_every_action_mapping() {
-    for (algo, normalize) in [
-        (Algo::Moseac, true),
-        (Algo::Sac20Hz, true),
-        (Algo::Ctco, true),
-        (Algo::Moseac, false),
+    use sac::FirstSquash::{Relu6, Tanh};
+    for (algo, normalize, squash) in [
+        (Algo::Moseac, true, Tanh),
+        (Algo::Sac20Hz, true, Tanh),
+        (Algo::Ctco, true, Tanh),
+        (Algo::Moseac, false, Tanh),
+        // The published code's duration head: relu6 on the first output.
+        (Algo::Moseac, false, Relu6),
     ] {
-        let mut trainer = trained(algo, normalize);
+        let mut trainer = trained(algo, normalize, squash);
         let bytes = trainer
             .export_policy(Some("0123abc".into()))
             .unwrap()
@@ -88,7 +96,7 @@ fn the_exported_policy_acts_as_the_learner_for_every_action_mapping() {
             for (a, b) in got.iter().zip(&want) {
                 assert!(
                     (a - b).abs() <= 1e-5,
-                    "{algo} {normalize}: {got:?} vs {want:?}"
+                    "{algo} {normalize} {squash:?}: {got:?} vs {want:?}"
                 );
             }
             let physical = policy.act_physical(&obs).unwrap().to_vec();
@@ -107,7 +115,7 @@ fn the_exported_policy_acts_as_the_learner_for_every_action_mapping() {
 
 #[test]
 fn the_file_carries_the_run_that_made_it() {
-    let trainer = trained(Algo::Seac, true);
+    let trainer = trained(Algo::Seac, true, sac::FirstSquash::Tanh);
     let file =
         PolicyFile::from_bytes(&trainer.export_policy(None).unwrap().to_bytes().unwrap()).unwrap();
     assert_eq!(file.info.algorithm, "seac");

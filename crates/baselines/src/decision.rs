@@ -5,6 +5,8 @@ use vts_core::{Action, Event, RewardScheme, StepError, VtsEnv};
 use vts_env::KinematicsEnv;
 
 use crate::{ActionConfig, OptionReward};
+use sac::FirstSquash;
+use vts_core::DurationRange;
 
 /// What one decision did.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,10 +72,26 @@ pub fn base_steps(d: f64, dt: f64) -> u32 {
     ((d / dt + 1e-6).floor() as u32).max(1)
 }
 
+/// The duration of a relu6 head's output `a` in `[0, 6]` (clamped there): `(a / 6)(t_max - t_min)
+/// + t_min`, as the published code's `Action_t_relu6_adapter` (`Adapter.py`), whose floor at
+/// t_min (`main.py`) only the clamp's 0 reaches.
+///
+/// ```
+/// let range = vts_core::DurationRange::new(0.01, 1.0).unwrap();
+/// assert_eq!(baselines::relu6_duration(range, 0.0), 0.01);
+/// assert_eq!(baselines::relu6_duration(range, 6.0), 1.0);
+/// assert_eq!(baselines::relu6_duration(range, -2.0), 0.01);
+/// ```
+pub fn relu6_duration(range: DurationRange, a: f32) -> f64 {
+    let a = (a as f64).clamp(0.0, 6.0);
+    (a / 6.0) * (range.max - range.min) + range.min
+}
+
 /// Executes the policy's normalised action `u` in `env`, under `reward` and `gamma`.
 pub fn execute(
     env: &mut KinematicsEnv,
     action: &ActionConfig,
+    squash: FirstSquash,
     u: &[f32],
     reward: &dyn RewardScheme,
     gamma: f64,
@@ -99,10 +117,13 @@ pub fn execute(
         })
     };
     match *action {
-        ActionConfig::Variable {} => single(
-            env,
-            Action::new(range.from_unit(u[0] as f64), vec![force(u[1]), force(u[2])]),
-        ),
+        ActionConfig::Variable {} => {
+            let duration = match squash {
+                FirstSquash::Tanh => range.from_unit(u[0] as f64),
+                FirstSquash::Relu6 => relu6_duration(range, u[0]),
+            };
+            single(env, Action::new(duration, vec![force(u[1]), force(u[2])]))
+        }
         ActionConfig::Fixed { duration } => {
             single(env, Action::new(duration, vec![force(u[0]), force(u[1])]))
         }

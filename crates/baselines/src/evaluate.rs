@@ -126,6 +126,7 @@ impl Evaluator {
             let out = execute(
                 &mut self.env,
                 &self.config.action,
+                self.config.sac.first_squash,
                 &u,
                 reward,
                 self.config.sac.gamma,

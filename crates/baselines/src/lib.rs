@@ -54,7 +54,7 @@ mod run;
 mod trainer;
 
 pub use action::{ActionConfig, OptionReward};
-pub use decision::{Outcome, base_steps, execute, rbf_profile};
+pub use decision::{Outcome, base_steps, execute, rbf_profile, relu6_duration};
 pub use error::ConfigError;
 pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
 pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};

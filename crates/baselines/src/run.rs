@@ -252,7 +252,19 @@ impl RunConfig {
             .map_err(ConfigError::section("reward"))?;
         self.action
             .validate(&self.env)
-            .map_err(ConfigError::section("action"))
+            .map_err(ConfigError::section("action"))?;
+        // relu6 is the published code's duration head: only a variable action's first output
+        // is a duration it can map.
+        if self.sac.first_squash == sac::FirstSquash::Relu6
+            && !matches!(self.action, ActionConfig::Variable {})
+        {
+            return Err(ConfigError::section("sac")(vts_core::ConfigError::new(
+                "first_squash",
+                "\"tanh\" (\"relu6\" maps a duration: it needs action.kind = \"variable\")",
+                "\"relu6\"",
+            )));
+        }
+        Ok(())
     }
 
     /// The number of policy outputs for this action parameterisation.

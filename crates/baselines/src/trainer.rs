@@ -109,8 +109,18 @@ pub struct Decision {
 /// as [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
 pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
     let dim = cfg.action_dim();
+    let relu6 = cfg.sac.first_squash == sac::FirstSquash::Relu6;
     match cfg.train.warmup {
-        Warmup::Uniform => (0..dim).map(|_| rng.random_range(-1.0f32..=1.0)).collect(),
+        // Under a relu6 head the duration's output ranges over [0, 6].
+        Warmup::Uniform => (0..dim)
+            .map(|i| {
+                if relu6 && i == 0 {
+                    rng.random_range(0.0f32..=6.0)
+                } else {
+                    rng.random_range(-1.0f32..=1.0)
+                }
+            })
+            .collect(),
         Warmup::Published => {
             // The published environment's action space is Box(-6, 6): forces in newtons, and
             // |a| / 100 seconds for the duration, floored at t_min.
@@ -121,7 +131,18 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
                 .map(|i| {
                     let a = rng.random_range(-6.0f64..=6.0);
                     let u = if has_duration && i == 0 {
-                        range.to_unit((a.abs() / 100.0).max(cfg.env.t_min))
+                        let d = (a.abs() / 100.0).max(cfg.env.t_min);
+                        if relu6 {
+                            // Adapter.py, Action_t_relu6_adapter_reverse.
+                            let width = range.max - range.min;
+                            if width > 0.0 {
+                                ((d.min(range.max) - range.min) * 6.0) / width
+                            } else {
+                                0.0
+                            }
+                        } else {
+                            range.to_unit(d)
+                        }
                     } else {
                         // Within [-1, 1] even where max_force is below the code's 6 N.
                         (a / cfg.env.max_force).clamp(-1.0, 1.0)
@@ -337,6 +358,7 @@ impl Trainer {
         let out: Outcome = execute(
             &mut self.state.env,
             &cfg.action,
+            cfg.sac.first_squash,
             &u,
             &self.reward,
             cfg.sac.gamma,
@@ -482,10 +504,17 @@ fn policy_input(config: &RunConfig, obs: &[f64]) -> Vec<f32> {
 pub fn action_mapping(config: &RunConfig) -> ActionMapping {
     let (t_min, t_max, max_force) = (config.env.t_min, config.env.t_max, config.env.max_force);
     match config.action {
-        ActionConfig::Variable {} => ActionMapping::Variable {
-            t_min,
-            t_max,
-            max_force,
+        ActionConfig::Variable {} => match config.sac.first_squash {
+            sac::FirstSquash::Tanh => ActionMapping::Variable {
+                t_min,
+                t_max,
+                max_force,
+            },
+            sac::FirstSquash::Relu6 => ActionMapping::VariableRelu6 {
+                t_min,
+                t_max,
+                max_force,
+            },
         },
         ActionConfig::Fixed { duration } => ActionMapping::Fixed {
             duration,
@@ -554,9 +583,11 @@ mod tests {
     fn published_warmup_draws_from_the_codes_box_of_six() {
         let range = vts_core::DurationRange::new(0.01, 1.0).unwrap();
         let actions = draws(crate::Algo::Moseac, crate::Preset::Published, 6000);
+        // The published preset's duration head is relu6: its output ranges over [0, 6].
+        assert!(actions.iter().all(|a| (0.0..=6.0).contains(&a[0])));
         let durations: Vec<f64> = actions
             .iter()
-            .map(|a| range.from_unit(a[0] as f64))
+            .map(|a| crate::relu6_duration(range, a[0]))
             .collect();
         // Durations max(0.01, |U(-6, 6)| / 100): in [0.01, 0.06] s, a sixth of them at 0.01 exactly.
         assert!(
@@ -582,6 +613,16 @@ mod tests {
             assert_eq!(a.len(), 2);
             assert!(a.iter().all(|x| x.abs() <= 0.06 + 1e-7));
         }
+    }
+
+    #[test]
+    fn uniform_warmup_under_relu6_covers_zero_to_six_for_the_duration() {
+        let mut cfg = crate::paper_config(crate::Algo::Moseac);
+        cfg.sac.first_squash = sac::FirstSquash::Relu6;
+        let mut rng = Pcg64::seed_from_u64(7);
+        let first: Vec<f32> = (0..2000).map(|_| warmup_action(&cfg, &mut rng)[0]).collect();
+        assert!(first.iter().all(|x| (0.0..=6.0).contains(x)));
+        assert!(first.iter().any(|&x| x < 0.1) && first.iter().any(|&x| x > 5.9));
     }
 
     #[test]

@@ -1,5 +1,6 @@
 //! Each algorithm's decision does what its paper says, checked against hand computations.
 
+use sac::FirstSquash;
 use baselines::{ActionConfig, SeacConfig, base_steps, execute, rbf_profile};
 use vts_core::{Action, RewardScheme, VtsEnv};
 use vts_env::{EnvConfig, KinematicsEnv, Task};
@@ -46,6 +47,7 @@ fn a_ctco_option_runs_k_base_steps_with_the_basis_forces_and_discounts() {
             dt,
             option_reward: baselines::OptionReward::Sum,
         },
+        FirstSquash::Tanh,
         &u,
         &TaskReward,
         gamma,
@@ -105,7 +107,7 @@ fn seac_reward_is_linear_in_task_reward_energy_and_time() {
     for d in [0.01, 0.2, 0.77, 1.0] {
         let mut e = env();
         let u = [unit_duration(d), 0.8, 0.6];
-        let out = execute(&mut e, &ActionConfig::Variable {}, &u, &seac, 0.99).unwrap();
+        let out = execute(&mut e, &ActionConfig::Variable {}, FirstSquash::Tanh, &u, &seac, 0.99).unwrap();
         assert!((out.duration - d).abs() < 1e-6);
         let want = 2.0 * out.task_reward - 0.3 - 0.7 * out.duration;
         assert!(
@@ -128,6 +130,7 @@ fn a_ctco_integral_weights_each_base_step_by_dt() {
                 dt: 0.01,
                 option_reward,
             },
+            FirstSquash::Tanh,
             &u,
             &TaskReward,
             0.99,
@@ -172,7 +175,7 @@ proptest::proptest! {
         let origin = ((task.agent[0] - task.goal[0]).powi(2) + (task.agent[1] - task.goal[1]).powi(2)).sqrt();
         for (d, fx, fy) in actions {
             let outs: Vec<_> = envs.iter_mut().zip(schemes).map(|(e, r)| {
-                execute(e, &ActionConfig::Variable {}, &[d, fx, fy], r, 0.99).unwrap()
+                execute(e, &ActionConfig::Variable {}, FirstSquash::Tanh, &[d, fx, fy], r, 0.99).unwrap()
             }).collect();
             for o in &outs[1..] {
                 proptest::prop_assert_eq!(o.task_reward.to_bits(), outs[0].task_reward.to_bits());
@@ -187,4 +190,36 @@ proptest::proptest! {
             }
         }
     }
+}
+
+#[test]
+fn a_relu6_head_maps_its_duration_as_the_published_adapter() {
+    // Adapter.py, Action_t_relu6_adapter: (a / 6) (t_max - t_min) + t_min, with t_min 0.01 and
+    // t_max 1.0; at or below 0, exactly t_min (R_tau = 1).
+    for (a, want) in [(-3.0f32, 0.01), (0.0, 0.01), (3.0, 0.505), (6.0, 1.0), (9.0, 1.0)] {
+        let out = execute(
+            &mut env(),
+            &ActionConfig::Variable {},
+            FirstSquash::Relu6,
+            &[a, 0.5, -0.5],
+            &TaskReward,
+            0.99,
+        )
+        .unwrap();
+        assert!((out.duration - want).abs() < 1e-12, "{a}: {}", out.duration);
+        assert_eq!(out.force, Some([50.0, -50.0]));
+    }
+}
+
+#[test]
+fn relu6_needs_a_variable_action() {
+    for algo in [baselines::Algo::Sac20Hz, baselines::Algo::Ctco] {
+        let mut cfg = baselines::paper_config(algo);
+        cfg.sac.first_squash = FirstSquash::Relu6;
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains("sac.first_squash") && err.contains("variable"), "{err}");
+    }
+    let mut cfg = baselines::paper_config(baselines::Algo::Seac);
+    cfg.sac.first_squash = FirstSquash::Relu6;
+    cfg.validate().unwrap();
 }

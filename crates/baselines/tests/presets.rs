@@ -48,6 +48,10 @@ fn published_changes_exactly_the_documented_switches() {
         want.train.normalize_obs = false;
         want.train.truncation = Truncation::Terminal;
         want.train.warmup = Warmup::Published;
+        if matches!(algo, Algo::Moseac | Algo::Seac) {
+            // MOSEAC.py and SEAC.py, Actor.forward: F.relu6(u[:, 0]).
+            want.sac.first_squash = sac::FirstSquash::Relu6;
+        }
         match (algo, &mut want.reward, &mut want.action) {
             (Algo::Moseac, RewardConfig::Moseac(m), _) => *m = published_moseac(*m),
             (Algo::Seac, RewardConfig::Seac(s), _) => s.w_energy = 1.0,

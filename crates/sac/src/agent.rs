@@ -258,7 +258,8 @@ impl Sac {
     }
 
     /// The policy's action for one observation, each dimension in `[-1, 1]`: `tanh(mean)` when
-    /// `deterministic` (evaluation), a sample otherwise.
+    /// `deterministic` (evaluation), a sample otherwise; under a relu6 head
+    /// ([`crate::FirstSquash::Relu6`]) the first dimension is `relu6` of the same, in `[0, 6]`.
     ///
     /// It runs on the host from a copy of the actor taken after the last update, since one small
     /// forward pass costs less in plain Rust than libtorch's overhead per operation.
@@ -278,14 +279,21 @@ impl Sac {
             self.config.log_std_min as f32,
             self.config.log_std_max as f32,
         );
+        let relu6_first = self.config.first_squash == crate::FirstSquash::Relu6;
         mean.iter()
             .zip(log_std)
-            .map(|(&m, &ls)| {
-                if deterministic {
-                    m.tanh()
+            .enumerate()
+            .map(|(j, (&m, &ls))| {
+                let u = if deterministic {
+                    m
                 } else {
                     let eps: f32 = StandardNormal.sample(&mut self.rng);
-                    (m + ls.clamp(lo, hi).exp() * eps).tanh()
+                    m + ls.clamp(lo, hi).exp() * eps
+                };
+                if j == 0 && relu6_first {
+                    update::relu6(u)
+                } else {
+                    u.tanh()
                 }
             })
             .collect()

@@ -41,6 +41,25 @@ impl std::str::FromStr for Device {
     }
 }
 
+/// How the actor squashes its first output, the action duration of a variable-time-step agent.
+///
+/// ```
+/// assert_eq!(sac::FirstSquash::default(), sac::FirstSquash::Tanh);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FirstSquash {
+    /// `tanh`, into `[-1, 1]`, as every other output, with the exact change of variables in the
+    /// log-probability (SAC as Haarnoja et al. write it; the paper's reading).
+    #[default]
+    Tanh,
+    /// `relu6`, into `[0, 6]`, as the published MOSEAC and SEAC code does (`MOSEAC.py`,
+    /// `Actor.forward`: `F.relu6(u[:, 0])`), its log-probability still corrected as if it were
+    /// `tanh`, as there: every sample at or below 0 is exactly 0 (the shortest duration), and
+    /// the gradient through the duration is 1 on (0, 6) and 0 outside.
+    Relu6,
+}
+
 /// How the entropy temperature alpha is set.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", deny_unknown_fields)]
@@ -101,6 +120,9 @@ pub struct SacConfig {
     pub log_std_min: f64,
     /// Upper clamp of the policy's log standard deviation, finite.
     pub log_std_max: f64,
+    /// How the first output is squashed: `tanh` (the default) or `relu6` (the published code's
+    /// duration head). Every other output is `tanh`.
+    pub first_squash: FirstSquash,
     /// Adam's beta1, in [0, 1) (Kingma and Ba, 2015, Algorithm 1).
     pub adam_beta1: f64,
     /// Adam's beta2, in [0, 1): at 1 the bias correction divides by zero.
@@ -142,6 +164,7 @@ impl Default for SacConfig {
             buffer_capacity: 1_000_000,
             log_std_min: -20.0,
             log_std_max: 2.0,
+            first_squash: FirstSquash::Tanh,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,

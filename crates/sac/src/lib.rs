@@ -61,7 +61,7 @@ mod nn;
 pub use agent::{ActorLayer, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
 pub use checkpoint::{Checkpoint, load_checkpoint, previous_checkpoint, save_checkpoint};
-pub use config::{Device, Entropy, SacConfig};
+pub use config::{Device, Entropy, FirstSquash, SacConfig};
 /// The build of the update's host loops: [`uses_avx2`] says which runs, [`SIMD_ENV`] chooses.
 pub use nn::host::{SIMD_ENV, uses_avx2};
 

@@ -37,7 +37,8 @@ pub mod keys {
     pub const CONFIG: &str = "config_toml";
     /// The [`crate::ActionMapping`], as JSON.
     pub const ACTION_MAPPING: &str = "action_mapping";
-    /// The squashing of the mean: `tanh`, the only one.
+    /// The squashing of the mean: `tanh`, or `relu6,tanh` (relu6 on the first output, the
+    /// published duration head, with a `variable_relu6` mapping).
     pub const SQUASH: &str = "squash";
     /// The git commit of the source the exporting `vts` ran from (absent when unknown).
     pub const COMMIT: &str = "commit";
@@ -48,8 +49,10 @@ pub mod keys {
     pub const CHECKSUM: &str = "checksum";
 }
 
-/// The one squashing there is: `tanh` of the mean.
+/// The squashing of every output: `tanh` of the mean.
 const TANH: &str = "tanh";
+/// `relu6` of the first output's mean, `tanh` of the others'.
+const RELU6_TANH: &str = "relu6,tanh";
 
 /// One dense layer, `y = x W + b`, with `W` row-major of shape `[inputs, outputs]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -251,7 +254,12 @@ impl PolicyFile {
             keys::ACTION_MAPPING,
             serde_json::to_string(&self.mapping).expect("an action mapping serialises"),
         );
-        put(keys::SQUASH, TANH.to_owned());
+        let squash = if self.mapping.relu6_first() {
+            RELU6_TANH
+        } else {
+            TANH
+        };
+        put(keys::SQUASH, squash.to_owned());
         if let Some(c) = &self.info.commit {
             put(keys::COMMIT, c.clone());
         }
@@ -390,10 +398,12 @@ impl PolicyFile {
             });
         }
         let squash = get(keys::SQUASH)?;
-        if squash != TANH {
+        if squash != TANH && squash != RELU6_TANH {
             return Err(PolicyError::BadMetadata {
                 key: keys::SQUASH,
-                why: format!("{squash:?} is not a squashing this build knows (only \"tanh\")"),
+                why: format!(
+                    "{squash:?} is not a squashing this build knows (\"tanh\" or \"relu6,tanh\")"
+                ),
             });
         }
         let mapping: ActionMapping =
@@ -403,6 +413,16 @@ impl PolicyFile {
                     why: e.to_string(),
                 }
             })?;
+        if (squash == RELU6_TANH) != mapping.relu6_first() {
+            return Err(PolicyError::BadMetadata {
+                key: keys::SQUASH,
+                why: format!(
+                    "{squash:?} does not fit the action mapping {:?} (relu6 goes with \
+                     \"variable_relu6\", tanh with the others)",
+                    get(keys::ACTION_MAPPING)?
+                ),
+            });
+        }
         let env_step =
             get(keys::ENV_STEP)?
                 .parse::<u64>()

@@ -29,6 +29,18 @@ pub enum ActionMapping {
         /// The force of output 1 on either axis, in newtons.
         max_force: f64,
     },
+    /// MOSEAC and SEAC as the published code ran them: the outputs are `[duration, fx, fy]`, the
+    /// duration's `relu6` in `[0, 6]` becoming `(a / 6) (t_max - t_min) + t_min` seconds
+    /// (`Adapter.py`, `Action_t_relu6_adapter`), the forces as [`ActionMapping::Variable`]'s.
+    #[serde(rename = "variable_relu6")]
+    VariableRelu6 {
+        /// The shortest duration, in seconds (output 0).
+        t_min: f64,
+        /// The longest duration, in seconds (output 6).
+        t_max: f64,
+        /// The force of output 1 on either axis, in newtons.
+        max_force: f64,
+    },
     /// Fixed-rate SAC: the outputs are `[fx, fy]`, held for `duration`; the physical action is
     /// `[seconds, newtons, newtons]`, its first entry always `duration`.
     Fixed {
@@ -56,10 +68,15 @@ pub enum ActionMapping {
 }
 
 impl ActionMapping {
+    /// Whether the first output is `relu6` of the mean, in `[0, 6]`, rather than `tanh`.
+    pub fn relu6_first(&self) -> bool {
+        matches!(self, ActionMapping::VariableRelu6 { .. })
+    }
+
     /// The number of policy outputs: 3, 2, or `1 + 2 * n_basis`.
     pub fn action_dim(&self) -> usize {
         match *self {
-            ActionMapping::Variable { .. } => 3,
+            ActionMapping::Variable { .. } | ActionMapping::VariableRelu6 { .. } => 3,
             ActionMapping::Fixed { .. } => 2,
             ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
         }
@@ -69,7 +86,9 @@ impl ActionMapping {
     /// first), `1 + 2 * n_basis` for an option.
     pub fn physical_dim(&self) -> usize {
         match *self {
-            ActionMapping::Variable { .. } | ActionMapping::Fixed { .. } => 3,
+            ActionMapping::Variable { .. }
+            | ActionMapping::VariableRelu6 { .. }
+            | ActionMapping::Fixed { .. } => 3,
             ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
         }
     }
@@ -95,6 +114,11 @@ impl ActionMapping {
         };
         match *self {
             ActionMapping::Variable {
+                t_min,
+                t_max,
+                max_force,
+            }
+            | ActionMapping::VariableRelu6 {
                 t_min,
                 t_max,
                 max_force,
@@ -148,6 +172,17 @@ impl ActionMapping {
                 max_force,
             } => {
                 out[0] = duration(t_min, t_max, u[0]);
+                out[1] = u[1] as f64 * max_force;
+                out[2] = u[2] as f64 * max_force;
+            }
+            ActionMapping::VariableRelu6 {
+                t_min,
+                t_max,
+                max_force,
+            } => {
+                // baselines' relu6_duration, term for term.
+                let a = (u[0] as f64).clamp(0.0, 6.0);
+                out[0] = (a / 6.0) * (t_max - t_min) + t_min;
                 out[1] = u[1] as f64 * max_force;
                 out[2] = u[2] as f64 * max_force;
             }

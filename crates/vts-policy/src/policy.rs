@@ -152,6 +152,10 @@ impl Policy {
         for (u, &m) in self.normalised.iter_mut().zip(&output[..mean.outputs]) {
             *u = m.tanh();
         }
+        if self.file.mapping.relu6_first() {
+            // The published duration head: relu6 of the mean, as `sac`'s host `act`.
+            self.normalised[0] = output[0].clamp(0.0, 6.0);
+        }
         if self.normalised.iter().any(|u| u.is_nan()) {
             return Err(PolicyError::NonFiniteAction);
         }

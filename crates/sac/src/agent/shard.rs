@@ -182,6 +182,7 @@ impl Sac {
             action_dim: self.action_dim as i64,
             log_std_min: self.config.log_std_min,
             log_std_max: self.config.log_std_max,
+            relu6_first: self.config.first_squash == crate::FirstSquash::Relu6,
         }
     }
 

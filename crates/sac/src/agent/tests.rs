@@ -127,8 +127,9 @@ fn assert_close(what: &str, got: &Tensor, want: &Tensor, tol: f64) {
 }
 
 /// Runs the hand-written target, critic gradient and actor gradient on one batch and checks
-/// each against autograd (`reference`), from the same parameters and noise.
-fn check_gradients_against_autograd(agent: &Sac, batch: &Batch, eps_scale: f64) {
+/// each against autograd (`reference`), from the same parameters and noise; returns the noise
+/// of the actor step.
+fn check_gradients_against_autograd(agent: &Sac, batch: &Batch, eps_scale: f64) -> Tensor {
     let b = batch.obs.size()[0];
     let alpha = 0.37;
     let mut rng = Pcg64::seed_from_u64(99);
@@ -173,6 +174,7 @@ fn check_gradients_against_autograd(agent: &Sac, batch: &Batch, eps_scale: f64) 
     assert_close("actor loss", &loss, &ref_loss, 1e-3);
     assert_close("log-probabilities", &logp, &ref_logp, 1e-3);
     assert_close("actor gradient", &agent.actor_grad, &ref_grad, 1e-3);
+    eps_now
 }
 
 #[test]
@@ -213,6 +215,59 @@ fn hand_written_gradients_match_autograd_at_the_clamp_and_in_saturation() {
         raw.len()
     );
     check_gradients_against_autograd(&agent, &batch, 4.0);
+}
+
+#[test]
+fn hand_written_gradients_match_autograd_under_a_relu6_first_output() {
+    // The published code's duration head: relu6 on the first output, tanh's correction on all.
+    // Noise of scale 4 puts the first output's samples below 0 (relu6 gives 0, no gradient),
+    // inside (0, 6) and above 6 (6, no gradient), which the check must all meet.
+    let cfg = SacConfig {
+        hidden: vec![32, 24],
+        first_squash: crate::FirstSquash::Relu6,
+        ..small()
+    };
+    let agent = Sac::new(5, 3, &cfg, 17).unwrap();
+    let batch = batch_for(&agent, 64, 8);
+    for tensor_ops in [false, true] {
+        crate::nn::TENSOR_OPS_ONLY.with(|f| f.set(tensor_ops));
+        let eps = check_gradients_against_autograd(&agent, &batch, 4.0);
+        crate::nn::TENSOR_OPS_ONLY.with(|f| f.set(false));
+        let (actions, _) = sample_values(&agent, &batch.obs, &eps);
+        let first: Vec<f64> = actions.chunks_exact(3).map(|a| a[0]).collect();
+        let (zero, six) = (
+            first.iter().filter(|&&d| d == 0.0).count(),
+            first.iter().filter(|&&d| d == 6.0).count(),
+        );
+        assert!(
+            zero > 0 && six > 0 && zero + six < first.len(),
+            "the case must meet both bounds of relu6 and its inside: {zero} at 0, {six} at 6, \
+             of {}",
+            first.len()
+        );
+        assert!(actions.chunks_exact(3).all(|a| a[1].abs() <= 1.0 && a[2].abs() <= 1.0));
+    }
+}
+
+#[test]
+fn a_relu6_head_acts_with_relu6_on_the_first_output() {
+    let cfg = SacConfig {
+        first_squash: crate::FirstSquash::Relu6,
+        ..small()
+    };
+    let mut agent = Sac::new(3, 3, &cfg, 8).unwrap();
+    let obs = [0.1f32, -0.4, 0.9];
+    let x = Tensor::from_slice(&obs).view([1, 3]);
+    let mean = values(&tch::no_grad(|| {
+        reference::gaussian(&agent, &agent.actor, &x).0
+    }));
+    let got = agent.act(&obs, true);
+    assert!((got[0] as f64 - mean[0].clamp(0.0, 6.0)).abs() < 1e-5, "{got:?} {mean:?}");
+    for j in 1..3 {
+        assert!((got[j] as f64 - mean[j].tanh()).abs() < 1e-6, "{got:?} {mean:?}");
+    }
+    let sampled: Vec<Vec<f32>> = (0..200).map(|_| agent.act(&obs, false)).collect();
+    assert!(sampled.iter().all(|a| (0.0..=6.0).contains(&a[0])));
 }
 
 #[test]
@@ -474,7 +529,21 @@ mod reference {
             (eps.square() * -0.5 - &log_std - LOG_SQRT_2PI).sum_dim_intlist(1, false, Kind::Float);
         let log_det =
             (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
-        (u.tanh(), gauss - log_det)
+        let action = if agent.config.first_squash == crate::FirstSquash::Relu6 {
+            // relu6 on the first output, as the published code's `F.relu6(u[:, 0])` (autograd's
+            // clamp differs from hardtanh only exactly at 0 and 6, which noise never hits).
+            let a_dim = agent.action_dim as i64;
+            Tensor::cat(
+                &[
+                    u.narrow(1, 0, 1).clamp(0.0, 6.0),
+                    u.narrow(1, 1, a_dim - 1).tanh(),
+                ],
+                1,
+            )
+        } else {
+            u.tanh()
+        };
+        (action, gauss - log_det)
     }
 
     fn critics(agent: &Sac, params: &Tensor, obs: &Tensor, action: &Tensor) -> Tensor {

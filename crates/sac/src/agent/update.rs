@@ -125,17 +125,24 @@ impl Sac {
 pub(super) const LOG_SQRT_2PI: f64 = 0.918_938_533_204_672_7;
 pub(super) const LN_2: f64 = std::f64::consts::LN_2;
 
-/// The policy head's constants: action length and the log-std clamp.
+/// The policy head's constants: action length, the log-std clamp, and whether the first output
+/// is `relu6` rather than `tanh` ([`crate::FirstSquash`]).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Head {
     pub(super) action_dim: i64,
     pub(super) log_std_min: f64,
     pub(super) log_std_max: f64,
+    pub(super) relu6_first: bool,
+}
+
+/// `relu6(u) = min(max(u, 0), 6)`, as PyTorch's `F.relu6`, in `f32`.
+pub(super) fn relu6(u: f32) -> f32 {
+    u.clamp(0.0, 6.0)
 }
 
 /// A reparameterised policy sample and what its backward pass needs.
 pub(super) struct PolicySample {
-    /// `tanh(u)`, `[B, A]`.
+    /// `tanh(u)`, `[B, A]` (`relu6(u)` in the first column under a relu6 head).
     pub(super) action: Tensor,
     /// `log pi(action | obs)`, `[B]`.
     pub(super) log_prob: Tensor,
@@ -143,10 +150,15 @@ pub(super) struct PolicySample {
     raw_log_std: Tensor,
     /// `exp(clamp(raw_log_std))`, `[B, A]`.
     std: Tensor,
+    /// Under a relu6 head, `u` itself, `[B, A]`, for the backward pass (whose Jacobian term
+    /// needs `tanh(u)` where the action holds `relu6(u)`); `None` under tanh.
+    u: Option<Tensor>,
 }
 
 /// A reparameterised sample `a = tanh(mean + std * eps)` from the actor on `obs`, and its
-/// exact log-probability under the squashed Gaussian, summed over dimensions.
+/// exact log-probability under the squashed Gaussian, summed over dimensions. Under a relu6
+/// head the first column is `relu6(u)` instead, the log-probability unchanged (the published
+/// code's).
 ///
 /// `raw_log_std` is a view into `pass`, valid until the actor's next forward pass.
 pub(super) fn sample(
@@ -173,11 +185,19 @@ pub(super) fn sample(
     // 2 (ln 2 - u - softplus(-2u)) so it stays exact where tanh(u) rounds to +-1.
     let log_det =
         (((&u * -2.0).softplus() + &u - LN_2) * -2.0).sum_dim_intlist(1, false, Kind::Float);
+    let (action, u) = if head.relu6_first {
+        let first = u.narrow(1, 0, 1).clamp(0.0, 6.0);
+        let rest = u.narrow(1, 1, a_dim - 1).tanh();
+        (Tensor::cat(&[first, rest], 1), Some(u))
+    } else {
+        (u.tanh(), None)
+    };
     PolicySample {
-        action: u.tanh(),
+        action,
         log_prob: gauss - log_det,
         raw_log_std,
         std,
+        u,
     }
 }
 
@@ -220,7 +240,11 @@ fn sample_rows(
                         let u = o[j] + sd[j] * e[j];
                         gauss += e[j] * e[j] * -0.5 - log_std - LOG_SQRT_2PI as f32;
                         log_det += (softplus(-2.0 * u) + u - LN_2 as f32) * -2.0;
-                        act[j] = u.tanh();
+                        act[j] = if j == 0 && head.relu6_first {
+                            relu6(u)
+                        } else {
+                            u.tanh()
+                        };
                     }
                     *lp = gauss - log_det;
                 }
@@ -232,6 +256,7 @@ fn sample_rows(
         log_prob,
         raw_log_std: raw_log_std.shallow_clone(),
         std,
+        u: None,
     })
 }
 
@@ -421,7 +446,22 @@ pub(super) fn actor_phase(mut s: Shard) -> (Tensor, Tensor) {
     )
     .unwrap_or_else(|| {
         let a = &pi.action;
-        let d_u = &d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale);
+        let d_u = match &pi.u {
+            // d relu6(u) / du is 1 on (0, 6), 0 outside (autograd's hardtanh); the Jacobian
+            // term is tanh's, on u.
+            Some(u) => {
+                let t = u.tanh();
+                let first = u.narrow(1, 0, 1);
+                let inside = first.gt(0.0).logical_and(&first.lt(6.0)).to_kind(Kind::Float);
+                let a_dim = s.head.action_dim;
+                let da_du = Tensor::cat(
+                    &[inside, 1.0 - a.narrow(1, 1, a_dim - 1).square()],
+                    1,
+                );
+                &d_action * da_du + t * (2.0 * alpha * scale)
+            }
+            None => &d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale),
+        };
         let d_log_std = &d_u * &s.eps_now * &pi.std - alpha * scale;
         let (lo, hi) = (s.head.log_std_min, s.head.log_std_max);
         let inside = pi.raw_log_std.ge(lo).logical_and(&pi.raw_log_std.le(hi));
@@ -505,7 +545,15 @@ fn head_backward_rows(
             for (r, d) in d_out.chunks_exact_mut(2 * a).enumerate() {
                 for j in 0..a {
                     let (i, raw) = (a * r + j, out[2 * a * r + a + j]);
-                    let d_u = d_a[i] * (1.0 - act[i] * act[i]) + act[i] * two_as;
+                    let d_u = if j == 0 && head.relu6_first {
+                        // u as `sample_rows` computed it, bit for bit; relu6's derivative is 1
+                        // on (0, 6), and the Jacobian term is tanh's, on u.
+                        let u = out[2 * a * r] + std[i] * eps[i];
+                        let inside = f32::from(u8::from(0.0 < u && u < 6.0));
+                        d_a[i] * inside + u.tanh() * two_as
+                    } else {
+                        d_a[i] * (1.0 - act[i] * act[i]) + act[i] * two_as
+                    };
                     let d_log_std = d_u * eps[i] * std[i] - as_;
                     let inside = f32::from(u8::from(lo <= raw && raw <= hi));
                     d[j] = d_u;
