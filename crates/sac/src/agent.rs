@@ -22,8 +22,9 @@ pub use update::UpdateStats;
 /// A Soft Actor-Critic learner (Haarnoja et al., 2018): a tanh-squashed Gaussian actor, twin
 /// critics with targets, and a learned temperature.
 ///
-/// Every action dimension, the duration included, is squashed by tanh into `[-1, 1]`; the caller
-/// maps that onto the environment's ranges.
+/// Every action dimension, the duration included, is squashed by tanh into `[-1, 1]`, or the
+/// first one by relu6 into `[0, 6]` as the published MOSEAC code does
+/// ([`crate::FirstSquash`]); the caller maps that onto the environment's ranges.
 ///
 /// ```
 /// use sac::{Sac, SacConfig};

@@ -7,7 +7,9 @@
 //!   and read back with every check (format version, checksum, names, types, shapes, values).
 //! - [`Policy`]: a loaded file ready to act, on buffers allocated once.
 //!   [`Policy::act_normalised`] gives the action as the training loop sees it (each entry
-//!   `tanh` of the mean, in `[-1, 1]`), [`Policy::act_physical`] the same in seconds and newtons.
+//!   `tanh` of the mean, in `[-1, 1]`; the first `relu6` of it, in `[0, 6]`, under the published
+//!   code's duration head, [`ActionMapping::VariableRelu6`]), [`Policy::act_physical`] the same
+//!   in seconds and newtons.
 //! - [`PolicyError`]: a bad file or a bad observation, each its own variant; never a panic.
 //!
 //! The design decision a newcomer asks about: why write the forward pass by hand instead of
