@@ -620,7 +620,9 @@ mod tests {
         let mut cfg = crate::paper_config(crate::Algo::Moseac);
         cfg.sac.first_squash = sac::FirstSquash::Relu6;
         let mut rng = Pcg64::seed_from_u64(7);
-        let first: Vec<f32> = (0..2000).map(|_| warmup_action(&cfg, &mut rng)[0]).collect();
+        let first: Vec<f32> = (0..2000)
+            .map(|_| warmup_action(&cfg, &mut rng)[0])
+            .collect();
         assert!(first.iter().all(|x| (0.0..=6.0).contains(x)));
         assert!(first.iter().any(|&x| x < 0.1) && first.iter().any(|&x| x > 5.9));
     }

@@ -1,7 +1,7 @@
 //! Each algorithm's decision does what its paper says, checked against hand computations.
 
-use sac::FirstSquash;
 use baselines::{ActionConfig, SeacConfig, base_steps, execute, rbf_profile};
+use sac::FirstSquash;
 use vts_core::{Action, RewardScheme, VtsEnv};
 use vts_env::{EnvConfig, KinematicsEnv, Task};
 
@@ -107,7 +107,15 @@ fn seac_reward_is_linear_in_task_reward_energy_and_time() {
     for d in [0.01, 0.2, 0.77, 1.0] {
         let mut e = env();
         let u = [unit_duration(d), 0.8, 0.6];
-        let out = execute(&mut e, &ActionConfig::Variable {}, FirstSquash::Tanh, &u, &seac, 0.99).unwrap();
+        let out = execute(
+            &mut e,
+            &ActionConfig::Variable {},
+            FirstSquash::Tanh,
+            &u,
+            &seac,
+            0.99,
+        )
+        .unwrap();
         assert!((out.duration - d).abs() < 1e-6);
         let want = 2.0 * out.task_reward - 0.3 - 0.7 * out.duration;
         assert!(
@@ -196,7 +204,13 @@ proptest::proptest! {
 fn a_relu6_head_maps_its_duration_as_the_published_adapter() {
     // Adapter.py, Action_t_relu6_adapter: (a / 6) (t_max - t_min) + t_min, with t_min 0.01 and
     // t_max 1.0; at or below 0, exactly t_min (R_tau = 1).
-    for (a, want) in [(-3.0f32, 0.01), (0.0, 0.01), (3.0, 0.505), (6.0, 1.0), (9.0, 1.0)] {
+    for (a, want) in [
+        (-3.0f32, 0.01),
+        (0.0, 0.01),
+        (3.0, 0.505),
+        (6.0, 1.0),
+        (9.0, 1.0),
+    ] {
         let out = execute(
             &mut env(),
             &ActionConfig::Variable {},
@@ -217,7 +231,10 @@ fn relu6_needs_a_variable_action() {
         let mut cfg = baselines::paper_config(algo);
         cfg.sac.first_squash = FirstSquash::Relu6;
         let err = cfg.validate().unwrap_err().to_string();
-        assert!(err.contains("sac.first_squash") && err.contains("variable"), "{err}");
+        assert!(
+            err.contains("sac.first_squash") && err.contains("variable"),
+            "{err}"
+        );
     }
     let mut cfg = baselines::paper_config(baselines::Algo::Seac);
     cfg.sac.first_squash = FirstSquash::Relu6;

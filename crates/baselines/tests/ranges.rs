@@ -298,6 +298,12 @@ const CASES: &[Case] = &[
         "a finite number > 0",
     ),
     case("sac.device", &["\"tpu\""], "sac.device", "`cpu` or `cuda`"),
+    case(
+        "sac.first_squash",
+        &["\"sigmoid\""],
+        "sac.first_squash",
+        "`tanh` or `relu6`",
+    ),
     // [train]
     case(
         "train.random_steps",

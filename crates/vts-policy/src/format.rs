@@ -638,6 +638,39 @@ mod tests {
     }
 
     #[test]
+    fn a_relu6_head_reads_back_and_its_squash_must_fit_its_mapping() {
+        let relu6 = PolicyFile {
+            mapping: ActionMapping::VariableRelu6 {
+                t_min: 0.01,
+                t_max: 1.0,
+                max_force: 6.0,
+            },
+            ..sample()
+        };
+        let bytes = relu6.to_bytes().unwrap();
+        assert_eq!(PolicyFile::from_bytes(&bytes).unwrap(), relu6);
+        assert_eq!(relu6.metadata()[keys::SQUASH], "relu6,tanh");
+        assert_eq!(sample().metadata()[keys::SQUASH], "tanh");
+        // A tanh file that claims relu6, and the reverse, are refused naming the squash.
+        for (file, squash) in [(sample(), "relu6,tanh"), (relu6, "tanh")] {
+            let mut m = file.metadata();
+            m.insert(keys::SQUASH.into(), squash.into());
+            let e = PolicyFile::from_bytes(&craft(file.raw_tensors(), m)).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    PolicyError::BadMetadata {
+                        key: keys::SQUASH,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            assert!(e.to_string().contains("does not fit"), "{e}");
+        }
+    }
+
+    #[test]
     fn a_file_reads_back_as_written() {
         let f = sample();
         assert_eq!(PolicyFile::from_bytes(&f.to_bytes().unwrap()).unwrap(), f);

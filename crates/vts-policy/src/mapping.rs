@@ -32,6 +32,16 @@ pub enum ActionMapping {
     /// MOSEAC and SEAC as the published code ran them: the outputs are `[duration, fx, fy]`, the
     /// duration's `relu6` in `[0, 6]` becoming `(a / 6) (t_max - t_min) + t_min` seconds
     /// (`Adapter.py`, `Action_t_relu6_adapter`), the forces as [`ActionMapping::Variable`]'s.
+    ///
+    /// ```
+    /// use vts_policy::ActionMapping;
+    /// let m = ActionMapping::VariableRelu6 { t_min: 0.01, t_max: 1.0, max_force: 6.0 };
+    /// let mut physical = [0.0; 3];
+    /// m.to_physical(&[3.0, 0.5, -0.25], &mut physical);
+    /// assert_eq!(physical, [0.505, 3.0, -1.5]);
+    /// m.to_physical(&[0.0, 0.0, 0.0], &mut physical);
+    /// assert_eq!(physical[0], 0.01);
+    /// ```
     #[serde(rename = "variable_relu6")]
     VariableRelu6 {
         /// The shortest duration, in seconds (output 0).

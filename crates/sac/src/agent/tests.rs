@@ -185,7 +185,7 @@ fn hand_written_gradients_match_autograd() {
         ..small()
     };
     let agent = Sac::new(5, 3, &cfg, 11).unwrap();
-    check_gradients_against_autograd(&agent, &batch_for(&agent, 16, 4), 1.0);
+    let _ = check_gradients_against_autograd(&agent, &batch_for(&agent, 16, 4), 1.0);
 }
 
 #[test]
@@ -214,7 +214,7 @@ fn hand_written_gradients_match_autograd_at_the_clamp_and_in_saturation() {
          above, of {}",
         raw.len()
     );
-    check_gradients_against_autograd(&agent, &batch, 4.0);
+    let _ = check_gradients_against_autograd(&agent, &batch, 4.0);
 }
 
 #[test]
@@ -245,7 +245,11 @@ fn hand_written_gradients_match_autograd_under_a_relu6_first_output() {
              of {}",
             first.len()
         );
-        assert!(actions.chunks_exact(3).all(|a| a[1].abs() <= 1.0 && a[2].abs() <= 1.0));
+        assert!(
+            actions
+                .chunks_exact(3)
+                .all(|a| a[1].abs() <= 1.0 && a[2].abs() <= 1.0)
+        );
     }
 }
 
@@ -262,9 +266,15 @@ fn a_relu6_head_acts_with_relu6_on_the_first_output() {
         reference::gaussian(&agent, &agent.actor, &x).0
     }));
     let got = agent.act(&obs, true);
-    assert!((got[0] as f64 - mean[0].clamp(0.0, 6.0)).abs() < 1e-5, "{got:?} {mean:?}");
+    assert!(
+        (got[0] as f64 - mean[0].clamp(0.0, 6.0)).abs() < 1e-5,
+        "{got:?} {mean:?}"
+    );
     for j in 1..3 {
-        assert!((got[j] as f64 - mean[j].tanh()).abs() < 1e-6, "{got:?} {mean:?}");
+        assert!(
+            (got[j] as f64 - mean[j].tanh()).abs() < 1e-6,
+            "{got:?} {mean:?}"
+        );
     }
     let sampled: Vec<Vec<f32>> = (0..200).map(|_| agent.act(&obs, false)).collect();
     assert!(sampled.iter().all(|a| (0.0..=6.0).contains(&a[0])));
@@ -279,7 +289,7 @@ fn tensor_operation_paths_match_autograd_too() {
         ..small()
     };
     let agent = Sac::new(4, 2, &cfg, 13).unwrap();
-    check_gradients_against_autograd(&agent, &batch_for(&agent, 12, 5), 1.0);
+    let _ = check_gradients_against_autograd(&agent, &batch_for(&agent, 12, 5), 1.0);
     crate::nn::TENSOR_OPS_ONLY.with(|f| f.set(false));
 }
 
@@ -350,7 +360,7 @@ fn hand_written_gradients_split_ties_between_critics_as_autograd() {
     });
     assert!(half > 0);
     let batch = batch_for(&agent, 8, 3);
-    check_gradients_against_autograd(&agent, &batch, 1.0);
+    let _ = check_gradients_against_autograd(&agent, &batch, 1.0);
 }
 
 #[test]

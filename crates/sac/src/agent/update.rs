@@ -452,12 +452,12 @@ pub(super) fn actor_phase(mut s: Shard) -> (Tensor, Tensor) {
             Some(u) => {
                 let t = u.tanh();
                 let first = u.narrow(1, 0, 1);
-                let inside = first.gt(0.0).logical_and(&first.lt(6.0)).to_kind(Kind::Float);
+                let inside = first
+                    .gt(0.0)
+                    .logical_and(&first.lt(6.0))
+                    .to_kind(Kind::Float);
                 let a_dim = s.head.action_dim;
-                let da_du = Tensor::cat(
-                    &[inside, 1.0 - a.narrow(1, 1, a_dim - 1).square()],
-                    1,
-                );
+                let da_du = Tensor::cat(&[inside, 1.0 - a.narrow(1, 1, a_dim - 1).square()], 1);
                 &d_action * da_du + t * (2.0 * alpha * scale)
             }
             None => &d_action * (1.0 - a.square()) + a * (2.0 * alpha * scale),
