@@ -255,7 +255,8 @@ impl NativePolicy {
         Ok(PyArray1::from_slice(py, a))
     }
 
-    /// The same action as the training loop sees it, each entry in [-1, 1] (float32).
+    /// The same action as the training loop sees it, each entry in [-1, 1] (float32), the first
+    /// in [0, 6] under the published code's relu6 duration head.
     fn act_normalised<'py>(
         &mut self,
         py: Python<'py>,
