@@ -79,10 +79,19 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     write_results(&out, &results, args.seed)
 }
 
-/// `vts eval --policy`: the evaluation of `vts eval --run`, its policy a policy file acting
-/// through `vts-policy`, in the run configuration and under the reward scheme's state that the
-/// file carries.
-fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
+/// A policy file given as `--policy`, ready to act in the run it carries.
+pub(crate) struct PolicyRun {
+    /// The policy, acting through vts-policy.
+    pub(crate) policy: vts_policy::Policy,
+    /// The evaluation loop of the run configuration the file carries.
+    pub(crate) evaluator: baselines::Evaluator,
+    /// The run's reward scheme, in the state the file carries.
+    pub(crate) reward: baselines::Reward,
+}
+
+/// Reads the policy file `path` (`--policy`) and builds what acting with it needs; every error
+/// names the flag and the file.
+pub(crate) fn open_policy(path: &Path) -> Result<PolicyRun, Failure> {
     let bad =
         |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
     let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
@@ -91,8 +100,24 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
         e => bad(&e),
     })?;
     let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
-    let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
-    let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+    let policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+    let evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+    Ok(PolicyRun {
+        policy,
+        evaluator,
+        reward,
+    })
+}
+
+/// `vts eval --policy`: the evaluation of `vts eval --run`, its policy a policy file acting
+/// through `vts-policy`, in the run configuration and under the reward scheme's state that the
+/// file carries.
+fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
+    let PolicyRun {
+        mut policy,
+        mut evaluator,
+        reward,
+    } = open_policy(path)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
     let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
         Ok(policy.act_normalised(obs)?.to_vec())

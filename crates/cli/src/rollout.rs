@@ -173,22 +173,15 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             decision(env, out, step, &mut points);
         })?;
     } else if let Some(path) = &args.policy {
-        let bad =
-            |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
-        let file = vts_policy::PolicyFile::read(path).map_err(|e| match e {
-            // The error names the file already.
-            vts_policy::PolicyError::Io { .. } => Failure::input(anyhow!("--policy: {e}")),
-            e => bad(&e),
-        })?;
-        let (config, reward) = baselines::policy_run(&file).map_err(|e| bad(&e))?;
-        env_cfg = config.env.clone();
+        let crate::eval::PolicyRun {
+            mut policy,
+            mut evaluator,
+            reward,
+        } = crate::eval::open_policy(path)?;
+        env_cfg = evaluator.config().env.clone();
         task.validate(&env_cfg).map_err(Failure::input)?;
-        title = format!(
-            "policy of {}, step {}",
-            file.info.algorithm, file.info.env_step
-        );
-        let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
-        let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+        let info = policy.info();
+        title = format!("policy of {}, step {}", info.algorithm, info.env_step);
         let mut step = 0;
         evaluator.rollout(
             task,
