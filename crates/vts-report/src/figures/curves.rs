@@ -12,7 +12,7 @@ use vts_run::MetricsRow;
 use super::palette::algorithm_colour;
 use super::style::{
     AXIS_DESC_SIZE, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps, format_tick,
-    padded, push_seed_notes, seed_glyph,
+    padded, push_seed_notes, seed_entry,
 };
 use crate::stats::mean_var;
 
@@ -300,12 +300,7 @@ where
             band.iter().map(|p| (p.step, p.mean)),
             colour.stroke_width(2),
         ))?;
-        let label = if seeds == 1 {
-            format!("{} (1 seed)", series.label)
-        } else {
-            format!("{} ({seeds} seeds)", series.label)
-        };
-        entries.push((seed_glyph(seeds, colour), label));
+        entries.push(seed_entry(&series.label, seeds, colour));
     }
     push_seed_notes(&mut entries, max_seeds);
     draw_legend(&legend, 80, &entries)?;

@@ -11,7 +11,7 @@ use vts_plot::{FONT, render};
 use super::palette::algorithm_colour;
 use super::style::{
     AXIS_DESC_SIZE, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_tick, padded,
-    push_seed_notes, seed_glyph,
+    push_seed_notes, seed_entry,
 };
 use crate::sensitivity::{Band, PointResult, SweepMetric, series};
 
@@ -112,12 +112,7 @@ where
             line.iter()
                 .map(|(i, b)| Circle::new((*i as f64, b.mean), 5, colour.filled())),
         )?;
-        let label = if seeds == 1 {
-            format!("{name} (1 seed)")
-        } else {
-            format!("{name} ({seeds} seeds)")
-        };
-        entries.push((seed_glyph(seeds, colour), label));
+        entries.push(seed_entry(name, seeds, colour));
     }
     push_seed_notes(&mut entries, max_seeds);
     draw_legend(&legend, 80, &entries)?;

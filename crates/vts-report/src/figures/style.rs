@@ -108,6 +108,17 @@ pub fn seed_glyph(seeds: usize, colour: RGBColor) -> Glyph {
     }
 }
 
+/// The legend entry of a series named `name` averaged over `seeds` seeds: its glyph
+/// ([`seed_glyph`]) and `name (1 seed)` or `name (N seeds)`.
+pub fn seed_entry(name: &str, seeds: usize, colour: RGBColor) -> (Glyph, String) {
+    let label = if seeds == 1 {
+        format!("{name} (1 seed)")
+    } else {
+        format!("{name} ({seeds} seeds)")
+    };
+    (seed_glyph(seeds, colour), label)
+}
+
 /// The legend's notes on what a line and a band over seeds show, when any series has more than
 /// one seed (`max_seeds`).
 pub fn push_seed_notes(entries: &mut Vec<(Glyph, String)>, max_seeds: usize) {

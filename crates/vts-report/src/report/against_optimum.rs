@@ -213,12 +213,10 @@ fn furthest(r: &Report<'_>, w: &mut String) {
 mod tests {
     use super::*;
     use crate::optimum::{against, tests::optima};
-    use crate::report::context::tests::{manifest, report, runs};
+    use crate::report::context::tests::{self, manifest, report, runs};
 
     fn section(r: &Report<'_>) -> String {
-        let mut md = String::new();
-        write(r, &mut md);
-        md
+        tests::section(write, r)
     }
 
     #[test]

@@ -107,12 +107,10 @@ fn verdict(r: &Report<'_>, w: &mut String) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::context::tests::{manifest, report, runs};
+    use crate::report::context::tests::{self, manifest, report, runs};
 
     fn section(r: &Report<'_>) -> String {
-        let mut md = String::new();
-        write(r, &mut md);
-        md
+        tests::section(write, r)
     }
 
     #[test]

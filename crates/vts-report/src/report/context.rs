@@ -260,6 +260,13 @@ pub(crate) mod tests {
     }
 
     /// The report of `runs` in the folder `results` with `manifest` and no figures.
+    /// The markdown `write` appends for `r`: one section of the report on its own.
+    pub(crate) fn section(write: crate::report::Section, r: &Report<'_>) -> String {
+        let mut md = String::new();
+        write(r, &mut md);
+        md
+    }
+
     pub(crate) fn report<'a>(runs: &'a [Run], manifest: &'a Manifest) -> Report<'a> {
         Report::new(
             Path::new("results"),

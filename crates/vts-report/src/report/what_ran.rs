@@ -143,12 +143,10 @@ fn runs(r: &Report<'_>, w: &mut String) {
 mod tests {
     use super::*;
     use crate::manifest::Preset;
-    use crate::report::context::tests::{manifest, report, runs};
+    use crate::report::context::tests::{self, manifest, report, runs};
 
     fn section(r: &Report<'_>) -> String {
-        let mut md = String::new();
-        write(r, &mut md);
-        md
+        tests::section(write, r)
     }
 
     #[test]
