@@ -1,0 +1,319 @@
+//! The SAC update's matrix products, MKL's `sgemm_` (the one libtorch carries, which the update
+//! calls) against the `gemm` crate (pure Rust, runtime dispatch), shape by shape, on one thread.
+//!
+//! ```sh
+//! cargo bench -p sac --bench products            # 0.5 s a shape and library
+//! SECONDS=2 cargo bench -p sac --bench products  # longer
+//! ```
+//!
+//! Each shape is one product of the update at the paper's size (batch 256, 256x256 networks,
+//! 11 observations, 3 action dimensions; the actor's head has 6 outputs, the critics' input 14),
+//! in the layout the update passes it (`dW` products read their left operand transposed), with
+//! the number of times one update computes it. Each library's figure is the median of five
+//! slices, the two libraries alternating slice by slice so that both see the same minute of the
+//! machine. The last lines weigh the shapes by their counts: the update's products on one thread
+//! by MKL, by `gemm`, and by the better of the two for each shape.
+//!
+//! It prints figures, it asserts nothing but that the two libraries agree on every product.
+
+use std::ffi::{c_char, c_int, c_void};
+use std::time::Instant;
+
+/// BLAS's `sgemm`, column-major, LP64, as MKL exports it.
+type Sgemm = unsafe extern "C" fn(
+    *const c_char,
+    *const c_char,
+    *const c_int,
+    *const c_int,
+    *const c_int,
+    *const f32,
+    *const f32,
+    *const c_int,
+    *const f32,
+    *const c_int,
+    *const f32,
+    *mut f32,
+    *const c_int,
+);
+
+/// One product `C[m, n] = op(A)[m, k] B[k, n]`, row-major, `op(A)` a transposed view when
+/// `a_transposed` (A stored `[k, m]`), as the update computes it `per_update` times.
+struct Shape {
+    what: &'static str,
+    m: usize,
+    n: usize,
+    k: usize,
+    a_transposed: bool,
+    per_update: u32,
+}
+
+const B: usize = 256;
+const H: usize = 256;
+
+/// The products of one update (`agent/update.rs`, `nn/passes.rs`): the critic step (the actor
+/// on the next observations, both target critics, both critics forward and backward with their
+/// weight gradients) and the actor step (the actor, both critics forward and back to the
+/// action, the actor backward with its weight gradients).
+const SHAPES: [Shape; 13] = [
+    Shape {
+        what: "forward, critic input (14)",
+        m: B,
+        n: H,
+        k: 14,
+        a_transposed: false,
+        per_update: 6,
+    },
+    Shape {
+        what: "forward, actor input (11)",
+        m: B,
+        n: H,
+        k: 11,
+        a_transposed: false,
+        per_update: 2,
+    },
+    Shape {
+        what: "forward hidden, dh hidden",
+        m: B,
+        n: H,
+        k: H,
+        a_transposed: false,
+        per_update: 13,
+    },
+    Shape {
+        what: "forward, critic head (1)",
+        m: B,
+        n: 1,
+        k: H,
+        a_transposed: false,
+        per_update: 6,
+    },
+    Shape {
+        what: "forward, actor head (6)",
+        m: B,
+        n: 6,
+        k: H,
+        a_transposed: false,
+        per_update: 2,
+    },
+    Shape {
+        what: "dW hidden",
+        m: H,
+        n: H,
+        k: B,
+        a_transposed: true,
+        per_update: 3,
+    },
+    Shape {
+        what: "dW critic input",
+        m: 14,
+        n: H,
+        k: B,
+        a_transposed: true,
+        per_update: 2,
+    },
+    Shape {
+        what: "dW actor input",
+        m: 11,
+        n: H,
+        k: B,
+        a_transposed: true,
+        per_update: 1,
+    },
+    Shape {
+        what: "dW critic head",
+        m: H,
+        n: 1,
+        k: B,
+        a_transposed: true,
+        per_update: 2,
+    },
+    Shape {
+        what: "dW actor head",
+        m: H,
+        n: 6,
+        k: B,
+        a_transposed: true,
+        per_update: 1,
+    },
+    Shape {
+        what: "dh, critic head",
+        m: B,
+        n: H,
+        k: 1,
+        a_transposed: false,
+        per_update: 4,
+    },
+    Shape {
+        what: "dh, actor head",
+        m: B,
+        n: H,
+        k: 6,
+        a_transposed: false,
+        per_update: 1,
+    },
+    Shape {
+        what: "critics' d action (3)",
+        m: B,
+        n: 3,
+        k: H,
+        a_transposed: false,
+        per_update: 2,
+    },
+];
+
+fn sgemm() -> Sgemm {
+    // Loads libtorch (and MKL with it) into the process before looking the symbol up.
+    let _ = tch::Tensor::zeros([1], (tch::Kind::Float, tch::Device::Cpu));
+    #[allow(unsafe_code)]
+    // SAFETY: `dlsym` on the global namespace only reads; the symbol is BLAS's `sgemm_`.
+    unsafe {
+        let f: *mut c_void = libc::dlsym(libc::RTLD_DEFAULT, c"sgemm_".as_ptr());
+        assert!(!f.is_null(), "this libtorch exports no sgemm_");
+        std::mem::transmute::<*mut c_void, Sgemm>(f)
+    }
+}
+
+fn values(len: usize, salt: usize) -> Vec<f32> {
+    (0..len)
+        .map(|i| ((i * 7919 + salt * 104_729) % 1000) as f32 / 1000.0 - 0.5)
+        .collect()
+}
+
+/// The product through MKL: row-major `C = op(A) B` is column-major `C^T = B^T op(A)^T`.
+fn mkl(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let (m, n, k) = (s.m as c_int, s.n as c_int, s.k as c_int);
+    let (alpha, beta) = (1f32, 0f32);
+    let (ta, lda) = if s.a_transposed {
+        (b'T' as c_char, s.m as c_int)
+    } else {
+        (b'N' as c_char, s.k as c_int)
+    };
+    let (tb, ldb, ldc) = (b'N' as c_char, n, n);
+    #[allow(unsafe_code)]
+    // SAFETY: the buffers hold the shapes and leading dimensions passed, C overlaps neither.
+    unsafe {
+        f(
+            &tb,
+            &ta,
+            &n,
+            &m,
+            &k,
+            &alpha,
+            b.as_ptr(),
+            &ldb,
+            a.as_ptr(),
+            &lda,
+            &beta,
+            c.as_mut_ptr(),
+            &ldc,
+        );
+    }
+}
+
+/// The same product through the `gemm` crate, on this thread.
+fn gemm_crate(s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let (a_row, a_col) = if s.a_transposed {
+        (1, s.m as isize)
+    } else {
+        (s.k as isize, 1)
+    };
+    #[allow(unsafe_code)]
+    // SAFETY: as for `mkl`, with the strides of the same layouts.
+    unsafe {
+        gemm::gemm(
+            s.m,
+            s.n,
+            s.k,
+            c.as_mut_ptr(),
+            1,
+            s.n as isize,
+            false,
+            a.as_ptr(),
+            a_col,
+            a_row,
+            b.as_ptr(),
+            1,
+            s.n as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// Products per second of `f` over one slice of `seconds`.
+fn rate(seconds: f64, mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut n = 0u64;
+    while start.elapsed().as_secs_f64() < seconds {
+        f();
+        n += 1;
+    }
+    n as f64 / start.elapsed().as_secs_f64()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    tch::set_num_threads(1);
+    let seconds: f64 = std::env::var("SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.5);
+    let f = sgemm();
+    println!(
+        "{:<28} {:>5} {:>10} {:>10} {:>7}",
+        "product (m x n x k)", "count", "MKL GF/s", "gemm GF/s", "gemm/MKL"
+    );
+    let (mut t_mkl, mut t_gemm, mut t_best) = (0.0, 0.0, 0.0);
+    for s in &SHAPES {
+        let a = values(s.m * s.k, 1);
+        let b = values(s.k * s.n, 2);
+        let (mut c1, mut c2) = (vec![0f32; s.m * s.n], vec![0f32; s.m * s.n]);
+        mkl(f, s, &a, &b, &mut c1);
+        gemm_crate(s, &a, &b, &mut c2);
+        let worst = c1
+            .iter()
+            .zip(&c2)
+            .map(|(x, y)| (x - y).abs() / (1.0 + x.abs()))
+            .fold(0f32, f32::max);
+        assert!(worst < 1e-4, "{}: MKL and gemm differ by {worst}", s.what);
+        let (mut r1, mut r2) = (Vec::new(), Vec::new());
+        for _ in 0..5 {
+            r1.push(rate(seconds / 5.0, || mkl(f, s, &a, &b, &mut c1)));
+            r2.push(rate(seconds / 5.0, || gemm_crate(s, &a, &b, &mut c2)));
+        }
+        let (p1, p2) = (median(r1), median(r2));
+        let flop = 2.0 * (s.m * s.n * s.k) as f64;
+        let count = f64::from(s.per_update);
+        t_mkl += count / p1;
+        t_gemm += count / p2;
+        t_best += count / p1.max(p2);
+        println!(
+            "{:<28} {:>5} {:>10.1} {:>10.1} {:>6.2}x   ({} x {} x {})",
+            s.what,
+            s.per_update,
+            flop * p1 / 1e9,
+            flop * p2 / 1e9,
+            p2 / p1,
+            s.m,
+            s.n,
+            s.k
+        );
+    }
+    println!(
+        "one update's products, one thread: MKL {:.2} ms, gemm {:.2} ms ({:.2}x), the better of \
+         the two per shape {:.2} ms ({:.2}x MKL)",
+        1e3 * t_mkl,
+        1e3 * t_gemm,
+        t_mkl / t_gemm,
+        1e3 * t_best,
+        t_mkl / t_best
+    );
+}
