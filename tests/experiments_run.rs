@@ -8,7 +8,7 @@ use std::process::{Command, Output};
 
 /// The fake `vts`: `train` writes config.toml, metrics.csv (a row per 1000 steps), a checkpoint
 /// and the status; `train --resume` continues from the last row; `eval` writes one row per task,
-/// MOSEAC lower in energy and time; `config` refuses the key `no.such`; `rollout` writes an
+/// MOSEAC lower in energy and time (with `--policy FILE`, the algorithm is FILE's stem); `config` refuses the key `no.such`; `rollout` writes an
 /// empty SVG. `FAKE_VTS_FAIL=<algo>` makes
 /// training of that algorithm fail.
 const FAKE_VTS: &str = r#"#!/usr/bin/env bash
@@ -54,17 +54,18 @@ train)
   echo finished > "$dir/status"
   ;;
 eval)
-  dir=""; tasks=300; seed=0; out=""
+  dir=""; tasks=300; seed=0; out=""; policy=""
   while [ $# -gt 0 ]; do
     case "$1" in
       --run) dir="$2"; shift 2;;
+      --policy) policy="$2"; shift 2;;
       --tasks) tasks="$2"; shift 2;;
       --seed) seed="$2"; shift 2;;
       --out) out="$2"; shift 2;;
       *) shift;;
     esac
   done
-  algo=$(get algo "$dir")
+  if [ -n "$policy" ]; then algo=$(basename "$policy" .safetensors); else algo=$(get algo "$dir"); fi
   off=0; [ "$algo" = moseac ] || off=1
   awk -v n="$tasks" -v seed="$seed" -v off="$off" -v salt="${#algo}" 'BEGIN {
     print "task_id,success,crash,energy,time_s,return,task_return"
@@ -126,6 +127,12 @@ fn experiments_with(
         .arg("--vts")
         .arg(vts)
         .args(extra)
+        // The repository's own shipped policies are not this test's subject.
+        .args(if extra.iter().any(|a| a.ends_with("shipped")) {
+            &[][..]
+        } else {
+            &["--no-shipped"][..]
+        })
         .env_remove("FAKE_VTS_FAIL");
     if let Some(a) = fail {
         cmd.env("FAKE_VTS_FAIL", a);
@@ -310,5 +317,158 @@ fn a_sweep_runs_every_point_reports_its_sensitivity_and_refuses_a_bad_key_before
         script.contains("reward.psi=1e-3") && script.contains("reward.psi=1e-2"),
         "{script}"
     );
+    std::fs::remove_dir_all(&root).ok();
+}
+
+/// A valid policy file of `algo` at `env_step` (a tiny network: what is read of it here is its
+/// metadata; the fake `vts` evaluates it by its name).
+fn write_policy(path: &Path, algo: &str, env_step: u64) {
+    use vts_policy::{ActionMapping, Dense, PolicyFile, PolicyInfo};
+    let dense = |inputs: usize, outputs: usize| Dense {
+        inputs,
+        outputs,
+        weight: vec![0.01; inputs * outputs],
+        bias: vec![0.0; outputs],
+    };
+    PolicyFile {
+        hidden: vec![dense(11, 4)],
+        mean: dense(4, 3),
+        obs_divisor: vec![1.0; 11],
+        mapping: ActionMapping::Variable {
+            t_min: 0.01,
+            t_max: 1.0,
+            max_force: 6.0,
+        },
+        info: PolicyInfo {
+            algorithm: algo.to_owned(),
+            env_step,
+            config_toml: format!("algo = \"{algo}\"\n"),
+            commit: Some("abc1234".into()),
+            reward_state: None,
+        },
+    }
+    .write(path)
+    .unwrap();
+}
+
+#[test]
+fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not_reproduce() {
+    let root = temp_dir("experiments-shipped");
+    let vts = fake_vts(&root);
+    let shipped = root.join("policies");
+    std::fs::create_dir_all(&shipped).unwrap();
+    for (algo, step) in [("moseac", 3_000_000), ("seac", 2_000_000)] {
+        let file = shipped.join(format!("{algo}.safetensors"));
+        write_policy(&file, algo, step);
+        // The committed evaluation is what `vts eval --policy` wrote when the file shipped.
+        let ok = Command::new(&vts)
+            .args(["eval", "--policy"])
+            .arg(&file)
+            .args(["--tasks", "300", "--seed", "2024", "--out"])
+            .arg(shipped.join(format!("{algo}.eval.csv")))
+            .status()
+            .unwrap();
+        assert!(ok.success());
+    }
+    let out = root.join("results");
+    let with = ["--shipped", shipped.to_str().unwrap()];
+
+    let o = experiments_with(&out, &vts, "moseac,seac", None, &with);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "stderr: {stderr}");
+    for needle in [
+        "shipped policies: evaluating 2 file(s)",
+        "MOSEAC at 3,000,000 steps, SEAC at 2,000,000 steps",
+        "  MOSEAC: success 100.0%",
+        "Over the 300 tasks both solved (the paper's basis), energy is MOSEAC",
+        "the paper (3e6 steps): MOSEAC 3.120 actions and 0.905 s",
+        "moseac.safetensors: reproduced, the same result as the committed evaluation on all 300 tasks.",
+        "seac.safetensors: reproduced",
+    ] {
+        assert!(stderr.contains(needle), "{needle:?} not printed:\n{stderr}");
+    }
+    // The shipped step runs before any training.
+    let (shipped_at, train_at) = (
+        stderr.find("shipped policies: evaluating").unwrap(),
+        stderr.find("writing the report").unwrap(),
+    );
+    assert!(shipped_at < train_at, "{stderr}");
+    assert!(!stderr.contains("did NOT reproduce"), "{stderr}");
+    let report = read(&out.join("report.md"));
+    let opening = report
+        .find("## The paper's result, from the shipped policies")
+        .expect(&report);
+    assert!(
+        opening < report.find("## This matrix's runs").expect(&report),
+        "{report}"
+    );
+    assert!(opening < report.find("## What ran").unwrap(), "{report}");
+    assert!(
+        report.contains("- `moseac.safetensors`: reproduced"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| | shipped, the 300 tasks both solved |"),
+        "{report}"
+    );
+
+    // A committed evaluation that this machine does not reproduce, and a shipped file that is
+    // not a policy, are said at once and in the report; the finished runs are not trained again.
+    std::fs::write(shipped.join("broken.safetensors"), b"not a policy").unwrap();
+    let committed = shipped.join("seac.eval.csv");
+    let text = read(&committed);
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    lines[5] = lines[5].replacen(",1,0,", ",0,0,", 1);
+    std::fs::write(&committed, lines.join("\n") + "\n").unwrap();
+    let o = experiments_with(&out, &vts, "moseac,seac", None, &with);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "stderr: {stderr}");
+    assert!(
+        stderr.contains("seac.safetensors: NOT REPRODUCED: 299 of the committed evaluation's 300 tasks came out the same; first difference: task 4: success 1")
+            && stderr.contains("the shipped policies did NOT reproduce their committed evaluation"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("error: shipped policy ")
+            && stderr.contains("broken.safetensors: NOT EVALUATED: "),
+        "{stderr}"
+    );
+    let report = read(&out.join("report.md"));
+    assert!(report.contains("> **Not reproduced.**"), "{report}");
+    assert!(
+        report.contains("- `broken.safetensors`: NOT EVALUATED: "),
+        "{report}"
+    );
+
+    // `cargo xtask report` rebuilds the section from the results folder alone.
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    let o = Command::new(workspace_tests::binary("xtask", "xtask"))
+        .arg("report")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(read(&out.join("report.md")).contains("> **Not reproduced.**"));
+
+    // --no-shipped leaves no section, and no record of the earlier one.
+    let o = experiments_with(&out, &vts, "moseac,seac", None, &["--no-shipped"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = read(&out.join("report.md"));
+    assert!(!report.contains("shipped policies"), "{report}");
+    assert!(!out.join("shipped").exists());
+
+    // A folder with no policies is said and skipped.
+    let empty = root.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = experiments_with(
+        &out,
+        &vts,
+        "moseac,seac",
+        None,
+        &["--shipped", empty.to_str().unwrap()],
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("shipped policies: none in "), "{stderr}");
     std::fs::remove_dir_all(&root).ok();
 }

@@ -18,6 +18,7 @@
 mod plan;
 mod pool;
 mod profile;
+mod shipped;
 mod slurm;
 
 use std::path::{Path, PathBuf};
@@ -77,6 +78,16 @@ pub struct Args {
     /// `<out>/sweep/<key>=<value>/runs/`, and the report gains the sensitivity section.
     #[arg(long = "sweep", value_name = "KEY=V1,V2,...", value_parser = str::parse::<Axis>)]
     pub sweep: Vec<Axis>,
+    /// First evaluate the trained policies shipped in this folder (its `<algo>.safetensors`,
+    /// each beside the `<algo>.eval.csv` committed with it) on the evaluation tasks, and open
+    /// the report with their comparison and whether this machine reproduced the committed
+    /// evaluation [default: docs/results/paper-budget/policies in the workspace]. Not with
+    /// --sweep, whose report is of its points.
+    #[arg(long, value_name = "DIR")]
+    pub shipped: Option<PathBuf>,
+    /// Skip the shipped policies.
+    #[arg(long, conflicts_with = "shipped")]
+    pub no_shipped: bool,
 }
 
 impl Args {
@@ -262,6 +273,16 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     };
     check_points(&vts, &points, &algos, &budget)?;
     manifest.save(&out)?;
+    // A sweep's report is of its points; the shipped policies open the plain matrix's.
+    if args.no_shipped || !args.sweep.is_empty() {
+        shipped::clear(&out)?;
+    } else {
+        let source = args
+            .shipped
+            .clone()
+            .unwrap_or_else(|| root.join(shipped::DEFAULT_SOURCE));
+        shipped::evaluate(root, &vts, &source, &out)?;
+    }
 
     let outcomes = pool::run_all(&vts, &runs, &budget, jobs as usize);
     manifest.wall_time_s = Some(started.elapsed().as_secs_f64());

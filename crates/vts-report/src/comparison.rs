@@ -39,6 +39,34 @@ pub enum Basis {
     SolvedByBoth,
 }
 
+/// MOSEAC against SEAC on energy and time over both bases, from one set of groups.
+#[derive(Debug, Clone)]
+pub struct Comparisons {
+    /// Energy over all tasks: the verdict's basis.
+    pub energy: Comparison,
+    /// Time over all tasks: the verdict's basis.
+    pub time: Comparison,
+    /// Energy over the tasks both solved: the paper's basis.
+    pub energy_solved: Comparison,
+    /// Time over the tasks both solved: the paper's basis.
+    pub time_solved: Comparison,
+    /// The number of tasks every seed of MOSEAC and of SEAC solved, if both were evaluated.
+    pub both_solved: Option<usize>,
+}
+
+impl Comparisons {
+    /// The four comparisons and the count of tasks both solved, of `groups`.
+    pub fn of(groups: &[Group<'_>]) -> Comparisons {
+        Comparisons {
+            energy: compare(groups, |r| r.energy, Basis::AllTasks),
+            time: compare(groups, |r| r.time_s, Basis::AllTasks),
+            energy_solved: compare(groups, |r| r.energy, Basis::SolvedByBoth),
+            time_solved: compare(groups, |r| r.time_s, Basis::SolvedByBoth),
+            both_solved: solved_by_both(groups),
+        }
+    }
+}
+
 /// MOSEAC's and SEAC's finished and evaluated runs, or why one of them has none.
 pub fn moseac_and_seac<'a>(
     groups: &[Group<'a>],

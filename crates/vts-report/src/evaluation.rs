@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use serde::Serialize;
 use vts_run::EvalRow;
 
-use crate::runs::Run;
+use crate::runs::{Group, Run};
 use crate::stats::mean_sd;
 
 /// One column of the evaluation, averaged over seeds task by task: the `(task_id, mean)` pairs
@@ -68,6 +68,14 @@ pub struct EvalSummary {
     pub return_mean: f64,
     /// The mean episode return of the task reward alone.
     pub task_return_mean: f64,
+}
+
+/// Each evaluated algorithm's evaluation of `groups`, pooled over seeds ([`eval_summary`]).
+pub fn eval_summaries(groups: &[Group<'_>]) -> BTreeMap<String, EvalSummary> {
+    groups
+        .iter()
+        .filter_map(|(algo, rs)| Some((algo.clone(), eval_summary(rs)?)))
+        .collect()
 }
 
 /// The evaluation of `runs` pooled over seeds, or `None` if none was evaluated.

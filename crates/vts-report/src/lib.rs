@@ -38,6 +38,7 @@ mod paper;
 mod report;
 mod runs;
 mod sensitivity;
+mod shipped;
 mod stats;
 
 pub use manifest::{
@@ -45,6 +46,11 @@ pub use manifest::{
 };
 pub use paper::{EVAL_TASKS, PAPER_STEPS};
 pub use report::{build, check_results_dir};
+pub use shipped::{
+    Reproduction, SHIPPED, SHIPPED_MANIFEST, Shipped, ShippedFailure, ShippedManifest,
+    ShippedPolicy, ShippedView, load as load_shipped, reproduction,
+    summary_lines as shipped_summary,
+};
 pub use stats::{
     Descriptives, DescriptivesPair, MIN_PAIRS, Method, PairedStats, ShapiroWilk, Wilcoxon,
     columns_report, descriptives, mean, mean_sd, mean_var, paired, paired_markdown, read_columns,

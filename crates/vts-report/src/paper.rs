@@ -117,11 +117,17 @@ pub fn verdict(energy: &Comparison, time: &Comparison) -> &'static str {
     }
 }
 
-/// The plain sentence on one claim.
+/// The plain sentence on one claim, of "this run".
 pub fn claim_sentence(quantity: &str, c: &Comparison) -> String {
+    claim_sentence_of("this run", quantity, c)
+}
+
+/// The plain sentence on one claim, of `who` ("this run", "their evaluation"): a subject that
+/// takes a verb in the singular.
+pub fn claim_sentence_of(who: &str, quantity: &str, c: &Comparison) -> String {
     match c {
         Comparison::Missing { missing } => {
-            format!("On {quantity} this run cannot say: {missing}.")
+            format!("On {quantity} {who} cannot say: {missing}.")
         }
         Comparison::Done { stats, tasks } => {
             let (a, b) = (stats.descriptives.a.mean, stats.descriptives.b.mean);
@@ -135,16 +141,16 @@ pub fn claim_sentence(quantity: &str, c: &Comparison) -> String {
             );
             match (lower, sig) {
                 (true, true) => format!(
-                    "On {quantity} this run **supports** the paper: MOSEAC is significantly lower ({nums})."
+                    "On {quantity} {who} **supports** the paper: MOSEAC is significantly lower ({nums})."
                 ),
                 (true, false) => format!(
-                    "On {quantity} this run points the paper's way but **does not support** it: \
+                    "On {quantity} {who} points the paper's way but **does not support** it: \
                      MOSEAC is lower, not significantly ({nums})."
                 ),
                 // The mean and the signed ranks can disagree: a few long episodes (timeouts)
                 // raise a mean that most tasks' differences, ranked, do not.
                 (false, true) => format!(
-                    "On {quantity} this run **does not support** the paper: MOSEAC's mean is \
+                    "On {quantity} {who} **does not support** the paper: MOSEAC's mean is \
                      higher ({} against SEAC {} over {tasks} tasks), although on most tasks \
                      MOSEAC's is the lower one (one-sided Wilcoxon signed-rank p = {}: the test \
                      ranks each task's difference, so a few very long episodes weigh less in it \
@@ -154,7 +160,7 @@ pub fn claim_sentence(quantity: &str, c: &Comparison) -> String {
                     pval(p)
                 ),
                 (false, false) => format!(
-                    "On {quantity} this run **does not support** the paper: MOSEAC is not lower ({nums})."
+                    "On {quantity} {who} **does not support** the paper: MOSEAC is not lower ({nums})."
                 ),
             }
         }
@@ -183,6 +189,55 @@ pub fn solved_sentence(energy: &Comparison, time: &Comparison) -> String {
         part(energy, " actions"),
         part(time, " s")
     )
+}
+
+/// The paper's energy and time rows as a markdown table, each followed by a row of ours over
+/// the tasks both solved (`solved_label`) and one over all tasks (`all_label`): `rows` holds
+/// those two comparisons for energy, then for time.
+pub fn table_beside_paper(
+    w: &mut String,
+    rows: [(&Comparison, &Comparison); 2],
+    solved_label: &str,
+    all_label: &str,
+) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        w,
+        "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: |"
+    );
+    for (row, (solved, all)) in PAPER.iter().zip(rows) {
+        let _ = writeln!(
+            w,
+            "| {} | paper | {} ({}) | {} ({}) | {} | {} |",
+            row.quantity,
+            f3(row.moseac.0),
+            f3(row.moseac.1),
+            f3(row.seac.0),
+            f3(row.seac.1),
+            f3(row.z),
+            f3(row.p)
+        );
+        for (label, c) in [(solved_label, solved), (all_label, all)] {
+            match c {
+                Comparison::Done { stats: s, .. } => {
+                    let (a, b) = (&s.descriptives.a, &s.descriptives.b);
+                    let _ = writeln!(
+                        w,
+                        "| | {label} | {} ({}) | {} ({}) | {} | {} |",
+                        f3(a.mean),
+                        f3(a.sd),
+                        f3(b.mean),
+                        f3(b.sd),
+                        f3(s.wilcoxon.z),
+                        pval(s.wilcoxon.p_less)
+                    );
+                }
+                Comparison::Missing { .. } => {
+                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a |");
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

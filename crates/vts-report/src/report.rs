@@ -25,6 +25,7 @@ mod evaluation_table;
 mod figures_section;
 mod hyperparameters;
 mod notes;
+mod shipped_policies;
 mod statistics;
 mod summary;
 mod sweep_report;
@@ -44,8 +45,10 @@ pub use context::{Provenance, Report};
 pub type Section = fn(&Report<'_>, &mut String);
 
 /// The sections of `report.md`, in order.
-pub const SECTIONS: [Section; 10] = [
+pub const SECTIONS: [Section; 12] = [
     title::write,
+    shipped_policies::write,
+    title::result,
     what_ran::write,
     hyperparameters::write,
     figures_section::write,
@@ -127,8 +130,10 @@ fn build_runs(
     let mut against = crate::optimum::against(&groups, &optima);
     against.figure = Some(against_optimum::figure(&against, &fig_dir));
     let provenance = Provenance::of(manifest, root);
+    let shipped = crate::shipped::load(dir, &mut notes);
     let mut report = Report::new(dir, manifest, provenance, &runs, groups, figures, notes);
     report.optimum = against;
+    report.shipped = shipped;
     let path = dir.join("report.md");
     std::fs::write(&path, markdown(&report))
         .with_context(|| format!("cannot write {}", path.display()))?;

@@ -4,9 +4,9 @@
 use std::fmt::Write as _;
 
 use super::context::Report;
-use crate::comparison::Comparison;
-use crate::markdown::{f3, pval};
-use crate::paper::{PAPER, SOLVED_RATE, budget_fraction, claim_sentence, solved_sentence};
+use crate::paper::{
+    SOLVED_RATE, budget_fraction, claim_sentence, solved_sentence, table_beside_paper,
+};
 
 /// The side-by-side table, why its rows differ, and the verdict in bullets.
 pub fn write(r: &Report<'_>, w: &mut String) {
@@ -26,48 +26,12 @@ pub fn write(r: &Report<'_>, w: &mut String) {
 
 /// The paper's rows, each followed by this run's over the tasks both solved and over all tasks.
 fn table(r: &Report<'_>, w: &mut String) {
-    let _ = writeln!(
+    table_beside_paper(
         w,
-        "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: |"
+        [(&r.energy_solved, &r.energy), (&r.time_solved, &r.time)],
+        &format!("this run, {}", r.solved_tasks()),
+        &format!("this run, {}", r.all_tasks()),
     );
-    let solved_label = format!("this run, {}", r.solved_tasks());
-    let all_label = format!("this run, {}", r.all_tasks());
-    for (row, solved, all) in [
-        (&PAPER[0], &r.energy_solved, &r.energy),
-        (&PAPER[1], &r.time_solved, &r.time),
-    ] {
-        let _ = writeln!(
-            w,
-            "| {} | paper | {} ({}) | {} ({}) | {} | {} |",
-            row.quantity,
-            f3(row.moseac.0),
-            f3(row.moseac.1),
-            f3(row.seac.0),
-            f3(row.seac.1),
-            f3(row.z),
-            f3(row.p)
-        );
-        for (label, c) in [(&solved_label, solved), (&all_label, all)] {
-            match c {
-                Comparison::Done { stats: s, .. } => {
-                    let (a, b) = (&s.descriptives.a, &s.descriptives.b);
-                    let _ = writeln!(
-                        w,
-                        "| | {label} | {} ({}) | {} ({}) | {} | {} |",
-                        f3(a.mean),
-                        f3(a.sd),
-                        f3(b.mean),
-                        f3(b.sd),
-                        f3(s.wilcoxon.z),
-                        pval(s.wilcoxon.p_less)
-                    );
-                }
-                Comparison::Missing { .. } => {
-                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a |");
-                }
-            }
-        }
-    }
 }
 
 /// The overall verdict in bold, then one bullet per claim, the solved-pairs comparison, and

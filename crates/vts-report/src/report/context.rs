@@ -6,13 +6,14 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use crate::comparison::{Basis, Comparison, compare, moseac_and_seac, solved_by_both};
-use crate::evaluation::{EvalSummary, eval_summary};
+use crate::comparison::{Comparison, Comparisons, moseac_and_seac};
+use crate::evaluation::{EvalSummary, eval_summaries};
 use crate::manifest::{self, Manifest};
 use crate::markdown::rate;
 use crate::optimum::AgainstOptimum;
 use crate::paper::{PAPER_STEPS, SOLVED_RATE, verdict};
 use crate::runs::{Group, Run};
+use crate::shipped::Shipped;
 
 /// A figure, drawn or not.
 #[derive(Debug, Clone)]
@@ -94,6 +95,9 @@ pub struct Report<'a> {
     /// The policies against the optimum of their tasks; set after construction
     /// ([`crate::optimum::against`]), since computing the optimum runs a search.
     pub optimum: AgainstOptimum,
+    /// The shipped policies' evaluation, if the matrix made one ([`crate::shipped`]); set
+    /// after construction.
+    pub shipped: Option<Shipped>,
 }
 
 impl<'a> Report<'a> {
@@ -107,15 +111,14 @@ impl<'a> Report<'a> {
         figures: Vec<Figure>,
         notes: Vec<String>,
     ) -> Report<'a> {
-        let energy = compare(&groups, |r| r.energy, Basis::AllTasks);
-        let time = compare(&groups, |r| r.time_s, Basis::AllTasks);
-        let energy_solved = compare(&groups, |r| r.energy, Basis::SolvedByBoth);
-        let time_solved = compare(&groups, |r| r.time_s, Basis::SolvedByBoth);
-        let both_solved = solved_by_both(&groups);
-        let evaluation: BTreeMap<String, EvalSummary> = groups
-            .iter()
-            .filter_map(|(algo, rs)| Some((algo.clone(), eval_summary(rs)?)))
-            .collect();
+        let Comparisons {
+            energy,
+            time,
+            energy_solved,
+            time_solved,
+            both_solved,
+        } = Comparisons::of(&groups);
+        let evaluation = eval_summaries(&groups);
         let both_solve = ["moseac", "seac"].iter().all(|a| {
             evaluation
                 .get(*a)
@@ -154,6 +157,7 @@ impl<'a> Report<'a> {
             both_solve,
             claims,
             optimum: AgainstOptimum::missing("The optimum was not computed."),
+            shipped: None,
         }
     }
 

@@ -9,6 +9,7 @@ use crate::comparison::Comparison;
 use crate::evaluation::EvalSummary;
 use crate::manifest::Profile;
 use crate::paper::{Outcome, outcome};
+use crate::shipped::Shipped;
 
 /// The headline numbers of a report, written as `summary.json`.
 #[derive(Serialize)]
@@ -41,6 +42,63 @@ pub struct Summary<'a> {
     /// [`crate::paper::SOLVED_RATE`] of the tasks, so the report warns that the run is no
     /// evidence.
     budget_warning: bool,
+    /// The shipped policies' evaluation on the matrix's machine, if it made one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shipped: Option<ShippedSummary<'a>>,
+}
+
+/// The shipped policies in `summary.json`: their comparison and each reproduction check.
+#[derive(Serialize)]
+struct ShippedSummary<'a> {
+    source: &'a str,
+    /// Whether every policy with a committed evaluation gave it again.
+    reproduced: bool,
+    policies: Vec<ShippedPolicySummary<'a>>,
+    evaluation: &'a BTreeMap<String, EvalSummary>,
+    tasks_solved_by_both: Option<usize>,
+    moseac_vs_seac_energy_solved: &'a Comparison,
+    moseac_vs_seac_time_solved: &'a Comparison,
+    moseac_vs_seac_energy: &'a Comparison,
+    moseac_vs_seac_time: &'a Comparison,
+}
+
+/// One shipped policy in `summary.json`.
+#[derive(Serialize)]
+struct ShippedPolicySummary<'a> {
+    file: &'a str,
+    algorithm: &'a str,
+    env_step: u64,
+    /// `None` without a committed evaluation to hold it against.
+    reproduced: Option<bool>,
+    /// The committed evaluation's tasks that came out the same.
+    tasks_equal: Option<usize>,
+}
+
+impl<'a> ShippedSummary<'a> {
+    fn of(s: &'a Shipped) -> ShippedSummary<'a> {
+        let c = &s.comparisons;
+        ShippedSummary {
+            source: &s.manifest.source,
+            reproduced: s.reproduced(),
+            policies: s
+                .policies
+                .iter()
+                .map(|p| ShippedPolicySummary {
+                    file: &p.policy.file,
+                    algorithm: &p.policy.algorithm,
+                    env_step: p.policy.env_step,
+                    reproduced: p.reproduction.as_ref().map(|r| r.holds()),
+                    tasks_equal: p.reproduction.as_ref().map(|r| r.equal),
+                })
+                .collect(),
+            evaluation: &s.evaluation,
+            tasks_solved_by_both: c.both_solved,
+            moseac_vs_seac_energy_solved: &c.energy_solved,
+            moseac_vs_seac_time_solved: &c.time_solved,
+            moseac_vs_seac_energy: &c.energy,
+            moseac_vs_seac_time: &c.time,
+        }
+    }
 }
 
 /// One run's line in `summary.json`.
@@ -94,6 +152,7 @@ impl<'a> Summary<'a> {
             verdict_basis: "all_tasks",
             budget_warning: r.budget_warning(),
             claims: &r.claims,
+            shipped: r.shipped.as_ref().map(ShippedSummary::of),
         }
     }
 }
@@ -126,5 +185,6 @@ mod tests {
         assert_eq!(v["runs"][1]["name"], "seac__seed0");
         assert_eq!(v["runs"][1]["steps"], 12_000);
         assert_eq!(v["runs"][1]["status"], "finished");
+        assert!(v.get("shipped").is_none(), "{v}");
     }
 }

@@ -1,5 +1,6 @@
-//! The top of the report: its title, what it reproduces, the budget box, and the one-paragraph
-//! result.
+//! The top of the report: its title and what it reproduces ([`write`]), then, after the shipped
+//! policies' section when there is one, the budget box and the one-paragraph result of the
+//! matrix's own runs ([`result`]).
 
 use std::fmt::Write as _;
 
@@ -7,7 +8,7 @@ use super::context::Report;
 use crate::markdown::rate;
 use crate::paper::{EVAL_TASKS, PAPER_STEPS, SOLVED_RATE, budget_fraction, solved_sentence};
 
-/// The title, the budget box (when the budget is below the paper's) and the result.
+/// The title and what the report reproduces.
 pub fn write(r: &Report<'_>, w: &mut String) {
     let _ = writeln!(w, "# MOSEAC reproduction report\n");
     let _ = writeln!(
@@ -17,6 +18,14 @@ pub fn write(r: &Report<'_>, w: &mut String) {
          tasks (Appendix D). Rebuild this file with `cargo xtask report {}`.\n",
         r.dir.display()
     );
+}
+
+/// The budget box (when the budget is below the paper's) and the result of the matrix's runs,
+/// under a heading of their own when the shipped policies' section comes before them.
+pub fn result(r: &Report<'_>, w: &mut String) {
+    if r.shipped.is_some() {
+        let _ = writeln!(w, "## This matrix's runs\n");
+    }
     let rates = r.rates();
     match r.short_budget {
         Some(b) if r.both_solve => {
@@ -99,7 +108,9 @@ mod tests {
     fn title(steps: i64) -> String {
         let (runs, m) = (runs(steps), manifest());
         let mut md = String::new();
-        write(&report(&runs, &m), &mut md);
+        let r = report(&runs, &m);
+        write(&r, &mut md);
+        result(&r, &mut md);
         md
     }
 
@@ -147,7 +158,9 @@ mod tests {
         let seac = runs[1].eval.as_mut().unwrap();
         seac[7].success = true;
         let mut md = String::new();
-        write(&report(&runs, &m), &mut md);
+        let r = report(&runs, &m);
+        write(&r, &mut md);
+        result(&r, &mut md);
         assert!(
             md.contains(
                 "> **Budget.** These runs trained for at most 12000 environment steps each, 0.4% \

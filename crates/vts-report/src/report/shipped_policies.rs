@@ -1,0 +1,247 @@
+//! `## The paper's result, from the shipped policies`: the converged policies that ship with
+//! the repository, evaluated again on this machine before the matrix trained ([`crate::shipped`]):
+//! their success, MOSEAC against SEAC beside the paper's numbers, and whether each evaluation
+//! reproduced the committed one. Nothing when the matrix evaluated no shipped policies.
+
+use std::fmt::Write as _;
+
+use super::context::Report;
+use crate::comparison::Comparison;
+use crate::markdown::rate;
+use crate::paper::{PAPER_STEPS, claim_sentence_of, solved_sentence, table_beside_paper};
+use crate::shipped::{Shipped, display_name, thousands};
+
+/// The section, when the matrix evaluated shipped policies.
+pub fn write(r: &Report<'_>, w: &mut String) {
+    let Some(s) = &r.shipped else {
+        return;
+    };
+    let _ = writeln!(w, "## The paper's result, from the shipped policies\n");
+    let _ = writeln!(
+        w,
+        "The trained policies shipped in `{}` ({}; the paper trains {}), evaluated on the \
+         machine of this matrix, before it trained, on the {} tasks of `vts eval --seed {}`.\n",
+        s.manifest.source,
+        s.steps(),
+        thousands(PAPER_STEPS),
+        s.manifest.tasks,
+        s.manifest.seed
+    );
+    reproduction(s, w);
+    if s.policies.is_empty() {
+        return;
+    }
+    let success: Vec<String> = s
+        .evaluation
+        .iter()
+        .map(|(algo, e)| {
+            format!(
+                "{} {} ({} of {} tasks)",
+                display_name(algo),
+                rate(Some(e.success_rate)),
+                e.tasks_solved,
+                e.tasks
+            )
+        })
+        .collect();
+    let _ = writeln!(w, "Success: {}.\n", success.join(", "));
+    let c = &s.comparisons;
+    let Some(solved) = c.both_solved else {
+        let _ = writeln!(
+            w,
+            "The paper's comparison needs both a MOSEAC and a SEAC policy; the folder has not \
+             both.\n"
+        );
+        return;
+    };
+    let all = match &c.energy {
+        Comparison::Done { tasks, .. } => format!("all {tasks} tasks"),
+        Comparison::Missing { .. } => "all tasks".to_owned(),
+    };
+    table_beside_paper(
+        w,
+        [(&c.energy_solved, &c.energy), (&c.time_solved, &c.time)],
+        &format!("shipped, the {solved} tasks both solved"),
+        &format!("shipped, {all}"),
+    );
+    let _ = writeln!(w);
+    let _ = writeln!(w, "- {}", solved_sentence(&c.energy_solved, &c.time_solved));
+    let _ = writeln!(
+        w,
+        "- {}",
+        claim_sentence_of("their evaluation", "energy", &c.energy)
+    );
+    let _ = writeln!(
+        w,
+        "- {}\n",
+        claim_sentence_of("their evaluation", "time", &c.time)
+    );
+}
+
+/// Whether each policy's evaluation here is the committed one, loudly when it is not.
+fn reproduction(s: &Shipped, w: &mut String) {
+    for f in &s.manifest.failed {
+        let _ = writeln!(w, "- `{}`: NOT EVALUATED: {}", f.file, f.error);
+    }
+    if s.policies.is_empty() {
+        let _ = writeln!(w, "\nNo shipped policy could be evaluated.\n");
+        return;
+    }
+    if !s.reproduced() {
+        let _ = writeln!(
+            w,
+            "> **Not reproduced.** On the machine of this matrix the shipped policies did not \
+             give the committed evaluation. The same file, tasks and seed should give the same episodes \
+             on any machine; a difference means that this build acts differently from the one \
+             that shipped them (a changed environment, policy file reader or action mapping), or \
+             that floating-point sums came out differently on this CPU and a decision near a \
+             boundary flipped.\n"
+        );
+    }
+    for p in &s.policies {
+        let name = format!("`{}`", p.policy.file);
+        let line = match &p.reproduction {
+            Some(r) => r.sentence(&name),
+            None => format!("{name}: no committed evaluation beside it to hold this one against."),
+        };
+        let _ = writeln!(w, "- {line}");
+    }
+    let _ = writeln!(w);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::context::tests::{self, manifest, report, runs};
+    use crate::shipped::{ShippedManifest, ShippedPolicy};
+    use vts_run::EvalRow;
+
+    fn rows(energy: impl Fn(u64) -> f64) -> Vec<EvalRow> {
+        (0..12)
+            .map(|t| EvalRow {
+                task_id: t,
+                success: t != 11,
+                crash: false,
+                energy: energy(t),
+                time_s: 0.5 + energy(t) / 10.0,
+                episode_return: 40.0,
+                task_return: 45.0,
+            })
+            .collect()
+    }
+
+    /// Shipped MOSEAC and SEAC policies whose evaluation here is `fresh_moseac` for MOSEAC (the
+    /// committed one is always the first fixture's).
+    fn shipped(name: &str, fresh_moseac: Vec<EvalRow>) -> Shipped {
+        let committed = rows(|t| 3.0 + (t % 3) as f64);
+        let seac = rows(|t| 4.0 + (t % 4) as f64);
+        let policy = |algo: &str, step| ShippedPolicy {
+            file: format!("{algo}.safetensors"),
+            algorithm: algo.to_owned(),
+            env_step: step,
+            commit: Some("abc1234".into()),
+            eval: format!("{algo}.eval.csv"),
+            committed_eval: Some(format!("{algo}.committed.eval.csv")),
+        };
+        let dir = std::env::temp_dir().join(format!("vts-shipped-{name}-{}", std::process::id()));
+        let folder = dir.join(crate::shipped::SHIPPED);
+        std::fs::create_dir_all(&folder).unwrap();
+        let m = ShippedManifest {
+            source: "docs/results/paper-budget/policies".into(),
+            tasks: 12,
+            seed: 2024,
+            policies: vec![policy("moseac", 3_000_000), policy("seac", 2_000_000)],
+            failed: Vec::new(),
+        };
+        m.save(&dir).unwrap();
+        for (name, r) in [
+            ("moseac.eval.csv", &fresh_moseac),
+            ("moseac.committed.eval.csv", &committed),
+            ("seac.eval.csv", &seac),
+            ("seac.committed.eval.csv", &seac),
+        ] {
+            vts_run::write_eval(&folder.join(name), r).unwrap();
+        }
+        let mut notes = Vec::new();
+        let s = crate::shipped::load(&dir, &mut notes).unwrap();
+        assert!(notes.is_empty(), "{notes:?}");
+        std::fs::remove_dir_all(&dir).ok();
+        s
+    }
+
+    fn section_of(s: Shipped) -> String {
+        let (runs, m) = (runs(12_000), manifest());
+        let mut r = report(&runs, &m);
+        r.shipped = Some(s);
+        let md = tests::section(write, &r);
+        let v: serde_json::Value =
+            serde_json::from_str(&crate::report::summary::json(&r).unwrap()).unwrap();
+        let holds = r.shipped.as_ref().unwrap().reproduced();
+        assert_eq!(v["shipped"]["reproduced"], holds, "{v}");
+        assert_eq!(v["shipped"]["policies"][1]["reproduced"], true, "{v}");
+        assert_eq!(v["shipped"]["policies"][0]["env_step"], 3_000_000, "{v}");
+        assert_eq!(v["shipped"]["tasks_solved_by_both"], 11, "{v}");
+        let mut result = String::new();
+        crate::report::title::result(&r, &mut result);
+        assert!(result.starts_with("## This matrix's runs\n\n"), "{result}");
+        md
+    }
+
+    #[test]
+    fn reproduced_policies_open_the_report_with_the_paper_beside_them() {
+        let md = section_of(shipped("same", rows(|t| 3.0 + (t % 3) as f64)));
+        assert!(
+            md.starts_with("## The paper's result, from the shipped policies\n\n"),
+            "{md}"
+        );
+        assert!(
+            md.contains("`docs/results/paper-budget/policies` (MOSEAC at 3,000,000 steps, SEAC at 2,000,000 steps; the paper trains 3,000,000)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("- `moseac.safetensors`: reproduced, the same result as the committed evaluation on all 12 tasks."),
+            "{md}"
+        );
+        assert!(!md.contains("Not reproduced"), "{md}");
+        assert!(
+            md.contains("Success: MOSEAC 91.7% (11 of 12 tasks), SEAC 91.7% (11 of 12 tasks)."),
+            "{md}"
+        );
+        assert!(
+            md.contains("| | shipped, the 11 tasks both solved | 3.909 "),
+            "{md}"
+        );
+        assert!(md.contains("| | shipped, all 12 tasks | 4.000 "), "{md}");
+        assert!(
+            md.contains("| energy (actions per task) | paper | 3.120 (0.424)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("- On energy their evaluation **supports** the paper"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn a_policy_that_acts_differently_here_is_said_loudly() {
+        let mut fresh = rows(|t| 3.0 + (t % 3) as f64);
+        fresh[4].energy = 9.0;
+        let md = section_of(shipped("changed", fresh));
+        assert!(md.contains("> **Not reproduced.**"), "{md}");
+        assert!(
+            md.contains("- `moseac.safetensors`: NOT REPRODUCED: 11 of the committed evaluation's 12 tasks came out the same; first difference: task 4: success 1 energy 9"),
+            "{md}"
+        );
+        assert!(md.contains("- `seac.safetensors`: reproduced"), "{md}");
+    }
+
+    #[test]
+    fn no_shipped_policies_no_section_and_no_extra_heading() {
+        let (runs, m) = (runs(12_000), manifest());
+        let r = report(&runs, &m);
+        assert_eq!(tests::section(write, &r), "");
+        let mut result = String::new();
+        crate::report::title::result(&r, &mut result);
+        assert!(result.starts_with("> **Budget warning.**"), "{result}");
+    }
+}
