@@ -1,0 +1,52 @@
+#!/bin/sh
+# Turns the checkpoints that watch.py kept at a milestone into what the repository ships:
+#   scripts/paper-budget/milestone.sh STEP [DIR]     (STEP 1000000, 2000000 or 3000000)
+# For each run kept in DIR/milestones/STEP/runs/ (DIR default /work/paper-budget), with the
+# repository's release vts (build it first: cargo build --release -p cli):
+#   - docs/results/paper-budget/<label>/runs/<run>/: config.toml, metrics.csv cut at STEP,
+#     eval.csv (vts eval --run on the checkpoint of STEP, the 300 tasks of seed 2024),
+#     policy.safetensors (vts export: the report draws its trajectory from it) and a
+#     status of `finished` with total_steps set to STEP, so that `cargo xtask report` takes the
+#     copy as a policy trained STEP steps (the run itself trains on; the folder's README says so);
+#   - docs/results/paper-budget/policies/<algo>.safetensors (a copy of it) and <algo>.eval.csv
+#     (vts eval --policy on it), the shipped policies the main job evaluates first;
+#   - then the report over the milestone's folder.
+# No checkpoint is copied into the repository.
+set -eu
+STEP=${1:?usage: milestone.sh STEP [DIR]}
+DIR=${2:-/work/paper-budget}
+REPO=$(cd "$(dirname "$0")/../.." && pwd)
+VTS="$REPO/target/release/vts"
+case "$STEP" in
+    1000000) LABEL=at-1m ;;
+    2000000) LABEL=at-2m ;;
+    3000000) LABEL=at-3m ;;
+    *) echo "milestone.sh: STEP must be 1000000, 2000000 or 3000000, not $STEP" >&2; exit 2 ;;
+esac
+KEPT="$DIR/milestones/$STEP/runs"
+[ -d "$KEPT" ] || { echo "milestone.sh: $KEPT does not exist (no run has passed $STEP)" >&2; exit 2; }
+[ -x "$VTS" ] || { echo "milestone.sh: build $VTS first (cargo build --release -p cli)" >&2; exit 2; }
+OUT="$REPO/docs/results/paper-budget/$LABEL"
+POLICIES="$REPO/docs/results/paper-budget/policies"
+mkdir -p "$OUT/runs" "$POLICIES"
+cp "$DIR/results/experiments.json" "$OUT/experiments.json"
+for run in "$KEPT"/*/; do
+    run=${run%/}
+    name=$(basename "$run")
+    algo=${name%%__seed*}
+    dest="$OUT/runs/$name"
+    mkdir -p "$dest"
+    [ -f "$run/eval.csv" ] || "$VTS" eval --run "$run" --tasks 300 --seed 2024 --out "$run/eval.csv"
+    cp "$run/eval.csv" "$dest/eval.csv"
+    awk -F, -v step="$STEP" 'NR == 1 || $1 <= step' "$run/metrics.csv" > "$dest/metrics.csv"
+    sed "s/^total_steps = .*/total_steps = $STEP/" "$run/config.toml" > "$dest/config.toml"
+    echo finished > "$dest/status"
+    "$VTS" export --run "$run" --out "$dest/policy.safetensors"
+    cp "$dest/policy.safetensors" "$POLICIES/$algo.safetensors"
+    "$VTS" eval --policy "$POLICIES/$algo.safetensors" --tasks 300 --seed 2024 --out "$POLICIES/$algo.eval.csv"
+    if ! cmp -s "$run/eval.csv" "$POLICIES/$algo.eval.csv"; then
+        echo "milestone.sh: WARNING: $algo's policy file evaluates differently from its checkpoint" >&2
+    fi
+done
+cd "$REPO" && cargo xtask report "$OUT" --vts "$VTS"
+echo "written: $OUT and $POLICIES; update docs/results/paper-budget/README.md's state table"
