@@ -387,13 +387,13 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
     ] {
         assert!(stderr.contains(needle), "{needle:?} not printed:\n{stderr}");
     }
-    // The shipped step runs before any training.
-    let (shipped_at, train_at) = (
+    // The shipped step runs before any training: before the pool lists its runs.
+    let (shipped_at, pool_at) = (
         stderr.find("shipped policies: evaluating").unwrap(),
-        stderr.find("writing the report").unwrap(),
+        stderr.find("  moseac__seed0 ").expect(&stderr),
     );
-    assert!(shipped_at < train_at, "{stderr}");
-    assert!(!stderr.contains("did NOT reproduce"), "{stderr}");
+    assert!(shipped_at < pool_at, "{stderr}");
+    assert!(!stderr.contains("NOT reproduced"), "{stderr}");
     let report = read(&out.join("report.md"));
     let opening = report
         .find("## The paper's result, from the shipped policies")
@@ -425,7 +425,9 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
     assert!(o.status.success(), "stderr: {stderr}");
     assert!(
         stderr.contains("seac.safetensors: NOT REPRODUCED: 299 of the committed evaluation's 300 tasks came out the same; first difference: task 4: success 1")
-            && stderr.contains("the shipped policies did NOT reproduce their committed evaluation"),
+            && stderr.contains("the shipped result was NOT reproduced on this machine:")
+            && stderr.contains("warning:   1 file(s) could not be evaluated")
+            && stderr.contains("warning:   1 evaluation(s) differ from the committed one"),
         "{stderr}"
     );
     assert!(
@@ -450,25 +452,34 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(read(&out.join("report.md")).contains("> **Not reproduced.**"));
 
-    // --no-shipped leaves no section, and no record of the earlier one.
-    let o = experiments_with(&out, &vts, "moseac,seac", None, &["--no-shipped"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report = read(&out.join("report.md"));
-    assert!(!report.contains("shipped policies"), "{report}");
-    assert!(!out.join("shipped").exists());
-
-    // A folder with no policies is said and skipped.
+    // Whenever the step does not run, no record of an earlier one is left for the report: a
+    // folder with no policies (said and skipped), --emit slurm, and --no-shipped, each right
+    // after a run that evaluated shipped policies.
     let empty = root.join("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    let o = experiments_with(
-        &out,
-        &vts,
-        "moseac,seac",
-        None,
-        &["--shipped", empty.to_str().unwrap()],
-    );
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{stderr}");
-    assert!(stderr.contains("shipped policies: none in "), "{stderr}");
+    let none = ["--shipped", empty.to_str().unwrap()];
+    let emit = ["--emit", "slurm"];
+    for (skip, says) in [
+        (&none[..], "shipped policies: none in "),
+        (&emit[..], ""),
+        (&["--no-shipped"][..], ""),
+    ] {
+        let o = experiments_with(&out, &vts, "moseac,seac", None, &with);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.join("shipped").join("shipped.json").exists());
+        let o = experiments_with(&out, &vts, "moseac,seac", None, skip);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{skip:?}: {stderr}");
+        assert!(stderr.contains(says), "{skip:?}: {stderr}");
+        assert!(!out.join("shipped").exists(), "{skip:?} left shipped/");
+        let o = Command::new(workspace_tests::binary("xtask", "xtask"))
+            .arg("report")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let report = read(&out.join("report.md"));
+        assert!(!report.contains("shipped policies"), "{skip:?}: {report}");
+    }
     std::fs::remove_dir_all(&root).ok();
 }

@@ -51,7 +51,14 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
         let _ = std::fs::remove_dir_all(&out_dir);
         let t = Instant::now();
         let status = Command::new(std::env::current_exe().context("locating xtask")?)
-            .args(["experiments", "--jobs", &jobs.to_string(), "--vts"])
+            // The quick matrix's own wall time: no shipped policies evaluated first.
+            .args([
+                "experiments",
+                "--no-shipped",
+                "--jobs",
+                &jobs.to_string(),
+                "--vts",
+            ])
             .arg(&vts)
             .arg("--out")
             .arg(&out_dir)

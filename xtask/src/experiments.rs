@@ -82,8 +82,8 @@ pub struct Args {
     /// each beside the `<algo>.eval.csv` committed with it) on the evaluation tasks, and open
     /// the report with their comparison and whether this machine reproduced the committed
     /// evaluation [default: docs/results/paper-budget/policies in the workspace]. Not with
-    /// --sweep, whose report is of its points.
-    #[arg(long, value_name = "DIR")]
+    /// --sweep, whose report is of its points, nor with --emit.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["sweep", "emit"])]
     pub shipped: Option<PathBuf>,
     /// Skip the shipped policies.
     #[arg(long, conflicts_with = "shipped")]
@@ -263,6 +263,8 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
             check_points(&vts, &points, &algos, &budget)?;
         }
         manifest.save(&out)?;
+        // The cluster's job evaluates no shipped policies: leave no earlier record of them.
+        shipped::clear(&out)?;
         return slurm::emit(&out, &vts, &runs, &budget, profile);
     }
 
@@ -394,7 +396,19 @@ mod tests {
         std::fs::write(&file, "").unwrap();
         let file_arg = file.display().to_string();
         let missing = scratch.join("no-vts").display().to_string();
-        let cases: [(&[&str], &[&str]); 10] = [
+        let cases: [(&[&str], &[&str]); 13] = [
+            (
+                &["--shipped", "p", "--sweep", "reward.psi=1"],
+                &["--shipped", "--sweep"],
+            ),
+            (
+                &["--shipped", "p", "--emit", "slurm"],
+                &["--shipped", "--emit"],
+            ),
+            (
+                &["--shipped", "p", "--no-shipped"],
+                &["--shipped", "--no-shipped"],
+            ),
             (&["--seeds", "0"], &["--seeds", "not in 1.."]),
             (&["--seeds=-1"], &["--seeds"]),
             (&["--jobs", "0"], &["--jobs", "not in 1.."]),

@@ -47,7 +47,7 @@ pub use manifest::{
 pub use paper::{EVAL_TASKS, PAPER_STEPS};
 pub use report::{build, check_results_dir};
 pub use shipped::{
-    Reproduction, SHIPPED, SHIPPED_MANIFEST, Shipped, ShippedFailure, ShippedManifest,
+    Check, Reproduction, SHIPPED, SHIPPED_MANIFEST, Shipped, ShippedFailure, ShippedManifest,
     ShippedPolicy, ShippedView, load as load_shipped, reproduction,
     summary_lines as shipped_summary,
 };

@@ -172,14 +172,46 @@ pub fn reproduction(fresh: &[EvalRow], committed: &[EvalRow]) -> Reproduction {
     }
 }
 
+/// A fresh evaluation held against the committed one, or why it could not be.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Check {
+    /// Compared task by task.
+    Compared(Reproduction),
+    /// No committed evaluation beside the file: nothing shows that this one is the shipped
+    /// result.
+    NoCommitted,
+    /// The committed evaluation's copy could not be read, and why.
+    Unreadable(String),
+}
+
+impl Check {
+    /// Whether the committed evaluation came out again, row for row (never when there was none
+    /// to compare with).
+    pub fn holds(&self) -> bool {
+        matches!(self, Check::Compared(r) if r.holds())
+    }
+
+    /// The outcome as a sentence about `what` (a policy's name).
+    pub fn sentence(&self, what: &str) -> String {
+        match self {
+            Check::Compared(r) => r.sentence(what),
+            Check::NoCommitted => format!(
+                "{what}: NOT CHECKED: no committed evaluation beside it to hold this one against."
+            ),
+            Check::Unreadable(why) => {
+                format!("{what}: NOT CHECKED: its committed evaluation cannot be read: {why}.")
+            }
+        }
+    }
+}
+
 /// One shipped policy as the report shows it.
 #[derive(Debug, Clone)]
 pub struct ShippedView {
     /// The record of the policy.
     pub policy: ShippedPolicy,
-    /// The fresh evaluation against the committed one, if there was a committed one to hold
-    /// it against.
-    pub reproduction: Option<Reproduction>,
+    /// The fresh evaluation against the committed one.
+    pub reproduction: Check,
 }
 
 /// The shipped policies' evaluation, read back and compared: MOSEAC against SEAC as the
@@ -198,17 +230,42 @@ pub struct Shipped {
 }
 
 impl Shipped {
-    /// Whether every shipped file was evaluated and every policy with a committed evaluation
-    /// reproduced it.
+    /// Whether every shipped file was evaluated and gave its committed evaluation again.
     pub fn reproduced(&self) -> bool {
-        self.manifest.failed.is_empty()
-            && self
-                .policies
-                .iter()
-                .all(|p| p.reproduction.as_ref().is_none_or(Reproduction::holds))
+        self.not_reproduced().is_empty()
     }
 
-    /// The policies' training steps in words: "MOSEAC at 3,000,000 steps, SEAC at 2,000,000".
+    /// Why the shipped result is not reproduced here, one clause per kind of failure (empty
+    /// when it is): files that could not be evaluated, evaluations that differ from the
+    /// committed ones, and evaluations with no readable committed one to compare with.
+    pub fn not_reproduced(&self) -> Vec<String> {
+        let count = |f: &dyn Fn(&Check) -> bool| {
+            self.policies.iter().filter(|p| f(&p.reproduction)).count()
+        };
+        let differ = count(&|c| matches!(c, Check::Compared(r) if !r.holds()));
+        let unchecked = count(&|c| !matches!(c, Check::Compared(_)));
+        let mut why = Vec::new();
+        if !self.manifest.failed.is_empty() {
+            why.push(format!(
+                "{} file(s) could not be evaluated",
+                self.manifest.failed.len()
+            ));
+        }
+        if differ > 0 {
+            why.push(format!(
+                "{differ} evaluation(s) differ from the committed one"
+            ));
+        }
+        if unchecked > 0 {
+            why.push(format!(
+                "{unchecked} evaluation(s) had no readable committed one to compare with"
+            ));
+        }
+        why
+    }
+
+    /// The policies' training steps in words: "MOSEAC at 3,000,000 steps, SEAC at 2,000,000"
+    /// (empty when none was evaluated).
     pub fn steps(&self) -> String {
         self.policies
             .iter()
@@ -248,8 +305,9 @@ pub(crate) fn thousands(n: u64) -> String {
 }
 
 /// Reads `<dir>/shipped/` back ([`ShippedManifest`] and the evaluations it names), or `None`
-/// when the folder has no record of shipped policies. What cannot be read is said in `notes`
-/// and left out.
+/// when the folder has no record of shipped policies. A record that cannot be read is said in
+/// `notes`; a policy whose evaluation cannot be read is left out and counted among the files
+/// that could not be evaluated (`manifest.failed`).
 pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
     let manifest = match ShippedManifest::load(dir) {
         Ok(m) => m?,
@@ -258,23 +316,30 @@ pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
             return None;
         }
     };
+    let mut manifest = manifest;
     let folder = dir.join(SHIPPED);
     let mut runs = Vec::new();
     let mut policies = Vec::new();
+    let mut unreadable = Vec::new();
     for p in &manifest.policies {
         let fresh = match read_eval(&folder.join(&p.eval)) {
             Ok(rows) => rows,
             Err(e) => {
-                notes.push(format!("{SHIPPED}/{}: {e}", p.eval));
+                // Evaluated but unreadable now: as good as not evaluated.
+                unreadable.push(ShippedFailure {
+                    file: p.file.clone(),
+                    error: format!("its evaluation {SHIPPED}/{} cannot be read: {e}", p.eval),
+                });
                 continue;
             }
         };
-        let reproduction = p.committed_eval.as_ref().and_then(|name| {
-            read_eval(&folder.join(name))
-                .map_err(|e| notes.push(format!("{SHIPPED}/{name}: {e}")))
-                .ok()
-                .map(|committed| reproduction(&fresh, &committed))
-        });
+        let reproduction = match &p.committed_eval {
+            None => Check::NoCommitted,
+            Some(name) => match read_eval(&folder.join(name)) {
+                Ok(committed) => Check::Compared(reproduction(&fresh, &committed)),
+                Err(e) => Check::Unreadable(format!("{SHIPPED}/{name}: {e}")),
+            },
+        };
         runs.push(Run {
             name: p.file.clone(),
             dir: folder.clone(),
@@ -291,6 +356,7 @@ pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
         });
     }
     policies.sort_by_key(|p| algo_rank(&p.policy.algorithm));
+    manifest.failed.extend(unreadable);
     let groups = by_algo(&runs);
     Some(Shipped {
         evaluation: eval_summaries(&groups),
@@ -309,7 +375,11 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
         s.manifest.source,
         s.manifest.tasks,
         s.manifest.seed,
-        s.steps()
+        if s.policies.is_empty() {
+            "none could be evaluated".to_owned()
+        } else {
+            s.steps()
+        }
     )];
     for (algo, e) in &s.evaluation {
         lines.push(format!(
@@ -339,11 +409,7 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
         lines.push(format!("  {}: NOT EVALUATED: {}", f.file, f.error));
     }
     for p in &s.policies {
-        let name = &p.policy.file;
-        lines.push(match &p.reproduction {
-            Some(r) => format!("  {}", r.sentence(name)),
-            None => format!("  {name}: no committed evaluation to hold it against"),
-        });
+        lines.push(format!("  {}", p.reproduction.sentence(&p.policy.file)));
     }
     lines
 }

@@ -75,13 +75,14 @@ pub fn evaluate(root: &Path, vts: &Path, source: &Path, out: &Path) -> Result<()
         for line in shipped_summary(&s) {
             eprintln!("{line}");
         }
-        if !s.reproduced() {
-            eprintln!(
-                "\nwarning: ============================================================\n\
-                 warning: the shipped policies did NOT reproduce their committed evaluation\n\
-                 warning: on this machine (see above and the report's first section)\n\
-                 warning: ============================================================\n"
-            );
+        let why = s.not_reproduced();
+        if !why.is_empty() {
+            let rule = "warning: ============================================================";
+            eprintln!("\n{rule}\nwarning: the shipped result was NOT reproduced on this machine:");
+            for w in why {
+                eprintln!("warning:   {w}");
+            }
+            eprintln!("warning: (see above and the report's first section)\n{rule}\n");
         }
     }
     for n in notes {

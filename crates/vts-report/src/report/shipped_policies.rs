@@ -9,7 +9,7 @@ use super::context::Report;
 use crate::comparison::Comparison;
 use crate::markdown::rate;
 use crate::paper::{PAPER_STEPS, claim_sentence_of, solved_sentence, table_beside_paper};
-use crate::shipped::{Shipped, display_name, thousands};
+use crate::shipped::{Check, Shipped, display_name, thousands};
 
 /// The section, when the matrix evaluated shipped policies.
 pub fn write(r: &Report<'_>, w: &mut String) {
@@ -17,12 +17,16 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         return;
     };
     let _ = writeln!(w, "## The paper's result, from the shipped policies\n");
+    let steps = if s.policies.is_empty() {
+        String::new()
+    } else {
+        format!("{}; ", s.steps())
+    };
     let _ = writeln!(
         w,
-        "The trained policies shipped in `{}` ({}; the paper trains {}), evaluated on the \
+        "The trained policies shipped in `{}` ({steps}the paper trains {}), evaluated on the \
          machine of this matrix, before it trained, on the {} tasks of `vts eval --seed {}`.\n",
         s.manifest.source,
-        s.steps(),
         thousands(PAPER_STEPS),
         s.manifest.tasks,
         s.manifest.seed
@@ -87,24 +91,32 @@ fn reproduction(s: &Shipped, w: &mut String) {
         let _ = writeln!(w, "\nNo shipped policy could be evaluated.\n");
         return;
     }
-    if !s.reproduced() {
-        let _ = writeln!(
+    let why = s.not_reproduced();
+    if !why.is_empty() {
+        let _ = write!(
             w,
-            "> **Not reproduced.** On the machine of this matrix the shipped policies did not \
-             give the committed evaluation. The same file, tasks and seed should give the same episodes \
-             on any machine; a difference means that this build acts differently from the one \
-             that shipped them (a changed environment, policy file reader or action mapping), or \
-             that floating-point sums came out differently on this CPU and a decision near a \
-             boundary flipped.\n"
+            "> **Not reproduced.** On the machine of this matrix the shipped result was not \
+             reproduced: {}.",
+            why.join("; ")
         );
+        if s.policies
+            .iter()
+            .any(|p| matches!(&p.reproduction, Check::Compared(r) if !r.holds()))
+        {
+            let _ = write!(
+                w,
+                " The same file, tasks and seed should give the same episodes on any machine; \
+                 an evaluation that differs means that this build acts differently from the one \
+                 that shipped it (a changed environment, policy file reader or action mapping), \
+                 or that floating-point sums came out differently on this CPU and a decision \
+                 near a boundary flipped."
+            );
+        }
+        let _ = writeln!(w, "\n");
     }
     for p in &s.policies {
         let name = format!("`{}`", p.policy.file);
-        let line = match &p.reproduction {
-            Some(r) => r.sentence(&name),
-            None => format!("{name}: no committed evaluation beside it to hold this one against."),
-        };
-        let _ = writeln!(w, "- {line}");
+        let _ = writeln!(w, "- {}", p.reproduction.sentence(&name));
     }
     let _ = writeln!(w);
 }
@@ -133,6 +145,18 @@ mod tests {
     /// Shipped MOSEAC and SEAC policies whose evaluation here is `fresh_moseac` for MOSEAC (the
     /// committed one is always the first fixture's).
     fn shipped(name: &str, fresh_moseac: Vec<EvalRow>) -> Shipped {
+        let (s, notes) = shipped_with(name, fresh_moseac, |_, _| {});
+        assert!(notes.is_empty(), "{notes:?}");
+        s
+    }
+
+    /// As [`shipped`], with `tamper` applied to the folder and its record before they are read
+    /// back; also returns the notes of reading them.
+    fn shipped_with(
+        name: &str,
+        fresh_moseac: Vec<EvalRow>,
+        tamper: impl FnOnce(&std::path::Path, &mut ShippedManifest),
+    ) -> (Shipped, Vec<String>) {
         let committed = rows(|t| 3.0 + (t % 3) as f64);
         let seac = rows(|t| 4.0 + (t % 4) as f64);
         let policy = |algo: &str, step| ShippedPolicy {
@@ -146,7 +170,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("vts-shipped-{name}-{}", std::process::id()));
         let folder = dir.join(crate::shipped::SHIPPED);
         std::fs::create_dir_all(&folder).unwrap();
-        let m = ShippedManifest {
+        let mut m = ShippedManifest {
             source: "docs/results/paper-budget/policies".into(),
             tasks: 12,
             seed: 2024,
@@ -162,11 +186,12 @@ mod tests {
         ] {
             vts_run::write_eval(&folder.join(name), r).unwrap();
         }
+        tamper(&folder, &mut m);
+        m.save(&dir).unwrap();
         let mut notes = Vec::new();
         let s = crate::shipped::load(&dir, &mut notes).unwrap();
-        assert!(notes.is_empty(), "{notes:?}");
         std::fs::remove_dir_all(&dir).ok();
-        s
+        (s, notes)
     }
 
     fn section_of(s: Shipped) -> String {
@@ -178,7 +203,13 @@ mod tests {
             serde_json::from_str(&crate::report::summary::json(&r).unwrap()).unwrap();
         let holds = r.shipped.as_ref().unwrap().reproduced();
         assert_eq!(v["shipped"]["reproduced"], holds, "{v}");
-        assert_eq!(v["shipped"]["policies"][1]["reproduced"], true, "{v}");
+        for (i, p) in r.shipped.as_ref().unwrap().policies.iter().enumerate() {
+            let want = match &p.reproduction {
+                Check::Compared(c) => serde_json::Value::Bool(c.holds()),
+                Check::NoCommitted | Check::Unreadable(_) => serde_json::Value::Null,
+            };
+            assert_eq!(v["shipped"]["policies"][i]["reproduced"], want, "{v}");
+        }
         assert_eq!(v["shipped"]["policies"][0]["env_step"], 3_000_000, "{v}");
         assert_eq!(v["shipped"]["tasks_solved_by_both"], 11, "{v}");
         let mut result = String::new();
@@ -233,6 +264,74 @@ mod tests {
             "{md}"
         );
         assert!(md.contains("- `seac.safetensors`: reproduced"), "{md}");
+    }
+
+    #[test]
+    fn a_missing_or_unreadable_committed_evaluation_is_not_a_reproduction() {
+        let same = || rows(|t| 3.0 + (t % 3) as f64);
+        // MOSEAC shipped without its committed evaluation, SEAC's committed copy garbled.
+        let (s, notes) = shipped_with("unchecked", same(), |folder, m| {
+            m.policies[0].committed_eval = None;
+            std::fs::write(
+                folder.join("seac.committed.eval.csv"),
+                "not,an\nevaluation\n",
+            )
+            .unwrap();
+        });
+        assert!(notes.is_empty(), "{notes:?}");
+        assert!(!s.reproduced());
+        assert_eq!(
+            s.not_reproduced(),
+            ["2 evaluation(s) had no readable committed one to compare with"]
+        );
+        let md = section_of(s);
+        assert!(md.contains("> **Not reproduced.** On the machine of this matrix the shipped result was not reproduced: 2 evaluation(s) had no readable committed one"), "{md}");
+        // Nothing differed, so nothing blames the arithmetic.
+        assert!(!md.contains("floating-point"), "{md}");
+        assert!(
+            md.contains("- `moseac.safetensors`: NOT CHECKED: no committed evaluation beside it"),
+            "{md}"
+        );
+        assert!(
+            md.contains("- `seac.safetensors`: NOT CHECKED: its committed evaluation cannot be read: shipped/seac.committed.eval.csv"),
+            "{md}"
+        );
+    }
+
+    #[test]
+    fn an_unreadable_fresh_evaluation_counts_as_not_evaluated() {
+        let (s, notes) = shipped_with("unreadable", rows(|t| 3.0 + (t % 3) as f64), |folder, _| {
+            std::fs::remove_file(folder.join("moseac.eval.csv")).unwrap();
+        });
+        assert!(notes.is_empty(), "{notes:?}");
+        assert_eq!(s.policies.len(), 1);
+        assert_eq!(s.manifest.failed.len(), 1);
+        assert_eq!(s.manifest.failed[0].file, "moseac.safetensors");
+        assert_eq!(s.not_reproduced(), ["1 file(s) could not be evaluated"]);
+    }
+
+    #[test]
+    fn when_nothing_could_be_evaluated_the_opening_names_no_steps() {
+        let (s, _) = shipped_with("none", rows(|t| 3.0 + (t % 3) as f64), |folder, m| {
+            for f in ["moseac.eval.csv", "seac.eval.csv"] {
+                std::fs::remove_file(folder.join(f)).unwrap();
+            }
+            m.failed.clear();
+        });
+        assert!(s.policies.is_empty());
+        let (runs, m) = (runs(12_000), manifest());
+        let mut r = report(&runs, &m);
+        r.shipped = Some(s);
+        let md = tests::section(write, &r);
+        assert!(
+            md.contains("`docs/results/paper-budget/policies` (the paper trains 3,000,000)"),
+            "{md}"
+        );
+        assert!(md.contains("No shipped policy could be evaluated."), "{md}");
+        assert!(
+            md.contains("- `moseac.safetensors`: NOT EVALUATED: its evaluation"),
+            "{md}"
+        );
     }
 
     #[test]

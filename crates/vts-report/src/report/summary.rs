@@ -9,7 +9,7 @@ use crate::comparison::Comparison;
 use crate::evaluation::EvalSummary;
 use crate::manifest::Profile;
 use crate::paper::{Outcome, outcome};
-use crate::shipped::Shipped;
+use crate::shipped::{Check, Reproduction, Shipped};
 
 /// The headline numbers of a report, written as `summary.json`.
 #[derive(Serialize)]
@@ -68,10 +68,22 @@ struct ShippedPolicySummary<'a> {
     file: &'a str,
     algorithm: &'a str,
     env_step: u64,
-    /// `None` without a committed evaluation to hold it against.
+    /// `None` when there was no readable committed evaluation to hold it against (see
+    /// `not_checked`).
     reproduced: Option<bool>,
+    /// Why it was not checked, when it was not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    not_checked: Option<String>,
     /// The committed evaluation's tasks that came out the same.
     tasks_equal: Option<usize>,
+}
+
+/// The task-by-task comparison of a check, when there was one.
+fn compared(c: &Check) -> Option<&Reproduction> {
+    match c {
+        Check::Compared(r) => Some(r),
+        Check::NoCommitted | Check::Unreadable(_) => None,
+    }
 }
 
 impl<'a> ShippedSummary<'a> {
@@ -87,8 +99,13 @@ impl<'a> ShippedSummary<'a> {
                     file: &p.policy.file,
                     algorithm: &p.policy.algorithm,
                     env_step: p.policy.env_step,
-                    reproduced: p.reproduction.as_ref().map(|r| r.holds()),
-                    tasks_equal: p.reproduction.as_ref().map(|r| r.equal),
+                    reproduced: compared(&p.reproduction).map(Reproduction::holds),
+                    not_checked: match &p.reproduction {
+                        Check::Compared(_) => None,
+                        Check::NoCommitted => Some("no committed evaluation".to_owned()),
+                        Check::Unreadable(why) => Some(why.clone()),
+                    },
+                    tasks_equal: compared(&p.reproduction).map(|r| r.equal),
                 })
                 .collect(),
             evaluation: &s.evaluation,
