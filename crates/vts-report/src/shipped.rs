@@ -309,14 +309,13 @@ pub(crate) fn thousands(n: u64) -> String {
 /// `notes`; a policy whose evaluation cannot be read is left out and counted among the files
 /// that could not be evaluated (`manifest.failed`).
 pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
-    let manifest = match ShippedManifest::load(dir) {
+    let mut manifest = match ShippedManifest::load(dir) {
         Ok(m) => m?,
         Err(e) => {
             notes.push(format!("{SHIPPED}/{SHIPPED_MANIFEST}: {e:#}"));
             return None;
         }
     };
-    let mut manifest = manifest;
     let folder = dir.join(SHIPPED);
     let mut runs = Vec::new();
     let mut policies = Vec::new();
