@@ -194,13 +194,23 @@ mod tests {
         (s, notes)
     }
 
-    fn section_of(s: Shipped) -> String {
+    /// `f` on a report of the fixture's matrix that evaluated the shipped policies `s`.
+    fn with_report<T>(s: Shipped, f: impl FnOnce(&Report<'_>) -> T) -> T {
         let (runs, m) = (runs(12_000), manifest());
         let mut r = report(&runs, &m);
         r.shipped = Some(s);
-        let md = tests::section(write, &r);
+        f(&r)
+    }
+
+    /// The section of `s`, with `summary.json`'s record of it checked against `s`.
+    fn section_of(s: Shipped) -> String {
+        with_report(s, checked_section)
+    }
+
+    fn checked_section(r: &Report<'_>) -> String {
+        let md = tests::section(write, r);
         let v: serde_json::Value =
-            serde_json::from_str(&crate::report::summary::json(&r).unwrap()).unwrap();
+            serde_json::from_str(&crate::report::summary::json(r).unwrap()).unwrap();
         let holds = r.shipped.as_ref().unwrap().reproduced();
         assert_eq!(v["shipped"]["reproduced"], holds, "{v}");
         for (i, p) in r.shipped.as_ref().unwrap().policies.iter().enumerate() {
@@ -213,7 +223,7 @@ mod tests {
         assert_eq!(v["shipped"]["policies"][0]["env_step"], 3_000_000, "{v}");
         assert_eq!(v["shipped"]["tasks_solved_by_both"], 11, "{v}");
         let mut result = String::new();
-        crate::report::title::result(&r, &mut result);
+        crate::report::title::result(r, &mut result);
         assert!(result.starts_with("## This matrix's runs\n\n"), "{result}");
         md
     }
@@ -319,10 +329,7 @@ mod tests {
             m.failed.clear();
         });
         assert!(s.policies.is_empty());
-        let (runs, m) = (runs(12_000), manifest());
-        let mut r = report(&runs, &m);
-        r.shipped = Some(s);
-        let md = tests::section(write, &r);
+        let md = with_report(s, |r| tests::section(write, r));
         assert!(
             md.contains("`docs/results/paper-budget/policies` (the paper trains 3,000,000)"),
             "{md}"
