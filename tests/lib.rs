@@ -7,6 +7,8 @@
 //!   Definition 1 and feeds Definition 3 back, with no learner and no libtorch involved.
 //! - `configs.rs`: every shipped configuration names an algorithm `vts-run` knows, loads in
 //!   `baselines`, and builds the environment it describes.
+//! - `shipped_policies.rs`: every trained policy the repository ships loads in `vts-policy` and
+//!   acts as libtorch computes its network from the same weights.
 //!
 //! and that the binaries do what their users rely on:
 //!

@@ -48,5 +48,5 @@ for run in "$KEPT"/*/; do
         echo "milestone.sh: WARNING: $algo's policy file evaluates differently from its checkpoint" >&2
     fi
 done
-cd "$REPO" && cargo xtask report "$OUT" --vts "$VTS"
+cd "$REPO" && cargo xtask report "docs/results/paper-budget/$LABEL" --vts "$VTS"
 echo "written: $OUT and $POLICIES; update docs/results/paper-budget/README.md's state table"
