@@ -351,6 +351,17 @@ fn write_policy(path: &Path, algo: &str, env_step: u64) {
     .unwrap();
 }
 
+/// `cargo xtask report OUT`, which must succeed, and the `report.md` it wrote.
+fn xtask_report(out: &Path) -> String {
+    let o = Command::new(workspace_tests::binary("xtask", "xtask"))
+        .arg("report")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    read(&out.join("report.md"))
+}
+
 #[test]
 fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not_reproduce() {
     let root = temp_dir("experiments-shipped");
@@ -444,13 +455,7 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
 
     // `cargo xtask report` rebuilds the section from the results folder alone.
     std::fs::remove_file(out.join("report.md")).unwrap();
-    let o = Command::new(workspace_tests::binary("xtask", "xtask"))
-        .arg("report")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(read(&out.join("report.md")).contains("> **Not reproduced.**"));
+    assert!(xtask_report(&out).contains("> **Not reproduced.**"));
 
     // Whenever the step does not run, no record of an earlier one is left for the report: a
     // folder with no policies (said and skipped), --emit slurm, and --no-shipped, each right
@@ -472,13 +477,7 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
         assert!(o.status.success(), "{skip:?}: {stderr}");
         assert!(stderr.contains(says), "{skip:?}: {stderr}");
         assert!(!out.join("shipped").exists(), "{skip:?} left shipped/");
-        let o = Command::new(workspace_tests::binary("xtask", "xtask"))
-            .arg("report")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let report = read(&out.join("report.md"));
+        let report = xtask_report(&out);
         assert!(!report.contains("shipped policies"), "{skip:?}: {report}");
     }
     std::fs::remove_dir_all(&root).ok();
