@@ -14,7 +14,7 @@ pub struct Args {
     /// Print one JSON object (keys update_ms_1t, update_ms_2t, sgemm_gflops_1t, sgemm_gflops_2t,
     /// limit_fraction_1t, limit_fraction_2t, fma_isa, fma_peak_gflops_1t, fma_peak_gflops_2t,
     /// peak_fraction_1t, peak_fraction_2t, act_us, env_step_us, train_steps_per_s,
-    /// train_steps_per_s_2t, train_speedup_2t, ...).
+    /// train_steps_per_s_2t, train_speedup_2t, products, ...).
     #[arg(long)]
     json: bool,
     /// Seconds per figure.

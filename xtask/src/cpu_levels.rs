@@ -9,7 +9,7 @@
 //! | level | what it sets |
 //! |---|---|
 //! | `native` | nothing: what this CPU chooses |
-//! | `host-baseline` | `VTS_HOST_SIMD=baseline`: sac's host loops and vts-policy's layers without AVX2 (`sac::SIMD_ENV`) |
+//! | `host-baseline` | `VTS_HOST_SIMD=baseline`: sac's host loops and vts-policy's layers without AVX2 (`sac::SIMD_ENV`), and every product through MKL (no `gemm` crate for the narrow ones on AMD) |
 //! | `aten-default` | `ATEN_CPU_CAPABILITY=default`: libtorch's kernels without vector extensions |
 //! | `mkl-sse4-2` | `MKL_ENABLE_INSTRUCTIONS=SSE4_2`: MKL's SSE4.2 kernels |
 //! | `mkl-avx2` | `MKL_ENABLE_INSTRUCTIONS=AVX2` |

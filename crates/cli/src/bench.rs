@@ -53,6 +53,8 @@ struct Figures {
     peak_fraction_1t: Option<f64>,
     peak_fraction_2t: Option<f64>,
     update_gflop: f64,
+    /// Which library computes the update's products on this machine (`sac::products_rule`).
+    products: &'static str,
     act_us: f64,
     /// The deterministic action through `Sac::act` (the learner's host copy of the actor).
     act_deterministic_us: f64,
@@ -373,6 +375,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         peak_fraction_1t: peak[0].map(|(_, _, f)| f),
         peak_fraction_2t: peak[1].map(|(_, _, f)| f),
         update_gflop: flop / 1e9,
+        products: sac::products_rule(),
         act_us,
         act_deterministic_us,
         policy_act_us,
@@ -389,6 +392,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             "one SAC update ({:.3} GFLOP, batch 256, 256x256, obs 11, action 3)",
             f.update_gflop
         );
+        println!("  products: {}", f.products);
         for (t, u, g, l, p, pf) in [
             (
                 1,

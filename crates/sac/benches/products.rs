@@ -1,20 +1,27 @@
 //! The SAC update's matrix products, MKL's `sgemm_` (the one libtorch carries, which the update
-//! calls) against the `gemm` crate (pure Rust, runtime dispatch), shape by shape, on one thread.
+//! calls) against the `gemm` crate (pure Rust, runtime dispatch) and, where the machine has it,
+//! BLIS, shape by shape, on one thread.
 //!
 //! ```sh
 //! cargo bench -p sac --bench products            # 0.5 s a shape and library
 //! SECONDS=2 cargo bench -p sac --bench products  # longer
+//! BLIS=/path/to/libblis.so cargo bench -p sac --bench products
 //! ```
+//!
+//! BLIS is loaded at run time, from `$BLIS` or else Debian's single-threaded build
+//! (`apt-get install libblis4-serial`, `/usr/lib/x86_64-linux-gnu/blis-serial/libblis.so.4`);
+//! without it the BLIS column is left out. Its own `sgemm_` is looked up in its own handle, so
+//! it and MKL's never stand in for each other.
 //!
 //! Each shape is one product of the update at the paper's size (batch 256, 256x256 networks,
 //! 11 observations, 3 action dimensions; the actor's head has 6 outputs, the critics' input 14),
 //! in the layout the update passes it (`dW` products read their left operand transposed), with
 //! the number of times one update computes it. Each library's figure is the median of five
-//! slices, the two libraries alternating slice by slice so that both see the same minute of the
+//! slices, the libraries alternating slice by slice so that all see the same minute of the
 //! machine. The last lines weigh the shapes by their counts: the update's products on one thread
-//! by MKL, by `gemm`, and by the better of the two for each shape.
+//! by each library, and by the best of them for each shape.
 //!
-//! It prints figures, it asserts nothing but that the two libraries agree on every product.
+//! It prints figures, it asserts nothing but that the libraries agree on every product.
 
 use std::ffi::{c_char, c_int, c_void};
 use std::time::Instant;
@@ -173,14 +180,40 @@ fn sgemm() -> Sgemm {
     }
 }
 
+/// BLIS's `sgemm_`, from `$BLIS` or Debian's serial build, looked up in BLIS's own handle;
+/// `None`, with a line saying why, when there is none.
+fn blis() -> Option<Sgemm> {
+    const DEBIAN: &str = "/usr/lib/x86_64-linux-gnu/blis-serial/libblis.so.4";
+    let path = std::env::var("BLIS").unwrap_or_else(|_| DEBIAN.to_owned());
+    let c_path = std::ffi::CString::new(path.clone()).ok()?;
+    #[allow(unsafe_code)]
+    // SAFETY: `dlopen` of a shared library and `dlsym` in its handle; the symbol is BLAS's
+    // `sgemm_`, of the type above in BLIS's LP64 build. The handle stays open until the
+    // process ends, as the function it gives is used to the end.
+    unsafe {
+        let handle = libc::dlopen(c_path.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL);
+        if handle.is_null() {
+            println!("no BLIS at {path} (set BLIS=/path/to/libblis.so): its column is left out");
+            return None;
+        }
+        let f: *mut c_void = libc::dlsym(handle, c"sgemm_".as_ptr());
+        if f.is_null() {
+            println!("{path} exports no sgemm_: the BLIS column is left out");
+            return None;
+        }
+        println!("BLIS: {path}");
+        Some(std::mem::transmute::<*mut c_void, Sgemm>(f))
+    }
+}
+
 fn values(len: usize, salt: usize) -> Vec<f32> {
     (0..len)
         .map(|i| ((i * 7919 + salt * 104_729) % 1000) as f32 / 1000.0 - 0.5)
         .collect()
 }
 
-/// The product through MKL: row-major `C = op(A) B` is column-major `C^T = B^T op(A)^T`.
-fn mkl(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
+/// The product through a BLAS `sgemm_` (MKL's or BLIS's): row-major `C = op(A) B` is column-major `C^T = B^T op(A)^T`.
+fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     let (m, n, k) = (s.m as c_int, s.n as c_int, s.k as c_int);
     let (alpha, beta) = (1f32, 0f32);
     let (ta, lda) = if s.a_transposed {
@@ -260,6 +293,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// One library's product: `(shape, a, b, c)`.
+type Product = Box<dyn Fn(&Shape, &[f32], &[f32], &mut [f32])>;
+
 fn main() {
     tch::set_num_threads(1);
     let seconds: f64 = std::env::var("SECONDS")
@@ -267,53 +303,68 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(0.5);
     let f = sgemm();
-    println!(
-        "{:<28} {:>5} {:>10} {:>10} {:>7}",
-        "product (m x n x k)", "count", "MKL GF/s", "gemm GF/s", "gemm/MKL"
-    );
-    let (mut t_mkl, mut t_gemm, mut t_best) = (0.0, 0.0, 0.0);
+    let mut libraries: Vec<(&str, Product)> = vec![
+        ("MKL", Box::new(move |s, a, b, c| blas(f, s, a, b, c))),
+        ("gemm", Box::new(gemm_crate)),
+    ];
+    if let Some(g) = blis() {
+        libraries.push(("BLIS", Box::new(move |s, a, b, c| blas(g, s, a, b, c))));
+    }
+    print!("{:<28} {:>5}", "product (m x n x k)", "count");
+    for (name, _) in &libraries {
+        print!(" {:>10}", format!("{name} GF/s"));
+    }
+    for (name, _) in &libraries[1..] {
+        print!(" {:>9}", format!("{name}/MKL"));
+    }
+    println!();
+    // Each library's milliseconds for one update's products, and the best library's per shape.
+    let mut total = vec![0.0; libraries.len()];
+    let mut t_best = 0.0;
     for s in &SHAPES {
         let a = values(s.m * s.k, 1);
         let b = values(s.k * s.n, 2);
-        let (mut c1, mut c2) = (vec![0f32; s.m * s.n], vec![0f32; s.m * s.n]);
-        mkl(f, s, &a, &b, &mut c1);
-        gemm_crate(s, &a, &b, &mut c2);
-        let worst = c1
-            .iter()
-            .zip(&c2)
-            .map(|(x, y)| (x - y).abs() / (1.0 + x.abs()))
-            .fold(0f32, f32::max);
-        assert!(worst < 1e-4, "{}: MKL and gemm differ by {worst}", s.what);
-        let (mut r1, mut r2) = (Vec::new(), Vec::new());
-        for _ in 0..5 {
-            r1.push(rate(seconds / 5.0, || mkl(f, s, &a, &b, &mut c1)));
-            r2.push(rate(seconds / 5.0, || gemm_crate(s, &a, &b, &mut c2)));
+        let mut c: Vec<Vec<f32>> = libraries.iter().map(|_| vec![0f32; s.m * s.n]).collect();
+        for ((_, product), c) in libraries.iter().zip(&mut c) {
+            product(s, &a, &b, c);
         }
-        let (p1, p2) = (median(r1), median(r2));
+        for ((name, _), ci) in libraries.iter().zip(&c).skip(1) {
+            let worst = c[0]
+                .iter()
+                .zip(ci)
+                .map(|(x, y)| (x - y).abs() / (1.0 + x.abs()))
+                .fold(0f32, f32::max);
+            assert!(worst < 1e-4, "{}: MKL and {name} differ by {worst}", s.what);
+        }
+        let mut rates = vec![Vec::new(); libraries.len()];
+        for _ in 0..5 {
+            for (((_, product), c), r) in libraries.iter().zip(&mut c).zip(&mut rates) {
+                r.push(rate(seconds / 5.0, || product(s, &a, &b, c)));
+            }
+        }
+        let rates: Vec<f64> = rates.into_iter().map(median).collect();
         let flop = 2.0 * (s.m * s.n * s.k) as f64;
         let count = f64::from(s.per_update);
-        t_mkl += count / p1;
-        t_gemm += count / p2;
-        t_best += count / p1.max(p2);
-        println!(
-            "{:<28} {:>5} {:>10.1} {:>10.1} {:>6.2}x   ({} x {} x {})",
-            s.what,
-            s.per_update,
-            flop * p1 / 1e9,
-            flop * p2 / 1e9,
-            p2 / p1,
-            s.m,
-            s.n,
-            s.k
-        );
+        for (t, p) in total.iter_mut().zip(&rates) {
+            *t += count / p;
+        }
+        t_best += count / rates.iter().copied().fold(0.0, f64::max);
+        print!("{:<28} {:>5}", s.what, s.per_update);
+        for p in &rates {
+            print!(" {:>10.1}", flop * p / 1e9);
+        }
+        for p in &rates[1..] {
+            print!(" {:>8.2}x", p / rates[0]);
+        }
+        println!("   ({} x {} x {})", s.m, s.n, s.k);
+    }
+    print!("one update's products, one thread:");
+    for ((name, _), t) in libraries.iter().zip(&total) {
+        print!(" {name} {:.2} ms ({:.2}x MKL),", 1e3 * t, total[0] / t);
     }
     println!(
-        "one update's products, one thread: MKL {:.2} ms, gemm {:.2} ms ({:.2}x), the better of \
-         the two per shape {:.2} ms ({:.2}x MKL)",
-        1e3 * t_mkl,
-        1e3 * t_gemm,
-        t_mkl / t_gemm,
+        " the best library per shape {:.2} ms ({:.2}x MKL)",
         1e3 * t_best,
-        t_mkl / t_best
+        total[0] / t_best
     );
 }

@@ -3,32 +3,14 @@
 //! what the machine can do. Run with `cargo bench -p sac`; `cargo xtask bench` prints the same
 //! figures with their ratio to the sgemm limit.
 
+mod common;
+
+use common::filled_buffer;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
-use sac::{ReplayBuffer, Sac, SacConfig};
+use sac::{Sac, SacConfig};
 use tch::{Kind, Tensor};
-use vts_core::Transition;
-
-fn filled_buffer() -> ReplayBuffer {
-    let mut buf = ReplayBuffer::new(11, 3, 10_000);
-    let mut obs = [0f32; 11];
-    for i in 0..10_000 {
-        for (j, o) in obs.iter_mut().enumerate() {
-            *o = ((i * 11 + j) as f32 * 0.618).sin();
-        }
-        buf.push(&Transition {
-            obs: &obs,
-            action: &[0.1, -0.2, 0.3],
-            reward: obs[0],
-            next_obs: &obs,
-            terminated: i % 97 == 0,
-            truncated: false,
-            discount: 0.99,
-        });
-    }
-    buf
-}
 
 fn update(c: &mut Criterion) {
     sac::tune_allocator();

@@ -14,6 +14,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc;
 
+use crate::nn::gemm;
+
 /// libtorch threads per update thread for a thread budget of `threads`.
 pub(crate) fn intra_op_threads(threads: usize) -> usize {
     (threads / 2).max(1)
@@ -166,8 +168,13 @@ impl Worker {
         T: Send + 'static,
         R: Send + 'static,
     {
+        // The worker computes its products with the library the caller's are forced to, if any
+        // (`sac::with_mkl_only`), so that both halves of an update are computed alike.
+        let forced = gemm::forced();
         self.jobs
-            .send(Box::new(move || Box::new(f(there)) as Box<dyn Any + Send>))
+            .send(Box::new(move || {
+                Box::new(gemm::forced_as(forced, || f(there))) as Box<dyn Any + Send>
+            }))
             .expect("the update worker is running");
         // Collect the worker's result even if this side panics, so that no stale result is
         // left for the next join.
@@ -224,6 +231,16 @@ mod tests {
         // The worker stays up for the next job.
         assert_eq!(w.join(|x: i32| -x, 3, 4), (-3, -4));
         assert_eq!(w.jobs_run(), 2);
+    }
+
+    #[test]
+    fn the_worker_computes_with_the_library_the_caller_is_forced_to() {
+        use crate::nn::gemm::{Library, forced, forced_as};
+        let w = Worker::start(1);
+        let both = forced_as(Some(Library::Mkl), || w.join(|()| forced(), (), ()));
+        assert_eq!(both, (Some(Library::Mkl), Some(Library::Mkl)));
+        // Once the caller's forcing has ended, both halves follow the rule again.
+        assert_eq!(w.join(|()| forced(), (), ()), (None, None));
     }
 
     #[test]

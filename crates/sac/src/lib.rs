@@ -22,7 +22,9 @@
 //!   backward passes are written out (`nn/passes.rs`, and the policy's and losses' in
 //!   `agent/update.rs`) on buffers allocated once, the weight gradients landing in views of one
 //!   flat gradient tensor; the tests check every gradient against autograd. On the CPU the
-//!   products call MKL's `sgemm_` (which libtorch exports) on the tensors' memory, and the
+//!   products call MKL's `sgemm_` (which libtorch exports) on the tensors' memory (on AMD the
+//!   narrow ones, 2 to 8 output columns by 32 rows or more, the `gemm` crate:
+//!   [`products_rule`]), and the
 //!   per-row arithmetic between them (the policy head, the target, the losses, the twin
 //!   minimum) runs as plain Rust loops, so an update makes a few dozen libtorch calls instead
 //!   of some 170; other devices take the same steps as tensor operations.
@@ -62,6 +64,9 @@ pub use agent::{ActorLayer, Sac, UpdateStats};
 pub use buffer::{Batch, ReplayBuffer};
 pub use checkpoint::{Checkpoint, load_checkpoint, previous_checkpoint, save_checkpoint};
 pub use config::{Device, Entropy, FirstSquash, SacConfig};
+/// Which library computes the update's products: [`products_rule`] says, [`with_mkl_only`]
+/// runs the baseline.
+pub use nn::gemm::{products_rule, with_mkl_only};
 /// The build of the update's host loops: [`uses_avx2`] says which runs, [`SIMD_ENV`] chooses.
 pub use nn::host::{SIMD_ENV, uses_avx2};
 

@@ -189,6 +189,26 @@ fn hand_written_gradients_match_autograd() {
 }
 
 #[test]
+fn gradients_through_the_gemm_crate_match_autograd_too() {
+    // Every product through the `gemm` crate, on any CPU (the rule sends it only the narrow
+    // ones, and only on AMD): the same checks, on a batch tall enough for the rule's class.
+    use crate::nn::gemm::{Library, with_library};
+    let cfg = SacConfig {
+        hidden: vec![32, 24],
+        ..small()
+    };
+    let agent = Sac::new(5, 3, &cfg, 17).unwrap();
+    let batch = batch_for(&agent, 40, 6);
+    let (_, calls) = with_library(Library::GemmCrate, || {
+        check_gradients_against_autograd(&agent, &batch, 1.0)
+    });
+    assert!(
+        calls > 20,
+        "only {calls} products went through the gemm crate"
+    );
+}
+
+#[test]
 fn hand_written_gradients_match_autograd_at_the_clamp_and_in_saturation() {
     // A log-std range so narrow that many raw outputs (about 0.18 to 0.21 in the first
     // dimension, -0.34 to -0.30 in the second, at this seed) fall outside it on either side,

@@ -6,6 +6,18 @@
 //! keeps the product and drops the rest. The symbol is looked up at run time (`dlsym`), so a
 //! libtorch without it, another device, or an operand BLAS cannot take (neither dimension of
 //! unit stride, overlapping the output) falls back on `mm_out`/`addmm_`, with the same result.
+//!
+//! One class of product goes to the `gemm` crate instead ([`library`]): on AMD processors with
+//! AVX2 and FMA, a product of 32 rows or more with 2 to 8 output columns (the actor's 6-wide
+//! head, forward and its weight gradient, and the critics' 3-wide gradient to the action). MKL
+//! takes these by a path that does not vectorise them, at 2 to 7 GFLOP/s on the first Zen
+//! generation and on Zen 3, and the `gemm` crate at 10 to 31, 3 to 6 times faster (`cargo bench
+//! -p sac --bench products`), which makes a whole update on Zen 3 2 to 4% faster, winning 275 of
+//! 400 rounds against MKL alone (`cargo bench -p sac --bench rule`, docs/performance.md). Those
+//! two generations are the AMD processors measured; the rule takes every AMD processor with AVX2
+//! and FMA on the assumption that MKL's narrow path is the same on all of them (it was on both).
+//! The rule is fixed by the CPU and the shape, never by a measurement, so a run repeats bit for
+//! bit on its machine; on Intel, where nothing was measured, every product stays MKL's.
 
 use std::ffi::{c_char, c_int, c_void};
 use std::sync::OnceLock;
@@ -48,6 +60,132 @@ fn sgemm() -> Option<Sgemm> {
         #[cfg(not(unix))]
         None
     })
+}
+
+/// Which library computes a product that BLAS can take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Library {
+    /// MKL's `sgemm_`, the one libtorch carries.
+    Mkl,
+    /// The `gemm` crate (pure Rust, runtime dispatch), on the calling thread.
+    GemmCrate,
+}
+
+/// The facts about the CPU that [`library`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Cpu {
+    amd: bool,
+    avx2_fma: bool,
+}
+
+/// Output columns of the products the `gemm` crate takes on AMD: the measured narrow shapes
+/// (6 and 3 columns) and their neighbours, all below MKL's vectorised width.
+const NARROW_COLUMNS: std::ops::RangeInclusive<i64> = 2..=8;
+
+/// Rows from which a narrow product goes to the `gemm` crate (the update's narrow products have
+/// 256, the batch or the hidden width; 128 on two threads); acting on one observation (one row)
+/// stays MKL's, so acting and evaluation never change.
+const NARROW_MIN_ROWS: i64 = 32;
+
+/// The library for `c[m, n] = a[m, k] b[k, n]` on `cpu` (see the module's documentation).
+fn route(cpu: Cpu, m: i64, n: i64) -> Library {
+    if cpu.amd && cpu.avx2_fma && NARROW_COLUMNS.contains(&n) && m >= NARROW_MIN_ROWS {
+        Library::GemmCrate
+    } else {
+        Library::Mkl
+    }
+}
+
+/// This machine's CPU, read once. The host loops' [`host::SIMD_ENV`]`=baseline` counts as a CPU
+/// without AVX2 here too, so `cargo xtask test --cpu-levels` runs MKL for every product.
+fn this_cpu() -> Cpu {
+    static CPU: OnceLock<Cpu> = OnceLock::new();
+    *CPU.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // CPUID leaf 0: the vendor's twelve bytes in EBX, EDX, ECX.
+            let v = std::arch::x86_64::__cpuid(0);
+            let vendor = [v.ebx, v.edx, v.ecx].map(u32::to_le_bytes).concat();
+            Cpu {
+                amd: vendor == b"AuthenticAMD",
+                avx2_fma: host::uses_avx2() && std::arch::is_x86_feature_detected!("fma"),
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        Cpu {
+            amd: false,
+            avx2_fma: false,
+        }
+    })
+}
+
+/// The library that computes `c[m, n] = a[m, k] b[k, n]` on this machine, when BLAS can take
+/// the operands' layout.
+pub(crate) fn library(m: i64, n: i64) -> Library {
+    if let Some(forced) = FORCED.with(std::cell::Cell::get) {
+        return forced;
+    }
+    route(this_cpu(), m, n)
+}
+
+/// What [`library`] does on this machine, in words (`vts bench` prints it).
+pub fn products_rule() -> &'static str {
+    let cpu = this_cpu();
+    if route(cpu, NARROW_MIN_ROWS, *NARROW_COLUMNS.start()) == Library::GemmCrate {
+        "MKL's sgemm, except products of 32 rows or more with 2 to 8 output columns: the gemm \
+         crate (AMD, AVX2 and FMA)"
+    } else {
+        "MKL's sgemm for every product"
+    }
+}
+
+thread_local! {
+    /// The library [`library`] answers for every product on this thread, when set
+    /// ([`with_mkl_only`], and the tests' `with_library`); the executor carries it to its worker
+    /// for the jobs it is given ([`forced`], [`forced_as`]).
+    static FORCED: std::cell::Cell<Option<Library>> = const { std::cell::Cell::new(None) };
+}
+
+/// What [`library`] is forced to answer on this thread, if anything.
+pub(crate) fn forced() -> Option<Library> {
+    FORCED.with(std::cell::Cell::get)
+}
+
+/// Runs `f` with [`library`] forced to `forced` on this thread (`None`: the rule), and restores
+/// what it was before, also when `f` panics.
+pub(crate) fn forced_as<R>(forced: Option<Library>, f: impl FnOnce() -> R) -> R {
+    struct Restore(Option<Library>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            FORCED.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(FORCED.with(|c| c.replace(forced)));
+    f()
+}
+
+/// Runs `f` with every product of this thread's updates through MKL's `sgemm_`, whatever
+/// [`products_rule`] says: the baseline that `cargo bench -p sac --bench rule` measures the rule
+/// against, round by round in one process. An update on two threads started within `f` computes
+/// its second half with MKL too (the executor carries the setting to its worker), so within `f`
+/// the numbers are those of a build without the rule.
+pub fn with_mkl_only<R>(f: impl FnOnce() -> R) -> R {
+    forced_as(Some(Library::Mkl), f)
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Products this thread computed through the `gemm` crate.
+    static GEMM_CRATE_CALLS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Runs `f` with [`library`] answering `forced` on this thread; returns what `f` returned
+/// and how many products went through the `gemm` crate meanwhile.
+#[cfg(test)]
+pub(crate) fn with_library<R>(forced: Library, f: impl FnOnce() -> R) -> (R, u64) {
+    let before = GEMM_CRATE_CALLS.with(std::cell::Cell::get);
+    let r = forced_as(Some(forced), f);
+    (r, GEMM_CRATE_CALLS.with(std::cell::Cell::get) - before)
 }
 
 /// How BLAS sees a 2-D `f32` CPU tensor `[rows, cols]` (any strides, one of them 1): the
@@ -159,6 +297,11 @@ unsafe fn blas(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) -> bool {
     {
         return false;
     }
+    if library(m, n) == Library::GemmCrate {
+        // SAFETY: as below; the `gemm` crate reads and writes through the tensors' own strides.
+        unsafe { gemm_crate(c, a, b, beta) };
+        return true;
+    }
     let (m, n, k) = (m as c_int, n as c_int, k as c_int);
     let (ta, tb) = (oa.trans as c_char, ob.trans as c_char);
     let alpha = 1.0f32;
@@ -173,6 +316,49 @@ unsafe fn blas(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) -> bool {
         );
     }
     true
+}
+
+/// `c = a b + beta c` through the `gemm` crate on this thread, for operands [`blas`] checked.
+///
+/// # Safety
+///
+/// As for [`blas`], once it has checked shapes, layouts and overlap.
+#[allow(unsafe_code)]
+unsafe fn gemm_crate(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) {
+    #[cfg(test)]
+    GEMM_CRATE_CALLS.with(|n| n.set(n.get() + 1));
+    let (m, k, n) = (a.size()[0], a.size()[1], b.size()[1]);
+    let strides = |t: &Tensor| {
+        let s = t.stride();
+        (s[1] as isize, s[0] as isize)
+    };
+    let ((c_cs, c_rs), (a_cs, a_rs), (b_cs, b_rs)) = (strides(c), strides(a), strides(b));
+    // SAFETY: the caller's contract: f32 CPU memory of these shapes and strides, `c` disjoint
+    // from both inputs, no other thread touching them. The crate computes
+    // dst = alpha dst + beta (lhs rhs), reading dst only when told to.
+    unsafe {
+        ::gemm::gemm(
+            m as usize,
+            n as usize,
+            k as usize,
+            c.data_ptr().cast::<f32>(),
+            c_cs,
+            c_rs,
+            beta != 0.0,
+            a.data_ptr().cast::<f32>().cast_const(),
+            a_cs,
+            a_rs,
+            b.data_ptr().cast::<f32>().cast_const(),
+            b_cs,
+            b_rs,
+            beta,
+            1.0,
+            false,
+            false,
+            false,
+            ::gemm::Parallelism::None,
+        );
+    }
 }
 
 #[cfg(test)]
@@ -203,31 +389,146 @@ mod tests {
         Tensor::from_slice(&v).view([rows, cols])
     }
 
+    /// The operands of an `[m, k] x [k, n]` product in every layout BLAS takes: each side
+    /// contiguous or a transposed view.
+    fn layouts(m: i64, k: i64, n: i64) -> [(Tensor, Tensor); 4] {
+        let (a, b) = (matrix(m, k, 1), matrix(k, n, 2));
+        let (at, bt) = (matrix(k, m, 3).tr(), matrix(n, k, 4).tr());
+        [
+            (a.shallow_clone(), b.shallow_clone()),
+            (at.shallow_clone(), b),
+            (a, bt.shallow_clone()),
+            (at, bt),
+        ]
+    }
+
     #[test]
     fn the_symbol_is_found_in_libtorch() {
         assert!(sgemm().is_some(), "libtorch exports no sgemm_");
     }
 
+    /// One narrow product `c = a b` (256 x 256 times 256 x 6), the class the rule routes.
+    fn narrow_product() {
+        let (a, b, c) = (matrix(256, 256, 1), matrix(256, 6, 2), matrix(256, 6, 3));
+        #[allow(unsafe_code)]
+        // SAFETY: the tensors are this function's own.
+        unsafe {
+            mm(&c, &a, &b, false);
+        }
+    }
+
+    #[test]
+    fn mkl_only_covers_its_closure_and_restores_the_rule_after() {
+        let ((), calls) = with_library(Library::GemmCrate, || {
+            with_mkl_only(narrow_product);
+            narrow_product();
+        });
+        assert_eq!(
+            calls, 1,
+            "MKL inside with_mkl_only, the gemm crate again after it"
+        );
+        let ((), calls) = with_library(Library::GemmCrate, || {
+            let inner = std::panic::catch_unwind(|| with_mkl_only(|| panic!("inside")));
+            assert!(inner.is_err());
+            narrow_product();
+        });
+        assert_eq!(forced(), None, "the rule again once nothing is forced");
+        assert_eq!(
+            calls, 1,
+            "a panic inside with_mkl_only restores what was forced before"
+        );
+    }
+
+    #[test]
+    fn the_rule_sends_only_amd_batches_with_narrow_outputs_to_the_gemm_crate() {
+        let amd = Cpu {
+            amd: true,
+            avx2_fma: true,
+        };
+        // The update's narrow products: the actor's head (6) forward and its weight gradient,
+        // the critics' gradient to the action (3).
+        for (m, n) in [(256, 6), (256, 3), (32, 2), (4096, 8)] {
+            assert_eq!(route(amd, m, n), Library::GemmCrate, "{m}x{n}");
+        }
+        // One observation, one-wide critic heads, hidden and input layers, the actor's head
+        // weight gradient read the other way round (6 rows).
+        for (m, n) in [
+            (1, 6),
+            (31, 6),
+            (256, 1),
+            (256, 9),
+            (256, 256),
+            (256, 14),
+            (6, 256),
+        ] {
+            assert_eq!(route(amd, m, n), Library::Mkl, "{m}x{n}");
+        }
+        // Elsewhere every product stays MKL's.
+        for cpu in [
+            Cpu {
+                amd: false,
+                avx2_fma: true,
+            },
+            Cpu {
+                amd: true,
+                avx2_fma: false,
+            },
+        ] {
+            assert_eq!(route(cpu, 256, 6), Library::Mkl, "{cpu:?}");
+        }
+    }
+
+    #[test]
+    fn the_gemm_crate_computes_what_libtorch_does_for_every_layout() {
+        for (m, k, n) in [(256, 256, 6), (256, 256, 3), (64, 14, 2), (40, 1, 8)] {
+            for (x, y) in &layouts(m, k, n) {
+                let want = x.mm(y);
+                let c = matrix(m, n, 5);
+                let (_, calls) = with_library(Library::GemmCrate, || {
+                    #[allow(unsafe_code)]
+                    // SAFETY: the tensors are this test's own.
+                    unsafe {
+                        assert!(blas(&c, x, y, 0.0), "{m}x{k}x{n}: refused");
+                        assert_close(&c, &want, &format!("{m}x{k}x{n}"));
+                        mm(&c, x, y, true);
+                    }
+                });
+                assert_eq!(
+                    calls, 2,
+                    "{m}x{k}x{n}: both products through the gemm crate"
+                );
+                assert_close(&c, &(&want + &want), &format!("{m}x{k}x{n} accumulated"));
+                let bias = matrix(1, n, 6).view(-1);
+                let (_, calls) = with_library(Library::GemmCrate, || {
+                    #[allow(unsafe_code)]
+                    // SAFETY: the tensors are this test's own.
+                    unsafe {
+                        addmm(&c, &bias, x, y);
+                    }
+                });
+                assert_eq!(calls, 1, "{m}x{k}x{n}: addmm through the gemm crate");
+                assert_close(&c, &bias.addmm(x, y), &format!("{m}x{k}x{n} addmm"));
+            }
+        }
+    }
+
     #[test]
     fn products_match_libtorch_for_every_layout() {
+        let ((), calls) = with_library(Library::Mkl, mkl_products_match_libtorch);
+        assert_eq!(calls, 0, "MKL computed every product");
+    }
+
+    fn mkl_products_match_libtorch() {
         // Shapes of the update: skinny first and last layers, square hidden ones, one column.
         for (m, k, n) in [
             (256, 14, 256),
             (256, 256, 256),
             (128, 256, 1),
             (7, 3, 6),
+            (256, 256, 6),
             (1, 5, 1),
         ] {
-            let a = matrix(m, k, 1);
-            let b = matrix(k, n, 2);
-            let at = matrix(k, m, 3);
-            let bt = matrix(n, k, 4);
-            for (x, y) in [
-                (&a, &b),
-                (&at.tr(), &b),
-                (&a, &bt.tr()),
-                (&at.tr(), &bt.tr()),
-            ] {
+            for (x, y) in &layouts(m, k, n) {
                 let want = x.mm(y);
                 let c = Tensor::zeros([m, n], (Kind::Float, tch::Device::Cpu));
                 #[allow(unsafe_code)]
