@@ -1,10 +1,11 @@
-//! One thread's SAC update under this machine's products rule (`sac::products_rule`: on AMD with
+//! The SAC update under this machine's products rule (`sac::products_rule`: on AMD with
 //! AVX2 and FMA the narrow products go to the `gemm` crate) against the same update with every
 //! product through MKL (`sac::with_mkl_only`), in one process, round by round.
 //!
 //! ```sh
 //! cargo bench -p sac --bench rule                  # 80 rounds of 10 updates each way
 //! ROUNDS=200 PER=10 cargo bench -p sac --bench rule
+//! THREADS=2 cargo bench -p sac --bench rule        # the update on two threads
 //! ```
 //!
 //! Two processes compared in turn could not tell a few percent from the machine's noise (the
@@ -40,9 +41,11 @@ fn quantile(v: &[f64], f: f64) -> f64 {
 fn main() {
     sac::tune_allocator();
     let (rounds, per) = (env_or("ROUNDS", 80).max(1), env_or("PER", 10).max(1));
-    // One thread: the rule's figure, and the setting of runs that must repeat bit for bit.
+    // One thread by default: the setting of runs that must repeat bit for bit. On two, both
+    // halves of each update are forced alike (the executor carries `with_mkl_only` over).
+    let threads = env_or("THREADS", 1).clamp(1, 2);
     let cfg = SacConfig {
-        threads: 1,
+        threads,
         ..SacConfig::default()
     };
     let mut agent = Sac::new(11, 3, &cfg, 0).expect("the default config is valid");
@@ -88,8 +91,8 @@ fn main() {
     }
     println!("products rule: {}", sac::products_rule());
     println!(
-        "one update on one thread: MKL for every product {:.3} ms, the rule {:.3} ms (medians of \
-         {rounds} rounds of {per} updates)",
+        "one update on {threads} thread(s): MKL for every product {:.3} ms, the rule {:.3} ms \
+         (medians of {rounds} rounds of {per} updates)",
         quantile(&mkl, 0.5),
         quantile(&rule, 0.5)
     );

@@ -12,8 +12,8 @@
 //! head, forward and its weight gradient, and the critics' 3-wide gradient to the action). MKL
 //! takes these by a path that does not vectorise them, at 2 to 7 GFLOP/s on the first Zen
 //! generation and on Zen 3, and the `gemm` crate at 10 to 31, 3 to 6 times faster (`cargo bench
-//! -p sac --bench products`), which makes a whole update on Zen 3 2 to 4% faster, winning 275 of
-//! 400 rounds against MKL alone (`cargo bench -p sac --bench rule`, docs/performance.md). Those
+//! -p sac --bench products`), which makes a whole update on Zen 3 2 to 4% faster, winning 329 of
+//! 480 rounds against MKL alone (`cargo bench -p sac --bench rule`, docs/performance.md). Those
 //! two generations are the AMD processors measured; the rule takes every AMD processor with AVX2
 //! and FMA on the assumption that MKL's narrow path is the same on all of them (it was on both).
 //! The rule is fixed by the CPU and the shape, never by a measurement, so a run repeats bit for
