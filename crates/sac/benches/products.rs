@@ -19,7 +19,8 @@
 //! the number of times one update computes it. Each library's figure is the median of five
 //! slices, the libraries alternating slice by slice so that all see the same minute of the
 //! machine. The last lines weigh the shapes by their counts: the update's products on one thread
-//! by each library, and by the best of them for each shape.
+//! by each library, and by the best of them for each shape. Two more rows, counted 0 times, are
+//! the hidden products of the half batch each thread takes in a two-thread update.
 //!
 //! It prints figures, it asserts nothing but that the libraries agree on every product.
 
@@ -61,7 +62,7 @@ const H: usize = 256;
 /// on the next observations, both target critics, both critics forward and backward with their
 /// weight gradients) and the actor step (the actor, both critics forward and back to the
 /// action, the actor backward with its weight gradients).
-const SHAPES: [Shape; 13] = [
+const SHAPES: [Shape; 15] = [
     Shape {
         what: "forward, critic input (14)",
         m: B,
@@ -165,6 +166,24 @@ const SHAPES: [Shape; 13] = [
         k: H,
         a_transposed: false,
         per_update: 2,
+    },
+    // The two-thread update's halves of the batch (each thread's share of the hidden products),
+    // for comparison with the full height: not counted in the one-thread totals.
+    Shape {
+        what: "half batch: forward hidden",
+        m: B / 2,
+        n: H,
+        k: H,
+        a_transposed: false,
+        per_update: 0,
+    },
+    Shape {
+        what: "half batch: dW hidden",
+        m: H,
+        n: H,
+        k: B / 2,
+        a_transposed: true,
+        per_update: 0,
     },
 ];
 
