@@ -231,7 +231,8 @@ fn values(len: usize, salt: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The product through a BLAS `sgemm_` (MKL's or BLIS's): row-major `C = op(A) B` is column-major `C^T = B^T op(A)^T`.
+/// The product through a BLAS `sgemm_` (MKL's or BLIS's): row-major `C = op(A) B` is
+/// column-major `C^T = B^T op(A)^T`.
 fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     let (m, n, k) = (s.m as c_int, s.n as c_int, s.k as c_int);
     let (alpha, beta) = (1f32, 0f32);
@@ -270,7 +271,7 @@ fn gemm_crate(s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
         (s.k as isize, 1)
     };
     #[allow(unsafe_code)]
-    // SAFETY: as for `mkl`, with the strides of the same layouts.
+    // SAFETY: as for `blas`, with the strides of the same layouts.
     unsafe {
         gemm::gemm(
             s.m,

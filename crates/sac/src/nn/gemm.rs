@@ -335,7 +335,8 @@ unsafe fn gemm_crate(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) {
     let ((c_cs, c_rs), (a_cs, a_rs), (b_cs, b_rs)) = (strides(c), strides(a), strides(b));
     // SAFETY: the caller's contract: f32 CPU memory of these shapes and strides, `c` disjoint
     // from both inputs, no other thread touching them. The crate computes
-    // dst = alpha dst + beta (lhs rhs), reading dst only when told to.
+    // dst = alpha dst + beta (lhs rhs), reading dst only when told to: so our `beta` (the
+    // weight of C) is its `alpha`, and its `beta` is 1.
     unsafe {
         ::gemm::gemm(
             m as usize,
