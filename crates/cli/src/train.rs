@@ -318,6 +318,13 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
     }
     let _guard = span.enter();
     info!(algo = %cfg.algo, seed = cfg.seed, steps = cfg.total_steps, from = trainer.env_steps(), dir = %dir.display(), "training");
+    // What a bit-for-bit resume depends on besides the checkpoint: the arithmetic this machine
+    // and this build choose (the same on a resume here, not always on another machine).
+    info!(
+        products = sac::products_rule(),
+        host_loops = if sac::uses_avx2() { "avx2" } else { "baseline" },
+        "arithmetic"
+    );
     let tasks = trainer.eval_tasks();
     let mut last_eval = None;
     while !trainer.finished() {
