@@ -299,7 +299,7 @@ unsafe fn blas(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) -> bool {
     }
     if library(m, n) == Library::GemmCrate {
         // SAFETY: as below; the `gemm` crate reads and writes through the tensors' own strides.
-        unsafe { gemm_crate(c, a, b, beta) };
+        unsafe { gemm_crate(c, a, b, [m, n, k], beta) };
         return true;
     }
     let (m, n, k) = (m as c_int, n as c_int, k as c_int);
@@ -318,16 +318,16 @@ unsafe fn blas(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) -> bool {
     true
 }
 
-/// `c = a b + beta c` through the `gemm` crate on this thread, for operands [`blas`] checked.
+/// `c = a b + beta c` through the `gemm` crate on this thread, for operands [`blas`] checked,
+/// of the sizes `[m, n, k]` it read.
 ///
 /// # Safety
 ///
 /// As for [`blas`], once it has checked shapes, layouts and overlap.
 #[allow(unsafe_code)]
-unsafe fn gemm_crate(c: &Tensor, a: &Tensor, b: &Tensor, beta: f32) {
+unsafe fn gemm_crate(c: &Tensor, a: &Tensor, b: &Tensor, [m, n, k]: [i64; 3], beta: f32) {
     #[cfg(test)]
-    GEMM_CRATE_CALLS.with(|n| n.set(n.get() + 1));
-    let (m, k, n) = (a.size()[0], a.size()[1], b.size()[1]);
+    GEMM_CRATE_CALLS.with(|calls| calls.set(calls.get() + 1));
     let strides = |t: &Tensor| {
         let s = t.stride();
         (s[1] as isize, s[0] as isize)
