@@ -1,17 +1,18 @@
 //! The SAC update's matrix products, MKL's `sgemm_` (the one libtorch carries, which the update
-//! calls) against the `gemm` crate (pure Rust, runtime dispatch) and, where the machine has it,
-//! BLIS, shape by shape, on one thread.
+//! calls) against the `gemm` crate (pure Rust, runtime dispatch) and, where the machine has them,
+//! BLIS and OpenBLAS, shape by shape, on one thread.
 //!
 //! ```sh
 //! cargo bench -p sac --bench products            # 0.5 s a shape and library
 //! SECONDS=2 cargo bench -p sac --bench products  # longer
-//! BLIS=/path/to/libblis.so cargo bench -p sac --bench products
+//! BLIS=/path/to/libblis.so OPENBLAS=/path/to/libopenblas.so cargo bench -p sac --bench products
 //! ```
 //!
-//! BLIS is loaded at run time, from `$BLIS` or else Debian's single-threaded build
-//! (`apt-get install libblis4-serial`, `/usr/lib/x86_64-linux-gnu/blis-serial/libblis.so.4`);
-//! without it the BLIS column is left out. Its own `sgemm_` is looked up in its own handle, so
-//! it and MKL's never stand in for each other.
+//! BLIS and OpenBLAS are loaded at run time, from `$BLIS` and `$OPENBLAS` or else Debian's
+//! single-threaded builds (`apt-get install libblis4-serial libopenblas0-serial`, in
+//! `/usr/lib/x86_64-linux-gnu/blis-serial/` and `.../openblas-serial/`); a library the machine
+//! lacks has its column left out. Each one's own `sgemm_` is looked up in its own handle, so
+//! none stands in for another or for MKL's.
 //!
 //! Each shape is one product of the update at the paper's size (batch 256, 256x256 networks,
 //! 11 observations, 3 action dimensions; the actor's head has 6 outputs, the critics' input 14),
@@ -199,28 +200,55 @@ fn sgemm() -> Sgemm {
     }
 }
 
-/// BLIS's `sgemm_`, from `$BLIS` or Debian's serial build, looked up in BLIS's own handle;
-/// `None`, with a line saying why, when there is none.
-fn blis() -> Option<Sgemm> {
-    const DEBIAN: &str = "/usr/lib/x86_64-linux-gnu/blis-serial/libblis.so.4";
-    let path = std::env::var("BLIS").unwrap_or_else(|_| DEBIAN.to_owned());
+/// Where a library named in `$var`, or else Debian's single-threaded build of it, lives.
+struct Library {
+    name: &'static str,
+    var: &'static str,
+    debian: &'static str,
+    package: &'static str,
+}
+
+const OTHERS: [Library; 2] = [
+    Library {
+        name: "BLIS",
+        var: "BLIS",
+        debian: "/usr/lib/x86_64-linux-gnu/blis-serial/libblis.so.4",
+        package: "libblis4-serial",
+    },
+    Library {
+        name: "OpenBLAS",
+        var: "OPENBLAS",
+        debian: "/usr/lib/x86_64-linux-gnu/openblas-serial/libopenblas.so.0",
+        package: "libopenblas0-serial",
+    },
+];
+
+/// The library's `sgemm_`, from `$var` or Debian's serial build, looked up in the library's
+/// own handle; `None`, with a line saying why, when there is none.
+fn load(lib: &Library) -> Option<Sgemm> {
+    let Library { name, var, .. } = lib;
+    let path = std::env::var(var).unwrap_or_else(|_| lib.debian.to_owned());
     let c_path = std::ffi::CString::new(path.clone()).ok()?;
     #[allow(unsafe_code)]
     // SAFETY: `dlopen` of a shared library and `dlsym` in its handle; the symbol is BLAS's
-    // `sgemm_`, of the type above in BLIS's LP64 build. The handle stays open until the
-    // process ends, as the function it gives is used to the end.
+    // `sgemm_`, of the type above in the LP64 builds of BLIS and OpenBLAS. The handle stays
+    // open until the process ends, as the function it gives is used to the end.
     unsafe {
         let handle = libc::dlopen(c_path.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL);
         if handle.is_null() {
-            println!("no BLIS at {path} (set BLIS=/path/to/libblis.so): its column is left out");
+            println!(
+                "no {name} at {path} (set {var}=/path/to/the library, or apt-get install {}): \
+                 its column is left out",
+                lib.package
+            );
             return None;
         }
         let f: *mut c_void = libc::dlsym(handle, c"sgemm_".as_ptr());
         if f.is_null() {
-            println!("{path} exports no sgemm_: the BLIS column is left out");
+            println!("{path} exports no sgemm_: the {name} column is left out");
             return None;
         }
-        println!("BLIS: {path}");
+        println!("{name}: {path}");
         Some(std::mem::transmute::<*mut c_void, Sgemm>(f))
     }
 }
@@ -231,7 +259,7 @@ fn values(len: usize, salt: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The product through a BLAS `sgemm_` (MKL's or BLIS's): row-major `C = op(A) B` is
+/// The product through a BLAS `sgemm_` (MKL's, BLIS's or OpenBLAS's): row-major `C = op(A) B` is
 /// column-major `C^T = B^T op(A)^T`.
 fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     let (m, n, k) = (s.m as c_int, s.n as c_int, s.k as c_int);
@@ -327,8 +355,10 @@ fn main() {
         ("MKL", Box::new(move |s, a, b, c| blas(f, s, a, b, c))),
         ("gemm", Box::new(gemm_crate)),
     ];
-    if let Some(g) = blis() {
-        libraries.push(("BLIS", Box::new(move |s, a, b, c| blas(g, s, a, b, c))));
+    for lib in &OTHERS {
+        if let Some(g) = load(lib) {
+            libraries.push((lib.name, Box::new(move |s, a, b, c| blas(g, s, a, b, c))));
+        }
     }
     print!("{:<28} {:>5}", "product (m x n x k)", "count");
     for (name, _) in &libraries {
