@@ -362,10 +362,10 @@ fn main() {
     }
     print!("{:<28} {:>5}", "product (m x n x k)", "count");
     for (name, _) in &libraries {
-        print!(" {:>10}", format!("{name} GF/s"));
+        print!(" {:>13}", format!("{name} GF/s"));
     }
     for (name, _) in &libraries[1..] {
-        print!(" {:>9}", format!("{name}/MKL"));
+        print!(" {:>12}", format!("{name}/MKL"));
     }
     println!();
     // Each library's milliseconds for one update's products, and the best library's per shape.
@@ -401,10 +401,10 @@ fn main() {
         t_best += count / rates.iter().copied().fold(0.0, f64::max);
         print!("{:<28} {:>5}", s.what, s.per_update);
         for p in &rates {
-            print!(" {:>10.1}", flop * p / 1e9);
+            print!(" {:>13.1}", flop * p / 1e9);
         }
         for p in &rates[1..] {
-            print!(" {:>8.2}x", p / rates[0]);
+            print!(" {:>11.2}x", p / rates[0]);
         }
         println!("   ({} x {} x {})", s.m, s.n, s.k);
     }
