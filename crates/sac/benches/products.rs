@@ -226,8 +226,13 @@ const OTHERS: [Library; 2] = [
 /// The library's `sgemm_`, from `$var` or Debian's serial build, looked up in the library's
 /// own handle; `None`, with a line saying why, when there is none.
 fn load(lib: &Library) -> Option<Sgemm> {
-    let Library { name, var, .. } = lib;
-    let path = std::env::var(var).unwrap_or_else(|_| lib.debian.to_owned());
+    let Library {
+        name,
+        var,
+        debian,
+        package,
+    } = lib;
+    let path = std::env::var(var).unwrap_or_else(|_| (*debian).to_owned());
     let c_path = std::ffi::CString::new(path.clone()).ok()?;
     #[allow(unsafe_code)]
     // SAFETY: `dlopen` of a shared library and `dlsym` in its handle; the symbol is BLAS's
@@ -237,9 +242,8 @@ fn load(lib: &Library) -> Option<Sgemm> {
         let handle = libc::dlopen(c_path.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL);
         if handle.is_null() {
             println!(
-                "no {name} at {path} (set {var}=/path/to/the library, or apt-get install {}): \
-                 its column is left out",
-                lib.package
+                "no {name} at {path} (set {var}=/path/to/the library, or apt-get install \
+                 {package}): its column is left out"
             );
             return None;
         }
