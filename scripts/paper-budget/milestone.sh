@@ -29,7 +29,15 @@ KEPT="$DIR/milestones/$STEP/runs"
 OUT="$REPO/docs/results/paper-budget/$LABEL"
 POLICIES="$REPO/docs/results/paper-budget/policies"
 mkdir -p "$OUT/runs" "$POLICIES"
-cp "$DIR/results/experiments.json" "$OUT/experiments.json"
+# The matrix is all five algorithms, but while start.sh's first stage runs (MOSEAC, SEAC and the
+# fixed-rate SACs, CTCO after them) the folder's manifest names four: the copy names all five, so
+# that the report does not call CTCO "not run in this matrix".
+python3 - "$DIR/results/experiments.json" "$OUT/experiments.json" <<'EOF'
+import json, sys
+manifest = json.load(open(sys.argv[1]))
+manifest["algos"] = ["moseac", "seac", "ctco", "sac-20hz", "sac-60hz"]
+open(sys.argv[2], "w").write(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
+EOF
 for run in "$KEPT"/*/; do
     run=${run%/}
     name=$(basename "$run")
