@@ -9,7 +9,8 @@
 #     status of `finished` with total_steps set to STEP, so that `cargo xtask report` takes the
 #     copy as a policy trained STEP steps (the run itself trains on; the folder's README says so);
 #   - docs/results/paper-budget/policies/<algo>.safetensors (a copy of it) and <algo>.eval.csv
-#     (vts eval --policy on it), the shipped policies the main job evaluates first;
+#     (vts eval --policy on it), the shipped policies the main job evaluates first, unless a
+#     later milestone's folder already holds the run;
 #   - then the report over the milestone's folder.
 # No checkpoint is copied into the repository.
 set -eu
@@ -18,9 +19,9 @@ DIR=${2:-/work/paper-budget}
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 VTS="$REPO/target/release/vts"
 case "$STEP" in
-    1000000) LABEL=at-1m ;;
-    2000000) LABEL=at-2m ;;
-    3000000) LABEL=at-3m ;;
+    1000000) LABEL=at-1m LATER="at-2m at-3m" ;;
+    2000000) LABEL=at-2m LATER=at-3m ;;
+    3000000) LABEL=at-3m LATER= ;;
     *) echo "milestone.sh: STEP must be 1000000, 2000000 or 3000000, not $STEP" >&2; exit 2 ;;
 esac
 KEPT="$DIR/milestones/$STEP/runs"
@@ -50,6 +51,16 @@ for run in "$KEPT"/*/; do
     sed "s/^total_steps = .*/total_steps = $STEP/" "$run/config.toml" > "$dest/config.toml"
     echo finished > "$dest/status"
     "$VTS" export --run "$run" --out "$dest/policy.safetensors"
+    # policies/ ships each algorithm's latest milestone: a run kept at an earlier step (MOSEAC's
+    # 1e6 checkpoint when the 1e6 milestone is run again for the fixed-rate SACs) leaves it be.
+    newer=
+    for later in $LATER; do
+        if [ -d "$REPO/docs/results/paper-budget/$later/runs/$name" ]; then newer=$later; fi
+    done
+    if [ -n "$newer" ]; then
+        echo "milestone.sh: policies/$algo.safetensors stays the policy of $newer/"
+        continue
+    fi
     cp "$dest/policy.safetensors" "$POLICIES/$algo.safetensors"
     "$VTS" eval --policy "$POLICIES/$algo.safetensors" --tasks 300 --seed 2024 --out "$POLICIES/$algo.eval.csv"
     if ! cmp -s "$run/eval.csv" "$POLICIES/$algo.eval.csv"; then
