@@ -222,6 +222,13 @@ impl AlgoGap {
         self.mean_of(|t| t.fewest_actions)
     }
 
+    /// The fewest actions a controller acting every `duration` seconds can take on these tasks,
+    /// the mean over tasks: an episode of time t takes ceil(t / duration) such actions (the last
+    /// one cut at the event, docs/env.md), and no controller's t is below the lower bound.
+    pub fn fewest_fixed_rate_actions(&self, duration: f64) -> f64 {
+        self.mean_of(|t| (t.lower_bound_s / duration).ceil())
+    }
+
     /// The `k` tasks furthest from the optimum in time (the largest time ratios; ties by id).
     pub fn furthest(&self, k: usize) -> Vec<&TaskGap> {
         let mut v: Vec<&TaskGap> = self.tasks.iter().collect();

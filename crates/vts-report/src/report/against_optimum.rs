@@ -104,6 +104,64 @@ fn solved_table(r: &Report<'_>, w: &mut String) {
     if !r.optimum.unplanned.is_empty() {
         let _ = writeln!(w);
     }
+    fixed_rate_notes(r, w);
+}
+
+/// What the action columns mean for an algorithm that acts at a fixed rate: its actions are its
+/// time over its step by construction, so the fewest actions of a plan that chooses its
+/// durations is no mark for it; the fewest it could take at its rate is.
+fn fixed_rate_notes(r: &Report<'_>, w: &mut String) {
+    let mut any = false;
+    for (algo, gap) in &r.optimum.solved {
+        let Ok(g) = gap else { continue };
+        let Some(duration) = fixed_duration(r, algo) else {
+            continue;
+        };
+        if g.tasks.is_empty() {
+            continue;
+        }
+        any = true;
+        let _ = writeln!(
+            w,
+            "- {algo} acts at {rate} Hz, so its actions are its time times {rate}, rounded up, by \
+             construction, and the fewest actions above (of a plan that chooses its durations) \
+             are no mark for it: at its rate no controller takes fewer than {} actions on average \
+             on its {} tasks (each task's lower bound times {rate}, rounded up), against its {}. \
+             Its distance from the optimum is the time ratio.",
+            f3(g.fewest_fixed_rate_actions(duration)),
+            g.tasks.len(),
+            f3(g.policy_actions()),
+            rate = hz(duration)
+        );
+    }
+    if any {
+        let _ = writeln!(w);
+    }
+}
+
+/// A fixed step's rate in Hz: a whole number where it is one (0.05 s is 20 Hz), else three
+/// decimals.
+fn hz(duration: f64) -> String {
+    let rate = 1.0 / duration;
+    if (rate - rate.round()).abs() < 1e-9 {
+        format!("{}", rate.round())
+    } else {
+        f3(rate)
+    }
+}
+
+/// The step of `algo`'s runs if they act at a fixed rate (`action.kind = "fixed"` in each run's
+/// `config.toml`, all with the same `action.duration`).
+fn fixed_duration(r: &Report<'_>, algo: &str) -> Option<f64> {
+    let (_, runs) = r.groups.iter().find(|(a, _)| a == algo)?;
+    let mut durations = runs.iter().map(|run| {
+        let action = run.config.as_ref()?.get("action")?.as_table()?;
+        (action.get("kind")?.as_str()? == "fixed")
+            .then(|| action.get("duration")?.as_float())
+            .flatten()
+    });
+    let first = durations.next()??;
+    durations.all(|d| d == Some(first)).then_some(first)
 }
 
 /// The paper's MOSEAC and SEAC means beside this run's and the optimum's over the tasks both
@@ -214,6 +272,8 @@ mod tests {
     use super::*;
     use crate::optimum::{against, tests::optima};
     use crate::report::context::tests::{self, manifest, report, runs};
+    use crate::runs::tests::run;
+    use std::sync::Arc;
 
     fn section(r: &Report<'_>) -> String {
         tests::section(write, r)
@@ -259,6 +319,52 @@ mod tests {
             "{md}"
         );
         assert_eq!(md.matches("\n| seac | ").count(), 1 + 5, "{md}");
+    }
+
+    #[test]
+    fn a_fixed_rate_algorithm_is_held_to_the_fewest_actions_at_its_rate() {
+        let mut runs = runs(12_000);
+        // SAC at 20 Hz solves tasks 0-3 in 0.93 s (19 actions), times out on the others.
+        let eval: Vec<_> = (0..8)
+            .map(|t| match t {
+                0..4 => (t, true, 19.0, 0.93),
+                _ => (t, false, 500.0, 25.0),
+            })
+            .collect();
+        let mut sac = run("sac-20hz", 0, 12_000, &eval);
+        let action: toml::Table = "kind = \"fixed\"\nduration = 0.05".parse().unwrap();
+        sac.config
+            .as_mut()
+            .unwrap()
+            .insert("action".into(), toml::Value::Table(action));
+        runs.push(sac);
+        let m = manifest();
+        let mut r = report(&runs, &m);
+        let mut o = optima();
+        // MOSEAC's tasks, with a lower bound of 0.51 s on each.
+        let mut rows = (**o.by_algo["moseac"].as_ref().unwrap()).clone();
+        for row in rows.values_mut() {
+            row.lower_bound_s = 0.51;
+        }
+        o.by_algo.insert("sac-20hz".into(), Ok(Arc::new(rows)));
+        r.optimum = against(&r.groups, &o);
+        let md = section(&r);
+        assert!(md.contains("| sac-20hz | 4 | 0.930 | "), "{md}");
+        // 0.51 s at 20 Hz is 10.2 steps: no fewer than 11 actions.
+        assert!(
+            md.contains(
+                "- sac-20hz acts at 20 Hz, so its actions are its time times 20, rounded up, by \
+                 construction, and the fewest actions above (of a plan that chooses its \
+                 durations) are no mark for it: at its rate no controller takes fewer than \
+                 11.000 actions on average on its 4 tasks (each task's lower bound times 20, \
+                 rounded up), against its 19.000."
+            ),
+            "{md}"
+        );
+        assert!(
+            !md.contains("- moseac acts at") && !md.contains("- seac acts at"),
+            "{md}"
+        );
     }
 
     #[test]
