@@ -264,6 +264,18 @@ impl Shipped {
         why
     }
 
+    /// Each algorithm's evaluation in the paper's order (MOSEAC, SEAC, CTCO, SAC 20 Hz, SAC
+    /// 60 Hz, then others by name).
+    pub fn evaluations(&self) -> Vec<(&str, &EvalSummary)> {
+        let mut v: Vec<(&str, &EvalSummary)> = self
+            .evaluation
+            .iter()
+            .map(|(algo, e)| (algo.as_str(), e))
+            .collect();
+        v.sort_by_key(|(algo, _)| algo_rank(algo));
+        v
+    }
+
     /// The policies' training steps in words: "MOSEAC at 3,000,000 steps, SEAC at 2,000,000"
     /// (empty when none was evaluated).
     pub fn steps(&self) -> String {
@@ -380,7 +392,7 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
             s.steps()
         }
     )];
-    for (algo, e) in &s.evaluation {
+    for (algo, e) in s.evaluations() {
         lines.push(format!(
             "  {}: success {:.1}%, {:.2} actions and {:.2} s a task",
             display_name(algo),

@@ -36,8 +36,8 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         return;
     }
     let success: Vec<String> = s
-        .evaluation
-        .iter()
+        .evaluations()
+        .into_iter()
         .map(|(algo, e)| {
             format!(
                 "{} {} ({} of {} tasks)",
@@ -226,6 +226,39 @@ mod tests {
         crate::report::title::result(r, &mut result);
         assert!(result.starts_with("## This matrix's runs\n\n"), "{result}");
         md
+    }
+
+    #[test]
+    fn the_algorithms_are_listed_in_the_papers_order() {
+        let (s, notes) = shipped_with("order", rows(|t| 3.0 + (t % 3) as f64), |folder, m| {
+            let sac = rows(|_| 20.0);
+            vts_run::write_eval(&folder.join("sac-20hz.eval.csv"), &sac).unwrap();
+            vts_run::write_eval(&folder.join("sac-20hz.committed.eval.csv"), &sac).unwrap();
+            m.policies.push(ShippedPolicy {
+                file: "sac-20hz.safetensors".into(),
+                algorithm: "sac-20hz".into(),
+                env_step: 1_000_000,
+                commit: None,
+                eval: "sac-20hz.eval.csv".into(),
+                committed_eval: Some("sac-20hz.committed.eval.csv".into()),
+            });
+        });
+        assert!(notes.is_empty(), "{notes:?}");
+        // By name SAC 20 Hz would come between MOSEAC and SEAC.
+        let lines = crate::shipped::summary_lines(&s);
+        let named: Vec<&str> = lines[1..4]
+            .iter()
+            .map(|l| l.split(':').next().unwrap().trim())
+            .collect();
+        assert_eq!(named, ["MOSEAC", "SEAC", "SAC 20 Hz"], "{lines:?}");
+        let md = with_report(s, |r| tests::section(write, r));
+        assert!(
+            md.contains(
+                "Success: MOSEAC 91.7% (11 of 12 tasks), SEAC 91.7% (11 of 12 tasks), SAC 20 Hz \
+                 91.7% (11 of 12 tasks)."
+            ),
+            "{md}"
+        );
     }
 
     #[test]
