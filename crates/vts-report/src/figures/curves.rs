@@ -11,9 +11,10 @@ use vts_run::MetricsRow;
 
 use super::palette::algorithm_colour;
 use super::style::{
-    AXIS_DESC_SIZE, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps, format_tick,
-    padded, push_seed_notes, seed_entry,
+    AXIS_DESC_SIZE, Glyph, LEGEND_WIDTH, TICK_SIZE, TITLE_SIZE, draw_legend, format_steps,
+    format_tick, padded, push_seed_notes, seed_entry,
 };
+use crate::claims::{WINDOW, moving_mean};
 use crate::stats::mean_var;
 
 /// The mean over seeds at one training step, with its 95% confidence band.
@@ -212,12 +213,35 @@ impl CurveSeries {
     }
 }
 
+/// The evaluations a curve needs before its figure draws a moving mean over it: a shorter curve
+/// (the quick profile's 12 evaluations) reads as it is.
+pub const SMOOTH_FROM: usize = 5 * WINDOW;
+
+/// The moving mean over [`WINDOW`] evaluations of a band's mean line, the smoothing the claims
+/// read their steps off (`crate::claims`), or `None` for a curve of fewer than [`SMOOTH_FROM`]
+/// points.
+pub fn smoothed(band: &[BandPoint]) -> Option<Vec<(f64, f64)>> {
+    if band.len() < SMOOTH_FROM {
+        return None;
+    }
+    let means: Vec<f64> = band.iter().map(|p| p.mean).collect();
+    Some(
+        band.iter()
+            .map(|p| p.step)
+            .zip(moving_mean(&means, WINDOW))
+            .collect(),
+    )
+}
+
 /// Draws training curves of one metric against environment steps, one colour per algorithm,
 /// writing `stem.svg` and `stem.png` (1000 × 600 px).
 ///
 /// With more than one seed, the line is the mean over seeds and the shaded band is the mean ±
 /// 1.96 standard errors on the steps all seeds share (see [`mean_band`]); with one seed it is
-/// that seed's curve.
+/// that seed's curve. A curve of [`SMOOTH_FROM`] evaluations or more is drawn faint, with its
+/// moving mean ([`smoothed`]) over it in full colour, all faint lines below all smoothed ones,
+/// so that five algorithms' spikes (each one failed episode of an evaluation) do not hide
+/// each other's course.
 pub fn training_curves(runs: &[CurveSeries], y: Metric, stem: &Path) -> Result<()> {
     let bands: Vec<(usize, &CurveSeries, Vec<BandPoint>)> = runs
         .iter()
@@ -284,6 +308,7 @@ where
 
     let mut entries = Vec::new();
     let mut max_seeds = 0;
+    let mut smooth_lines = Vec::new();
     for (i, series, band) in bands {
         let colour = algorithm_colour(&series.label, *i);
         let seeds = band.iter().map(|p| p.n).max().unwrap_or(1);
@@ -296,13 +321,29 @@ where
                 colour.mix(0.2).filled(),
             )))?;
         }
-        chart.draw_series(LineSeries::new(
-            band.iter().map(|p| (p.step, p.mean)),
-            colour.stroke_width(2),
-        ))?;
+        let line = band.iter().map(|p| (p.step, p.mean));
+        match smoothed(band) {
+            Some(smooth) => {
+                chart.draw_series(LineSeries::new(line, colour.mix(0.3).stroke_width(1)))?;
+                smooth_lines.push((smooth, colour));
+            }
+            None => {
+                chart.draw_series(LineSeries::new(line, colour.stroke_width(2)))?;
+            }
+        }
         entries.push(seed_entry(&series.label, seeds, colour));
     }
+    let any_smoothed = !smooth_lines.is_empty();
+    for (smooth, colour) in smooth_lines {
+        chart.draw_series(LineSeries::new(smooth, colour.stroke_width(2)))?;
+    }
     push_seed_notes(&mut entries, max_seeds);
+    if any_smoothed {
+        entries.push((Glyph::Note, String::new()));
+        entries.push((Glyph::Note, "bold: moving mean of".to_owned()));
+        entries.push((Glyph::Note, format!("the last {WINDOW} evaluations")));
+        entries.push((Glyph::Note, "faint: each evaluation".to_owned()));
+    }
     draw_legend(&legend, 80, &entries)?;
     root.present()?;
     Ok(())
@@ -341,6 +382,67 @@ mod tests {
         let band = mean_band(&[c, d]);
         assert_eq!(band.len(), 1);
         assert_eq!((band[0].step, band[0].mean), (10.0, 10.0));
+    }
+
+    #[test]
+    fn a_long_curve_is_smoothed_over_the_claims_window_and_a_short_one_is_not() {
+        let band = |n: usize| -> Vec<BandPoint> {
+            (0..n)
+                .map(|i| {
+                    let v = if i % 2 == 0 { 0.0 } else { 10.0 };
+                    BandPoint {
+                        step: 1000.0 * i as f64,
+                        mean: v,
+                        lo: v,
+                        hi: v,
+                        n: 1,
+                    }
+                })
+                .collect()
+        };
+        assert_eq!(smoothed(&band(SMOOTH_FROM - 1)), None);
+        let s = smoothed(&band(SMOOTH_FROM)).unwrap();
+        assert_eq!(s.len(), SMOOTH_FROM);
+        assert_eq!(s[3], (3000.0, 5.0));
+        // From the window's tenth value on, five zeros and five tens in every window.
+        assert!(s[WINDOW - 1..].iter().all(|&(_, v)| v == 5.0), "{s:?}");
+        assert_eq!(s[0], (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_figure_draws_a_long_curve_faint_under_its_moving_mean() {
+        let series = |label: &str, n: usize| CurveSeries {
+            label: label.into(),
+            seeds: vec![
+                (0..n)
+                    .map(|i| (1000.0 * i as f64, (i % 3) as f64))
+                    .collect(),
+            ],
+        };
+        let dir = std::env::temp_dir().join(format!("vts-curves-smooth-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let stem = dir.join("energy");
+        training_curves(
+            &[series("moseac", SMOOTH_FROM), series("seac", 12)],
+            Metric::Energy,
+            &stem,
+        )
+        .unwrap();
+        let svg = std::fs::read_to_string(stem.with_extension("svg")).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        let hex = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+        let lines = |colour: RGBColor, attrs: &str| {
+            svg.matches(&format!("{attrs} stroke=\"{}\" stroke-width=", hex(colour)))
+                .count()
+        };
+        let (moseac, seac) = (algorithm_colour("moseac", 0), algorithm_colour("seac", 1));
+        // MOSEAC: its evaluations faint, its moving mean and its legend line in full colour.
+        assert_eq!(lines(moseac, "opacity=\"0.3\""), 1, "{svg}");
+        assert_eq!(lines(moseac, "opacity=\"1\""), 2, "{svg}");
+        // SEAC's 12 evaluations: one line as they are, and the legend's.
+        assert_eq!(lines(seac, "opacity=\"0.3\""), 0, "{svg}");
+        assert_eq!(lines(seac, "opacity=\"1\""), 2, "{svg}");
+        assert!(svg.contains("the last 10 evaluations"), "{svg}");
     }
 
     #[test]
