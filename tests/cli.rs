@@ -726,6 +726,94 @@ fn export_writes_the_policy_and_eval_policy_gives_the_runs_eval_csv() {
 }
 
 #[test]
+fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
+    let base = scratch("eval-env");
+    let dir = base.join("run");
+    run_ok(&mut tiny_train("seac", 400, 2, &dir));
+    run_ok(vts().args(["export", "--run"]).arg(&dir));
+    let eval = ["eval", "--tasks", "12", "--seed", "4"];
+    // The run's own environment first: a policy of 400 steps runs far past 2 actions.
+    run_ok(vts().args(eval).arg("--run").arg(&dir));
+    let own = std::fs::read_to_string(dir.join("eval.csv")).unwrap();
+    let actions = |csv: &str| -> Vec<f64> {
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(3).unwrap().parse().unwrap())
+            .collect()
+    };
+    assert!(actions(&own).iter().any(|&a| a > 2.0), "{own}");
+    // Episodes of at most 2 decisions, from the checkpoint and from the policy file alike.
+    let changed = [
+        "--env",
+        "max_steps=2",
+        "--env",
+        "collision=endpoint",
+        "--out",
+    ];
+    let out = run_ok(
+        vts()
+            .args(eval)
+            .args(changed)
+            .arg(base.join("run.csv"))
+            .arg("--run")
+            .arg(&dir),
+    );
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("changed by --env max_steps=2 --env collision=endpoint"),
+        "{said}"
+    );
+    run_ok(
+        vts()
+            .args(eval)
+            .args(changed)
+            .arg(base.join("policy.csv"))
+            .arg("--policy")
+            .arg(dir.join("policy.safetensors")),
+    );
+    let by_run = std::fs::read_to_string(base.join("run.csv")).unwrap();
+    let by_policy = std::fs::read_to_string(base.join("policy.csv")).unwrap();
+    assert_eq!(by_run, by_policy);
+    let short = actions(&by_run);
+    assert_eq!(short.len(), 12);
+    assert!(short.iter().all(|&a| (1.0..=2.0).contains(&a)), "{by_run}");
+    // The run's own evaluation is left as it was.
+    assert_eq!(std::fs::read_to_string(dir.join("eval.csv")).unwrap(), own);
+
+    let run = dir.display().to_string();
+    for (args, words) in [
+        (
+            vec!["--env", "nope=1", "--out", "x.csv", "--run", &run],
+            vec![
+                "--env nope=1",
+                "unknown key `env.nope`",
+                "collision",
+                "max_steps",
+            ],
+        ),
+        (
+            vec!["--env", "max_steps=0", "--out", "x.csv", "--run", &run],
+            vec!["--env max_steps=0", "env.max_steps"],
+        ),
+        (
+            vec!["--env", "collision", "--out", "x.csv", "--run", &run],
+            vec!["--env collision", "key=value"],
+        ),
+        (
+            vec!["--env", "collision=endpoint", "--run", &run],
+            vec!["--out"],
+        ),
+    ] {
+        let out = vts().arg("eval").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(words.iter().all(|w| err.contains(w)), "{args:?}: {err}");
+        assert!(!base.join("x.csv").exists() && !Path::new("x.csv").exists());
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
 fn a_damaged_newest_checkpoint_resumes_from_the_previous_one_to_the_same_metrics() {
     let base = scratch("fallback");
     let dir = base.join("run");

@@ -452,6 +452,20 @@ impl Trainer {
         })
     }
 
+    /// Runs the deterministic policy once on each task in `eval`'s environment instead of the
+    /// run's own (`vts eval --env`): the policy and its input scaling stay the run's, the
+    /// episodes and their returns are `eval`'s. Training is left untouched.
+    pub fn evaluate_in(
+        &mut self,
+        eval: &mut Evaluator,
+        tasks: &[Task],
+    ) -> Result<Vec<EpisodeResult>, TrainError> {
+        let (agent, config) = (&mut self.agent, &self.config);
+        eval.evaluate(tasks, &self.reward, &mut |obs| {
+            Ok(agent.act(&policy_input(config, obs), true))
+        })
+    }
+
     /// Runs the deterministic policy on one task, calling `on_decision` with the environment and
     /// the outcome after every decision.
     pub fn rollout(

@@ -38,6 +38,12 @@ pub struct EvalArgs {
     /// Threads for libtorch, 1 to 64 (evaluation only acts, on the host: 1 is plenty).
     #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=64))]
     threads: usize,
+    /// Evaluate in an environment changed from the run's: one key of its `[env]` table
+    /// (repeatable), such as `collision=endpoint` (the published code's contact test) or
+    /// `surface=sunny`. The policy, and the scaling of its inputs, stay the run's. Needs --out,
+    /// so that the run's own evaluation stays its own.
+    #[arg(long = "env", value_name = "KEY=VALUE", requires = "out")]
+    envs: Vec<String>,
 }
 
 /// `vts eval`.
@@ -62,8 +68,14 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
     let live = rundir::writer(run);
     let mut trainer = load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
-    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
-    let results = trainer.evaluate(&tasks)?;
+    let results = if args.envs.is_empty() {
+        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
+        trainer.evaluate(&tasks)?
+    } else {
+        let mut evaluator = changed_env(trainer.config(), &args.envs)?;
+        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+        trainer.evaluate_in(&mut evaluator, &tasks)?
+    };
     let step = trainer.env_steps();
     let out = args.out.clone().unwrap_or_else(|| match &live {
         Some(_) => run.join(vts_run::files::eval_at(step)),
@@ -118,6 +130,9 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
         mut evaluator,
         reward,
     } = open_policy(path)?;
+    if !args.envs.is_empty() {
+        evaluator = changed_env(evaluator.config(), &args.envs)?;
+    }
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
     let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
         Ok(policy.act_normalised(obs)?.to_vec())
@@ -127,6 +142,21 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
     write_results(&out, &results, args.seed)
+}
+
+/// The evaluation loop of `config` with the `--env` changes to its environment, said on stderr.
+fn changed_env(
+    config: &baselines::RunConfig,
+    envs: &[String],
+) -> Result<baselines::Evaluator, Failure> {
+    let changed = crate::overrides::with_env(config, envs).map_err(Failure::input)?;
+    let evaluator = baselines::Evaluator::new(changed)
+        .map_err(|e| Failure::input(anyhow!("--env {}: {e}", envs.join(" "))))?;
+    eprintln!(
+        "evaluating in the run's environment changed by --env {}",
+        envs.join(" --env ")
+    );
+    Ok(evaluator)
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.

@@ -79,6 +79,30 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
     }
 }
 
+/// `config` with each `--env KEY=VALUE` set in its `[env]` table (KEY an environment key such
+/// as `collision` or `max_steps`), checked as a run's configuration; the error names the flag,
+/// the key and, for an unknown one, the keys `[env]` has.
+pub fn with_env(config: &RunConfig, envs: &[String]) -> Result<RunConfig> {
+    let mut table: Table =
+        toml::from_str(&config.to_toml()).expect("a run's configuration reads back as TOML");
+    for s in envs {
+        let Some((key, value)) = s.split_once('=') else {
+            bail!("--env {s}: expected key=value, e.g. --env collision=endpoint");
+        };
+        set(
+            &mut table,
+            &format!("env.{}", key.trim()),
+            parse_value(value.trim()),
+        )
+        .with_context(|| format!("--env {s}"))?;
+    }
+    let text = toml::to_string(&table).expect("a TOML table serialises");
+    let cfg = RunConfig::from_toml(&text).with_context(|| format!("--env {}", envs.join(" ")))?;
+    cfg.validate()
+        .with_context(|| format!("--env {}", envs.join(" ")))?;
+    Ok(cfg)
+}
+
 /// Arguments of `vts config`.
 #[derive(clap::Args)]
 pub struct ConfigArgs {
