@@ -30,9 +30,9 @@ KEPT="$DIR/milestones/$STEP/runs"
 OUT="$REPO/docs/results/paper-budget/$LABEL"
 POLICIES="$REPO/docs/results/paper-budget/policies"
 mkdir -p "$OUT/runs" "$POLICIES"
-# The matrix is all five algorithms, but while start.sh's first stage runs (MOSEAC, SEAC and the
-# fixed-rate SACs, CTCO after them) the folder's manifest names four: the copy names all five, so
-# that the report does not call CTCO "not run in this matrix".
+# The matrix is all five algorithms, but a start with --algos (start.sh's first stage until
+# 2026-12-21 07:33 UTC: MOSEAC, SEAC and the fixed-rate SACs) writes a manifest that names fewer:
+# the copy names all five, so that the report calls no queued run "not run in this matrix".
 python3 - "$DIR/results/experiments.json" "$OUT/experiments.json" <<'EOF'
 import json, sys
 manifest = json.load(open(sys.argv[1]))
