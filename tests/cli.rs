@@ -743,11 +743,12 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
     };
     assert!(actions(&own).iter().any(|&a| a > 2.0), "{own}");
     // Episodes of at most 2 decisions, from the checkpoint and from the policy file alike.
+    // max_steps second, so that a flag after the first counts too.
     let changed = [
         "--env",
-        "max_steps=2",
-        "--env",
         "collision=endpoint",
+        "--env",
+        "max_steps=2",
         "--out",
     ];
     let out = run_ok(
@@ -760,7 +761,7 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
     );
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(
-        said.contains("changed by --env max_steps=2 --env collision=endpoint"),
+        said.contains("changed by --env collision=endpoint --env max_steps=2"),
         "{said}"
     );
     run_ok(
@@ -780,10 +781,13 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
     // The run's own evaluation is left as it was.
     assert_eq!(std::fs::read_to_string(dir.join("eval.csv")).unwrap(), own);
 
-    let run = dir.display().to_string();
+    let (run, x) = (
+        dir.display().to_string(),
+        base.join("x.csv").display().to_string(),
+    );
     for (args, words) in [
         (
-            vec!["--env", "nope=1", "--out", "x.csv", "--run", &run],
+            vec!["--env", "nope=1", "--out", &x, "--run", &run],
             vec![
                 "--env nope=1",
                 "unknown key `env.nope`",
@@ -792,12 +796,24 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
             ],
         ),
         (
-            vec!["--env", "max_steps=0", "--out", "x.csv", "--run", &run],
+            vec!["--env", "max_steps=0", "--out", &x, "--run", &run],
             vec!["--env max_steps=0", "env.max_steps"],
         ),
         (
-            vec!["--env", "collision", "--out", "x.csv", "--run", &run],
+            vec!["--env", "collision", "--out", &x, "--run", &run],
             vec!["--env collision", "key=value"],
+        ),
+        (
+            vec!["--env", "=1", "--out", &x, "--run", &run],
+            vec!["--env =1", "[env]", "collision", "max_steps"],
+        ),
+        // The run's tasks in a world too small for them: which task, and why.
+        (
+            vec!["--env", "world_half_extent=0.1", "--out", &x, "--run", &run],
+            vec![
+                "--env world_half_extent=0.1",
+                "task 0 of the run's evaluation set",
+            ],
         ),
         (
             vec!["--env", "collision=endpoint", "--run", &run],
@@ -808,7 +824,7 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(words.iter().all(|w| err.contains(w)), "{args:?}: {err}");
-        assert!(!base.join("x.csv").exists() && !Path::new("x.csv").exists());
+        assert!(!base.join("x.csv").exists(), "{args:?}");
     }
     let _ = std::fs::remove_dir_all(&base);
 }

@@ -40,8 +40,10 @@ pub struct EvalArgs {
     threads: usize,
     /// Evaluate in an environment changed from the run's: one key of its `[env]` table
     /// (repeatable), such as `collision=endpoint` (the published code's contact test) or
-    /// `surface=sunny`. The policy, and the scaling of its inputs, stay the run's. Needs --out,
-    /// so that the run's own evaluation stays its own.
+    /// `surface=sunny`. The tasks are the run's own (drawn from its environment), the policy and
+    /// the scaling of its inputs the run's; its outputs in [-1, 1] map onto the changed
+    /// environment's duration and force ranges (`t_min`, `t_max`, `max_force`). Needs --out, so
+    /// that the run's own evaluation stays its own.
     #[arg(long = "env", value_name = "KEY=VALUE", requires = "out")]
     envs: Vec<String>,
 }
@@ -72,8 +74,7 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
         trainer.evaluate(&tasks)?
     } else {
-        let mut evaluator = changed_env(trainer.config(), &args.envs)?;
-        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+        let (mut evaluator, tasks) = changed_env(trainer.config(), &args)?;
         trainer.evaluate_in(&mut evaluator, &tasks)?
     };
     let step = trainer.env_steps();
@@ -130,10 +131,13 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
         mut evaluator,
         reward,
     } = open_policy(path)?;
-    if !args.envs.is_empty() {
-        evaluator = changed_env(evaluator.config(), &args.envs)?;
-    }
-    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+    let tasks = if args.envs.is_empty() {
+        vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env)
+    } else {
+        let (changed, tasks) = changed_env(evaluator.config(), args)?;
+        evaluator = changed;
+        tasks
+    };
     let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
         Ok(policy.act_normalised(obs)?.to_vec())
     })?;
@@ -144,19 +148,29 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
     write_results(&out, &results, args.seed)
 }
 
-/// The evaluation loop of `config` with the `--env` changes to its environment, said on stderr.
+/// The evaluation loop of `config` with the `--env` changes to its environment, said on stderr,
+/// and the run's own evaluation tasks (drawn from its environment, so that task k is the run's
+/// task k), each checked to fit the changed one.
 fn changed_env(
     config: &baselines::RunConfig,
-    envs: &[String],
-) -> Result<baselines::Evaluator, Failure> {
-    let changed = crate::overrides::with_env(config, envs).map_err(Failure::input)?;
-    let evaluator = baselines::Evaluator::new(changed)
-        .map_err(|e| Failure::input(anyhow!("--env {}: {e}", envs.join(" "))))?;
-    eprintln!(
-        "evaluating in the run's environment changed by --env {}",
-        envs.join(" --env ")
-    );
-    Ok(evaluator)
+    args: &EvalArgs,
+) -> Result<(baselines::Evaluator, Vec<vts_env::Task>), Failure> {
+    let flags = format!("--env {}", args.envs.join(" --env "));
+    let changed = crate::overrides::with_env(config, &args.envs).map_err(Failure::input)?;
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &config.env);
+    for (id, task) in tasks.iter().enumerate() {
+        task.validate(&changed.env).map_err(|e| {
+            Failure::input(anyhow!(
+                "{flags}: task {id} of the run's evaluation set (seed {}) does not fit the changed \
+                 environment: {e}",
+                args.seed
+            ))
+        })?;
+    }
+    let evaluator =
+        baselines::Evaluator::new(changed).map_err(|e| Failure::input(anyhow!("{flags}: {e}")))?;
+    eprintln!("evaluating the run's tasks in its environment changed by {flags}");
+    Ok((evaluator, tasks))
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.

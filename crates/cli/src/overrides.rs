@@ -85,21 +85,26 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
 pub fn with_env(config: &RunConfig, envs: &[String]) -> Result<RunConfig> {
     let mut table: Table =
         toml::from_str(&config.to_toml()).expect("a run's configuration reads back as TOML");
+    let keys = table
+        .get("env")
+        .and_then(Value::as_table)
+        .map(|env| env.keys().cloned().collect::<Vec<_>>().join(", "))
+        .unwrap_or_default();
     for s in envs {
         let Some((key, value)) = s.split_once('=') else {
             bail!("--env {s}: expected key=value, e.g. --env collision=endpoint");
         };
-        set(
-            &mut table,
-            &format!("env.{}", key.trim()),
-            parse_value(value.trim()),
-        )
-        .with_context(|| format!("--env {s}"))?;
+        let key = key.trim();
+        if key.is_empty() || key.contains('.') {
+            bail!("--env {s}: the key is one of [env]'s: {keys}");
+        }
+        set(&mut table, &format!("env.{key}"), parse_value(value.trim()))
+            .with_context(|| format!("--env {s}"))?;
     }
+    let all = format!("--env {}", envs.join(" --env "));
     let text = toml::to_string(&table).expect("a TOML table serialises");
-    let cfg = RunConfig::from_toml(&text).with_context(|| format!("--env {}", envs.join(" ")))?;
-    cfg.validate()
-        .with_context(|| format!("--env {}", envs.join(" ")))?;
+    let cfg = RunConfig::from_toml(&text).with_context(|| all.clone())?;
+    cfg.validate().with_context(|| all)?;
     Ok(cfg)
 }
 

@@ -224,9 +224,10 @@ impl AlgoGap {
 
     /// The fewest actions a controller acting every `duration` seconds can take on these tasks,
     /// the mean over tasks: an episode of time t takes ceil(t / duration) such actions (the last
-    /// one cut at the event, docs/env.md), and no controller's t is below the lower bound.
+    /// one cut at the event, docs/env.md), at least one, and no controller's t is below the
+    /// lower bound.
     pub fn fewest_fixed_rate_actions(&self, duration: f64) -> f64 {
-        self.mean_of(|t| (t.lower_bound_s / duration).ceil())
+        self.mean_of(|t| (t.lower_bound_s / duration).ceil().max(1.0))
     }
 
     /// The `k` tasks furthest from the optimum in time (the largest time ratios; ties by id).

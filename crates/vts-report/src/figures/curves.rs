@@ -333,13 +333,16 @@ where
         }
         entries.push(seed_entry(&series.label, seeds, colour));
     }
-    let any_smoothed = !smooth_lines.is_empty();
+    let (smoothed_n, all_n) = (smooth_lines.len(), bands.len());
     for (smooth, colour) in smooth_lines {
         chart.draw_series(LineSeries::new(smooth, colour.stroke_width(2)))?;
     }
     push_seed_notes(&mut entries, max_seeds);
-    if any_smoothed {
+    if smoothed_n > 0 {
         entries.push((Glyph::Note, String::new()));
+        if smoothed_n < all_n {
+            entries.push((Glyph::Note, format!("of {SMOOTH_FROM}+ evaluations:")));
+        }
         entries.push((Glyph::Note, "bold: moving mean of".to_owned()));
         entries.push((Glyph::Note, format!("the last {WINDOW} evaluations")));
         entries.push((Glyph::Note, "faint: each evaluation".to_owned()));
@@ -443,6 +446,8 @@ mod tests {
         assert_eq!(lines(seac, "opacity=\"0.3\""), 0, "{svg}");
         assert_eq!(lines(seac, "opacity=\"1\""), 2, "{svg}");
         assert!(svg.contains("the last 10 evaluations"), "{svg}");
+        // SEAC's curve is not smoothed: the note says which curves are.
+        assert!(svg.contains("of 50+ evaluations:"), "{svg}");
     }
 
     #[test]

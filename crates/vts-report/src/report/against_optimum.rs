@@ -368,6 +368,14 @@ mod tests {
     }
 
     #[test]
+    fn a_rate_is_a_whole_number_where_it_is_one() {
+        assert_eq!(hz(0.05), "20");
+        assert_eq!(hz(1.0 / 60.0), "60");
+        assert_eq!(hz(0.016666666666666666), "60");
+        assert_eq!(hz(0.03), "33.333");
+    }
+
+    #[test]
     fn without_an_optimum_the_section_says_why() {
         let (runs, m) = (runs(12_000), manifest());
         let r = report(&runs, &m);
