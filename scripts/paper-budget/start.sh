@@ -3,14 +3,15 @@
 # (default /work/paper-budget), outside the repository, in the background:
 #   - the first time, copies the release `vts` and `xtask` into DIR/bin and records their
 #     commit in DIR/bin/COMMIT, so that no later change of the repository alters a run halfway;
-#   - runs `xtask experiments --profile converge --algos ctco,sac-20hz,sac-60hz` on those copies
-#     at nice 10 (finished runs are skipped, interrupted ones resume bit for bit from their
-#     checkpoints), three runs at a time: MOSEAC and SEAC finished first (they ran two at a time,
-#     as the issue asks; their 3e6 results are committed in docs/results/paper-budget/, and their
-#     run folders went with the machine on 2026-12-21, so the whole matrix here would train them
-#     again), and SAC 20 Hz, SAC 60 Hz and CTCO share the two cores, so that no core idles while
-#     CTCO would train alone after the other two. The report over all five is milestone.sh's, over
-#     each milestone's folder, which holds MOSEAC and SEAC beside them;
+#   - runs `xtask experiments --profile converge` on those copies at nice 10 (finished runs are
+#     skipped, interrupted ones resume bit for bit from their checkpoints), for the three runs
+#     still owed, in the issue's order: SAC 20 Hz and SAC 60 Hz, two at a time, then CTCO.
+#     MOSEAC and SEAC finished first; their 3e6 results are committed in
+#     docs/results/paper-budget/ and their run folders went with the machine on 2026-12-21, so
+#     the whole matrix here would train them again. Two at a time, not three: a run dies when
+#     its machine is not handed on (three times so far), so the fewer sessions a run spans the
+#     likelier it finishes, and claim 3 needs only the two SACs. The report over all five is
+#     milestone.sh's, over each milestone's folder, which holds MOSEAC and SEAC beside them;
 #   - runs watch.py, which keeps each run's checkpoint at 1e6, 2e6 and 3e6 steps in
 #     DIR/milestones/<step>/runs/<run>/.
 # Run it from the repository; `cargo build --release -p cli -p xtask` first.
@@ -25,8 +26,9 @@ fi
 if pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
     echo "the matrix already runs in $DIR" >&2
 else
-    nohup nice -n 10 "$DIR/bin/xtask" experiments --profile converge --jobs 3 \
-        --algos ctco,sac-20hz,sac-60hz --vts "$DIR/bin/vts" --out "$DIR/results" >> "$DIR/run.log" 2>&1 &
+    XTASK="$DIR/bin/xtask experiments --profile converge --vts $DIR/bin/vts --out $DIR/results"
+    nohup nice -n 10 sh -c "$XTASK --jobs 2 --algos sac-20hz,sac-60hz \
+        && $XTASK --jobs 1 --algos ctco" >> "$DIR/run.log" 2>&1 &
 fi
 if ! pgrep -f "watch.py $DIR" > /dev/null; then
     cp "$REPO/scripts/paper-budget/watch.py" "$DIR/watch.py"
