@@ -726,7 +726,7 @@ fn export_writes_the_policy_and_eval_policy_gives_the_runs_eval_csv() {
 }
 
 #[test]
-fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
+fn env_flags_change_the_environment_eval_and_rollout_run_in_and_name_bad_keys() {
     let base = scratch("eval-env");
     let dir = base.join("run");
     run_ok(&mut tiny_train("seac", 400, 2, &dir));
@@ -825,6 +825,67 @@ fn eval_env_changes_the_environment_the_episodes_run_in_and_names_bad_keys() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(words.iter().all(|w| err.contains(w)), "{args:?}: {err}");
         assert!(!base.join("x.csv").exists(), "{args:?}");
+    }
+
+    // `vts rollout --env`. From (-0.9, -0.9) the goal at (0.9, 0.9) and the obstacle at
+    // (0.9, -0.9) are each 1.8 m away along an axis, farther than one action of at most 1 s
+    // can go (at most 1.6 m an axis from rest, at 5 m/s^2 to 2 m/s), and a wall ends no
+    // episode: in the run's environment every policy takes at least two decisions here, so
+    // one line under `max_steps=1` is the flag's doing.
+    let task = "--task=-0.9,-0.9,0.9,0.9,0.9,-0.9";
+    let lines = |out: &std::process::Output| -> Vec<String> {
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::to_owned)
+            .collect()
+    };
+    let own = run_ok(vts().args(["rollout", task, "--run"]).arg(&dir));
+    assert!(lines(&own).len() >= 2, "{:?}", lines(&own));
+    let one = ["--env", "max_steps=1"];
+    let by_run = run_ok(
+        vts()
+            .args(["rollout", task])
+            .args(one)
+            .arg("--run")
+            .arg(&dir),
+    );
+    let said = String::from_utf8_lossy(&by_run.stderr);
+    assert!(said.contains("changed by --env max_steps=1"), "{said}");
+    let by_run = lines(&by_run);
+    assert_eq!(by_run.len(), 1, "{by_run:?}");
+    assert!(by_run[0].contains("\"truncated\":true"), "{by_run:?}");
+    // The first decision is the run's own: only the episode's length changed.
+    assert_eq!(
+        by_run[0],
+        lines(&own)[0].replace("\"truncated\":false", "\"truncated\":true")
+    );
+    let by_policy = run_ok(
+        vts()
+            .args(["rollout", task])
+            .args(one)
+            .arg("--policy")
+            .arg(dir.join("policy.safetensors")),
+    );
+    assert_eq!(lines(&by_policy), by_run);
+    for (args, words) in [
+        (
+            vec!["--env", "nope=1", "--run", &run],
+            vec!["--env nope=1", "unknown key `env.nope`", "collision"],
+        ),
+        (
+            vec!["--env", "world_half_extent=0.5", "--run", &run],
+            vec!["--task does not fit", "--env world_half_extent=0.5"],
+        ),
+        (
+            vec!["--env", "max_steps=1", "--actions", &x],
+            vec!["--env", "--actions"],
+        ),
+    ] {
+        let out = vts().args(["rollout", task]).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(words.iter().all(|w| err.contains(w)), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?}");
     }
     let _ = std::fs::remove_dir_all(&base);
 }

@@ -446,10 +446,8 @@ impl Trainer {
 
     /// Runs the deterministic policy (`tanh(mean)`) once on each task, leaving training untouched.
     pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
-        let (agent, config) = (&mut self.agent, &self.config);
-        self.eval.evaluate(tasks, &self.reward, &mut |obs| {
-            Ok(agent.act(&policy_input(config, obs), true))
-        })
+        let mut act = deterministic(&mut self.agent, &self.config);
+        self.eval.evaluate(tasks, &self.reward, &mut act)
     }
 
     /// Runs the deterministic policy once on each task in `eval`'s environment instead of the
@@ -460,10 +458,8 @@ impl Trainer {
         eval: &mut Evaluator,
         tasks: &[Task],
     ) -> Result<Vec<EpisodeResult>, TrainError> {
-        let (agent, config) = (&mut self.agent, &self.config);
-        eval.evaluate(tasks, &self.reward, &mut |obs| {
-            Ok(agent.act(&policy_input(config, obs), true))
-        })
+        let mut act = deterministic(&mut self.agent, &self.config);
+        eval.evaluate(tasks, &self.reward, &mut act)
     }
 
     /// Runs the deterministic policy on one task, calling `on_decision` with the environment and
@@ -473,13 +469,20 @@ impl Trainer {
         task: Task,
         on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
     ) -> Result<EpisodeResult, TrainError> {
-        let (agent, config) = (&mut self.agent, &self.config);
-        self.eval.rollout(
-            task,
-            &self.reward,
-            &mut |obs| Ok(agent.act(&policy_input(config, obs), true)),
-            on_decision,
-        )
+        let mut act = deterministic(&mut self.agent, &self.config);
+        self.eval.rollout(task, &self.reward, &mut act, on_decision)
+    }
+
+    /// [`Trainer::rollout`] in `eval`'s environment instead of the run's (`vts rollout --env`),
+    /// as [`Trainer::evaluate_in`] is [`Trainer::evaluate`] there.
+    pub fn rollout_in(
+        &mut self,
+        eval: &mut Evaluator,
+        task: Task,
+        on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
+    ) -> Result<EpisodeResult, TrainError> {
+        let mut act = deterministic(&mut self.agent, &self.config);
+        eval.rollout(task, &self.reward, &mut act, on_decision)
     }
 
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set
@@ -491,6 +494,15 @@ impl Trainer {
             &self.config.env,
         )
     }
+}
+
+/// The deterministic policy (`tanh(mean)`) of `agent` on the evaluation loop's observations,
+/// scaled as the run `config` scales them.
+fn deterministic<'a>(
+    agent: &'a mut Sac,
+    config: &'a RunConfig,
+) -> impl FnMut(&[f64]) -> Result<Vec<f32>, TrainError> + 'a {
+    move |obs| Ok(agent.act(&policy_input(config, obs), true))
 }
 
 /// What observation entry `i` is divided by to make the policy's input: the maximum force for

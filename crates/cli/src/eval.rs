@@ -156,10 +156,10 @@ fn changed_env(
     args: &EvalArgs,
 ) -> Result<(baselines::Evaluator, Vec<vts_env::Task>), Failure> {
     let flags = format!("--env {}", args.envs.join(" --env "));
-    let changed = crate::overrides::with_env(config, &args.envs).map_err(Failure::input)?;
+    let evaluator = evaluator_with_env(config, &args.envs)?;
     let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &config.env);
     for (id, task) in tasks.iter().enumerate() {
-        task.validate(&changed.env).map_err(|e| {
+        task.validate(&evaluator.config().env).map_err(|e| {
             Failure::input(anyhow!(
                 "{flags}: task {id} of the run's evaluation set (seed {}) does not fit the changed \
                  environment: {e}",
@@ -167,10 +167,19 @@ fn changed_env(
             ))
         })?;
     }
-    let evaluator =
-        baselines::Evaluator::new(changed).map_err(|e| Failure::input(anyhow!("{flags}: {e}")))?;
     eprintln!("evaluating the run's tasks in its environment changed by {flags}");
     Ok((evaluator, tasks))
+}
+
+/// The evaluation loop of `config` with each `--env KEY=VALUE` of `envs` set in its `[env]`
+/// table; every error names the flags.
+pub(crate) fn evaluator_with_env(
+    config: &baselines::RunConfig,
+    envs: &[String],
+) -> Result<baselines::Evaluator, Failure> {
+    let changed = crate::overrides::with_env(config, envs).map_err(Failure::input)?;
+    baselines::Evaluator::new(changed)
+        .map_err(|e| Failure::input(anyhow!("--env {}: {e}", envs.join(" --env "))))
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.

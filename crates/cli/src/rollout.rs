@@ -36,6 +36,11 @@ pub struct RolloutArgs {
     /// Truncate after this many actions (at least 1); actions mode only.
     #[arg(long, conflicts_with_all = ["run", "policy"], value_parser = clap::value_parser!(u32).range(1..))]
     max_steps: Option<u32>,
+    /// Roll out in an environment changed from the run's: one key of its `[env]` table
+    /// (repeatable), such as `collision=endpoint` or `surface=sunny`, as in `vts eval --env`;
+    /// with --run or --policy only (actions mode takes --surface, --collision, --max-steps).
+    #[arg(long = "env", value_name = "KEY=VALUE", conflicts_with = "actions")]
+    envs: Vec<String>,
     /// Draw the trajectory to this SVG (or .png) file.
     #[arg(long)]
     svg: Option<PathBuf>,
@@ -156,6 +161,27 @@ fn decision(
     });
 }
 
+/// The evaluation loop of `config` with the `--env` changes `envs`, said on stderr, after
+/// checking that `task` fits the changed environment.
+fn changed_env(
+    config: &baselines::RunConfig,
+    envs: &[String],
+    task: &Task,
+) -> Result<baselines::Evaluator, Failure> {
+    let evaluator = crate::eval::evaluator_with_env(config, envs)?;
+    task.validate(&evaluator.config().env).map_err(|e| {
+        Failure::input(anyhow!(
+            "--task does not fit the environment changed by --env {}: {e}",
+            envs.join(" --env ")
+        ))
+    })?;
+    eprintln!(
+        "rolling out in the run's environment changed by --env {}",
+        envs.join(" --env ")
+    );
+    Ok(evaluator)
+}
+
 /// `vts rollout`.
 pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     let task = parse_task(&args.task).map_err(Failure::input)?;
@@ -165,21 +191,33 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     if let Some(run) = &args.run {
         let ckpt = run.join(vts_run::files::CHECKPOINT);
         let mut trainer = baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
-        env_cfg = trainer.config().env.clone();
-        task.validate(&env_cfg).map_err(Failure::input)?;
         let mut step = 0;
-        trainer.rollout(task, &mut |env, out| {
+        let mut on_decision = |env: &KinematicsEnv, out: &baselines::Outcome| {
             step += 1;
             decision(env, out, step, &mut points);
-        })?;
+        };
+        if args.envs.is_empty() {
+            env_cfg = trainer.config().env.clone();
+            task.validate(&env_cfg).map_err(Failure::input)?;
+            trainer.rollout(task, &mut on_decision)?;
+        } else {
+            let mut changed = changed_env(trainer.config(), &args.envs, &task)?;
+            env_cfg = changed.config().env.clone();
+            trainer.rollout_in(&mut changed, task, &mut on_decision)?;
+        }
     } else if let Some(path) = &args.policy {
         let crate::eval::PolicyRun {
             mut policy,
             mut evaluator,
             reward,
         } = crate::eval::open_policy(path)?;
+        if args.envs.is_empty() {
+            task.validate(&evaluator.config().env)
+                .map_err(Failure::input)?;
+        } else {
+            evaluator = changed_env(evaluator.config(), &args.envs, &task)?;
+        }
         env_cfg = evaluator.config().env.clone();
-        task.validate(&env_cfg).map_err(Failure::input)?;
         let info = policy.info();
         title = format!("policy of {}, step {}", info.algorithm, info.env_step);
         let mut step = 0;
