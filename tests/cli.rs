@@ -842,15 +842,24 @@ fn env_flags_change_the_environment_eval_and_rollout_run_in_and_name_bad_keys() 
     let own = run_ok(vts().args(["rollout", task, "--run"]).arg(&dir));
     assert!(lines(&own).len() >= 2, "{:?}", lines(&own));
     let one = ["--env", "max_steps=1"];
+    let svg = base.join("one.svg");
     let by_run = run_ok(
         vts()
             .args(["rollout", task])
             .args(one)
             .arg("--run")
-            .arg(&dir),
+            .arg(&dir)
+            .arg("--svg")
+            .arg(&svg),
     );
     let said = String::from_utf8_lossy(&by_run.stderr);
     assert!(said.contains("changed by --env max_steps=1"), "{said}");
+    // The figure says which environment it shows.
+    let drawn = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        drawn.contains("policy of run, --env max_steps=1"),
+        "{drawn}"
+    );
     let by_run = lines(&by_run);
     assert_eq!(by_run.len(), 1, "{by_run:?}");
     assert!(by_run[0].contains("\"truncated\":true"), "{by_run:?}");

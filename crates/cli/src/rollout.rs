@@ -291,6 +291,9 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         if let Some(run) = &args.run {
             title = format!("policy of {}", name(run));
         }
+        if !args.envs.is_empty() {
+            title = format!("{title}, --env {}", args.envs.join(" --env "));
+        }
         vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }
     Ok(())
