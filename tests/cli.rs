@@ -827,11 +827,12 @@ fn env_flags_change_the_environment_eval_and_rollout_run_in_and_name_bad_keys() 
         assert!(!base.join("x.csv").exists(), "{args:?}");
     }
 
-    // `vts rollout --env`. From (-0.9, -0.9) the goal at (0.9, 0.9) and the obstacle at
-    // (0.9, -0.9) are each 1.8 m away along an axis, farther than one action of at most 1 s
-    // can go (at most 1.6 m an axis from rest, at 5 m/s^2 to 2 m/s), and a wall ends no
-    // episode: in the run's environment every policy takes at least two decisions here, so
-    // one line under `max_steps=1` is the flag's doing.
+    // `vts rollout --env`. From (-0.9, -0.9), touching the goal at (0.9, 0.9) or the obstacle at
+    // (0.9, -0.9) needs 1.75 m along an axis (1.8 m less the 0.05 m contact radius), and one
+    // action from rest, a constant acceleration held at most t_max = 1 s to at most 2 m/s an
+    // axis, covers at most 1 m (docs/env.md, step 5; docs/optimum.md, "The number of
+    // actions"); a wall ends no episode. So in the run's environment every policy takes at least
+    // two decisions here, and one line under `max_steps=1` is the flag's doing.
     let task = "--task=-0.9,-0.9,0.9,0.9,0.9,-0.9";
     let lines = |out: &std::process::Output| -> Vec<String> {
         String::from_utf8_lossy(&out.stdout)

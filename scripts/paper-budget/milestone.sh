@@ -30,12 +30,16 @@ KEPT="$DIR/milestones/$STEP/runs"
 OUT="$REPO/docs/results/paper-budget/$LABEL"
 POLICIES="$REPO/docs/results/paper-budget/policies"
 mkdir -p "$OUT/runs" "$POLICIES"
-# The matrix is all five algorithms, but a start with --algos (start.sh's first stage until
-# 2026-12-21 07:33 UTC: MOSEAC, SEAC and the fixed-rate SACs) writes a manifest that names fewer:
-# the copy names all five, so that the report calls no queued run "not run in this matrix".
+# The matrix is all five algorithms, but a start with --algos (every start.sh stage but one)
+# writes a manifest that names fewer: the copy names all five, so that the report calls no
+# queued run "not run in this matrix". A milestone folder that has a manifest keeps it (its
+# commit, jobs and machine those of the matrix's start, which its first runs came from): each
+# `xtask experiments` stage rewrites DIR/results/experiments.json with its own, and the commit
+# of the binaries that trained each later run is in the folder's README.
 python3 - "$DIR/results/experiments.json" "$OUT/experiments.json" <<'EOF'
-import json, sys
-manifest = json.load(open(sys.argv[1]))
+import json, os, sys
+source = sys.argv[2] if os.path.exists(sys.argv[2]) else sys.argv[1]
+manifest = json.load(open(source))
 manifest["algos"] = ["moseac", "seac", "ctco", "sac-20hz", "sac-60hz"]
 open(sys.argv[2], "w").write(json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
 EOF

@@ -26,9 +26,11 @@ fi
 if pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
     echo "the matrix already runs in $DIR" >&2
 else
-    XTASK="$DIR/bin/xtask experiments --profile converge --vts $DIR/bin/vts --out $DIR/results"
-    nohup nice -n 10 sh -c "$XTASK --jobs 2 --algos sac-20hz,sac-60hz \
-        && $XTASK --jobs 1 --algos ctco" >> "$DIR/run.log" 2>&1 &
+    # `;`, not `&&`: the first stage's report, over two runs, may fail without stopping CTCO.
+    nohup nice -n 10 sh -c 'd=$1
+        run() { "$d/bin/xtask" experiments --profile converge --vts "$d/bin/vts" --out "$d/results" "$@"; }
+        run --jobs 2 --algos sac-20hz,sac-60hz
+        run --jobs 1 --algos ctco' sh "$DIR" >> "$DIR/run.log" 2>&1 &
 fi
 if ! pgrep -f "watch.py $DIR" > /dev/null; then
     cp "$REPO/scripts/paper-budget/watch.py" "$DIR/watch.py"

@@ -74,7 +74,14 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
         trainer.evaluate(&tasks)?
     } else {
-        let (mut evaluator, tasks) = changed_env(trainer.config(), &args)?;
+        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
+        let mut evaluator = changed_env(
+            trainer.config(),
+            &args.envs,
+            &tasks,
+            |id| the_runs_task(id, args.seed),
+            EVALUATING,
+        )?;
         trainer.evaluate_in(&mut evaluator, &tasks)?
     };
     let step = trainer.env_steps();
@@ -134,8 +141,14 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
     let tasks = if args.envs.is_empty() {
         vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env)
     } else {
-        let (changed, tasks) = changed_env(evaluator.config(), args)?;
-        evaluator = changed;
+        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
+        evaluator = changed_env(
+            evaluator.config(),
+            &args.envs,
+            &tasks,
+            |id| the_runs_task(id, args.seed),
+            EVALUATING,
+        )?;
         tasks
     };
     let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
@@ -148,38 +161,40 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
     write_results(&out, &results, args.seed)
 }
 
-/// The evaluation loop of `config` with the `--env` changes to its environment, said on stderr,
-/// and the run's own evaluation tasks (drawn from its environment, so that task k is the run's
-/// task k), each checked to fit the changed one.
-fn changed_env(
+/// The evaluation loop of `config` with each `--env KEY=VALUE` of `envs` set in its `[env]`
+/// table, said on stderr (`doing` in the changed environment), after checking that every task
+/// of `tasks` fits the changed environment (`which(i)` names task i in the error); every error
+/// names the flags.
+pub(crate) fn changed_env(
     config: &baselines::RunConfig,
-    args: &EvalArgs,
-) -> Result<(baselines::Evaluator, Vec<vts_env::Task>), Failure> {
-    let flags = format!("--env {}", args.envs.join(" --env "));
-    let evaluator = evaluator_with_env(config, &args.envs)?;
-    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &config.env);
-    for (id, task) in tasks.iter().enumerate() {
-        task.validate(&evaluator.config().env).map_err(|e| {
+    envs: &[String],
+    tasks: &[vts_env::Task],
+    which: impl Fn(usize) -> String,
+    doing: &str,
+) -> Result<baselines::Evaluator, Failure> {
+    let flags = crate::overrides::env_flags(envs);
+    let changed = crate::overrides::with_env(config, envs).map_err(Failure::input)?;
+    for (i, task) in tasks.iter().enumerate() {
+        task.validate(&changed.env).map_err(|e| {
             Failure::input(anyhow!(
-                "{flags}: task {id} of the run's evaluation set (seed {}) does not fit the changed \
-                 environment: {e}",
-                args.seed
+                "{flags}: {} does not fit the changed environment: {e}",
+                which(i)
             ))
         })?;
     }
-    eprintln!("evaluating the run's tasks in its environment changed by {flags}");
-    Ok((evaluator, tasks))
+    let evaluator =
+        baselines::Evaluator::new(changed).map_err(|e| Failure::input(anyhow!("{flags}: {e}")))?;
+    eprintln!("{doing} in the run's environment changed by {flags}");
+    Ok(evaluator)
 }
 
-/// The evaluation loop of `config` with each `--env KEY=VALUE` of `envs` set in its `[env]`
-/// table; every error names the flags.
-pub(crate) fn evaluator_with_env(
-    config: &baselines::RunConfig,
-    envs: &[String],
-) -> Result<baselines::Evaluator, Failure> {
-    let changed = crate::overrides::with_env(config, envs).map_err(Failure::input)?;
-    baselines::Evaluator::new(changed)
-        .map_err(|e| Failure::input(anyhow!("--env {}: {e}", envs.join(" --env "))))
+/// What `vts eval --env` says it does.
+const EVALUATING: &str = "evaluating the run's tasks";
+
+/// Task `id` of the run's evaluation set of `seed`, in an error: the tasks are the run's own,
+/// drawn from its environment, so that task k is the run's task k.
+fn the_runs_task(id: usize, seed: u64) -> String {
+    format!("task {id} of the run's evaluation set (seed {seed})")
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.

@@ -101,11 +101,16 @@ pub fn with_env(config: &RunConfig, envs: &[String]) -> Result<RunConfig> {
         set(&mut table, &format!("env.{key}"), parse_value(value.trim()))
             .with_context(|| format!("--env {s}"))?;
     }
-    let all = format!("--env {}", envs.join(" --env "));
+    let all = env_flags(envs);
     let text = toml::to_string(&table).expect("a TOML table serialises");
     let cfg = RunConfig::from_toml(&text).with_context(|| all.clone())?;
     cfg.validate().with_context(|| all)?;
     Ok(cfg)
+}
+
+/// The flags `--env K=V --env ...` as given, for messages.
+pub fn env_flags(envs: &[String]) -> String {
+    format!("--env {}", envs.join(" --env "))
 }
 
 /// Arguments of `vts config`.

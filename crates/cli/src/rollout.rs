@@ -158,28 +158,23 @@ fn decision(
         x,
         y,
         duration: out.duration,
+        elapsed: out.elapsed,
     });
 }
 
-/// The evaluation loop of `config` with the `--env` changes `envs`, said on stderr, after
-/// checking that `task` fits the changed environment.
+/// The evaluation loop of `config` with the `--env` changes `envs`, `task` checked to fit it.
 fn changed_env(
     config: &baselines::RunConfig,
     envs: &[String],
-    task: &Task,
+    task: Task,
 ) -> Result<baselines::Evaluator, Failure> {
-    let evaluator = crate::eval::evaluator_with_env(config, envs)?;
-    task.validate(&evaluator.config().env).map_err(|e| {
-        Failure::input(anyhow!(
-            "--task does not fit the environment changed by --env {}: {e}",
-            envs.join(" --env ")
-        ))
-    })?;
-    eprintln!(
-        "rolling out in the run's environment changed by --env {}",
-        envs.join(" --env ")
-    );
-    Ok(evaluator)
+    crate::eval::changed_env(
+        config,
+        envs,
+        &[task],
+        |_| "--task".to_owned(),
+        "rolling out",
+    )
 }
 
 /// `vts rollout`.
@@ -201,7 +196,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             task.validate(&env_cfg).map_err(Failure::input)?;
             trainer.rollout(task, &mut on_decision)?;
         } else {
-            let mut changed = changed_env(trainer.config(), &args.envs, &task)?;
+            let mut changed = changed_env(trainer.config(), &args.envs, task)?;
             env_cfg = changed.config().env.clone();
             trainer.rollout_in(&mut changed, task, &mut on_decision)?;
         }
@@ -215,7 +210,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             task.validate(&evaluator.config().env)
                 .map_err(Failure::input)?;
         } else {
-            evaluator = changed_env(evaluator.config(), &args.envs, &task)?;
+            evaluator = changed_env(evaluator.config(), &args.envs, task)?;
         }
         env_cfg = evaluator.config().env.clone();
         let info = policy.info();
@@ -269,6 +264,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
                 x,
                 y,
                 duration: s.parts.duration,
+                elapsed: s.parts.elapsed,
             });
             if s.done() {
                 break;
@@ -292,7 +288,7 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
             title = format!("policy of {}", name(run));
         }
         if !args.envs.is_empty() {
-            title = format!("{title}, --env {}", args.envs.join(" --env "));
+            title = format!("{title}, {}", crate::overrides::env_flags(&args.envs));
         }
         vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }

@@ -35,8 +35,11 @@ pub struct TrajectoryPoint {
     pub x: f64,
     /// The agent's y position at the end of the action.
     pub y: f64,
-    /// How long the action was held, in seconds.
+    /// How long the action was commanded for, in seconds (the marker's area).
     pub duration: f64,
+    /// The seconds that passed: the duration, or less on the step that an event ended (the
+    /// environment's elapsed time, the measure of an evaluation's `time_s`; the legend's time).
+    pub elapsed: f64,
 }
 
 /// The side of the square plotting area in pixels.
@@ -289,7 +292,7 @@ where
         y += r.max(8);
     }
     let durations = || points.iter().map(|p| p.duration).filter(|d| d.is_finite());
-    let total: f64 = durations().sum();
+    let total: f64 = points.iter().map(|p| p.elapsed).sum();
     y += 34;
     legend.draw(&Text::new(
         format!("actions: {}", points.len()),
@@ -341,11 +344,14 @@ mod tests {
                 x: -0.2,
                 y: -0.3,
                 duration: 0.5,
+                elapsed: 0.5,
             },
+            // The last action, cut short by the goal after 0.03 of its 0.05 s.
             TrajectoryPoint {
                 x: 0.4,
                 y: 0.5,
                 duration: 0.05,
+                elapsed: 0.03,
             },
         ];
         for name in ["t.svg", "t.png"] {
@@ -355,6 +361,8 @@ mod tests {
         }
         let svg = std::fs::read_to_string(dir.join("t.svg")).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("start"));
+        // The time is the seconds that passed, as an evaluation counts them, not the commanded.
+        assert!(svg.contains("time: 0.53 s"), "{svg}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
