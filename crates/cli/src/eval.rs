@@ -74,14 +74,7 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
         trainer.evaluate(&tasks)?
     } else {
-        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &trainer.config().env);
-        let mut evaluator = changed_env(
-            trainer.config(),
-            &args.envs,
-            &tasks,
-            |id| the_runs_task(id, args.seed),
-            EVALUATING,
-        )?;
+        let (mut evaluator, tasks) = changed_for_eval(trainer.config(), &args)?;
         trainer.evaluate_in(&mut evaluator, &tasks)?
     };
     let step = trainer.env_steps();
@@ -141,14 +134,8 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
     let tasks = if args.envs.is_empty() {
         vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env)
     } else {
-        let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &evaluator.config().env);
-        evaluator = changed_env(
-            evaluator.config(),
-            &args.envs,
-            &tasks,
-            |id| the_runs_task(id, args.seed),
-            EVALUATING,
-        )?;
+        let (changed, tasks) = changed_for_eval(evaluator.config(), args)?;
+        evaluator = changed;
         tasks
     };
     let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
@@ -188,13 +175,21 @@ pub(crate) fn changed_env(
     Ok(evaluator)
 }
 
-/// What `vts eval --env` says it does.
-const EVALUATING: &str = "evaluating the run's tasks";
-
-/// Task `id` of the run's evaluation set of `seed`, in an error: the tasks are the run's own,
-/// drawn from its environment, so that task k is the run's task k.
-fn the_runs_task(id: usize, seed: u64) -> String {
-    format!("task {id} of the run's evaluation set (seed {seed})")
+/// [`changed_env`] for `vts eval --env`, with the run's own evaluation tasks (drawn from its
+/// environment, so that task k is the run's task k).
+fn changed_for_eval(
+    config: &baselines::RunConfig,
+    args: &EvalArgs,
+) -> Result<(baselines::Evaluator, Vec<vts_env::Task>), Failure> {
+    let tasks = vts_env::evaluation_tasks(args.seed, args.tasks, &config.env);
+    let evaluator = changed_env(
+        config,
+        &args.envs,
+        &tasks,
+        |id| format!("task {id} of the run's evaluation set (seed {})", args.seed),
+        "evaluating the run's tasks",
+    )?;
+    Ok((evaluator, tasks))
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.
