@@ -27,11 +27,11 @@ const SHORT_STEPS: u64 = 300_000;
 
 /// Environment steps per run in the `converge` profile: the paper's 3e6, for all five
 /// algorithms (the paper's Figure 1). The shipped MOSEAC run met the targets at 2.13e6 steps
-/// (97.7% success, 3.01 actions and 1.27 s over the tasks both solve; docs/results/converge-2m)
+/// (97.7% success, 3.01 actions and 1.26 s over the tasks both solve; docs/results/converge-2m)
 /// but its time was still falling, and the fixed-rate SACs and CTCO need about 3e6 in the
-/// published code's own curves. One run trains at 85-170 environment steps per second on one
-/// core (by machine), so the five runs on two cores take 12 to 25 hours: many sittings, which
-/// the profile survives by resuming bit for bit (docs/experiments.md).
+/// published code's own curves. One run trains at 60-170 environment steps per second on one
+/// core (by machine and load), so the five runs on two cores take 12 to 31 hours: many
+/// sittings, which the profile survives by resuming bit for bit (docs/experiments.md).
 const CONVERGE_STEPS: u64 = PAPER_STEPS;
 
 /// Environment steps between checkpoints in the `converge` profile: an interrupted run loses at
