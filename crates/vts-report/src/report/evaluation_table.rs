@@ -1,10 +1,16 @@
-//! `## Evaluation on the 300 tasks`: each algorithm's evaluation pooled over its seeds.
+//! `## Evaluation on the 300 tasks`: each algorithm's evaluation pooled over its seeds, and,
+//! with three algorithms or more, their energy and time on the tasks every one of them solved.
 
 use std::fmt::Write as _;
 
+use vts_run::EvalRow;
+
 use super::context::Report;
+use crate::evaluation::{per_task_means, solved_tasks};
 use crate::markdown::f3;
 use crate::paper::EVAL_TASKS;
+use crate::runs::Group;
+use crate::stats::mean_sd;
 
 /// One row per finished algorithm: success, crashes, energy, time and returns.
 pub fn write(r: &Report<'_>, w: &mut String) {
@@ -46,6 +52,64 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         }
     }
     let _ = writeln!(w);
+    write_common(r, w);
+}
+
+/// `### On the tasks every algorithm solved`, with three evaluated algorithms or more: each
+/// one's energy and time over the same episodes. The table above counts every failure at its
+/// cost, which depends on the action rate (a timeout of 500 actions is 25 s at 20 Hz and up
+/// to 500 s with durations of up to 1 s), so its means do not compare across rates; over the
+/// tasks all solved they do. With two algorithms the statistics sections compare them on the
+/// tasks both solved already.
+fn write_common(r: &Report<'_>, w: &mut String) {
+    let evaluated: Vec<&Group<'_>> = r
+        .groups
+        .iter()
+        .filter(|(algo, _)| r.evaluation.contains_key(algo))
+        .collect();
+    if evaluated.len() < 3 {
+        return;
+    }
+    let common = evaluated
+        .iter()
+        .map(|(_, runs)| solved_tasks(runs))
+        .reduce(|a, b| a.intersection(&b).copied().collect())
+        .unwrap_or_default();
+    let _ = writeln!(w, "### On the tasks every algorithm solved\n");
+    if common.is_empty() {
+        let _ = writeln!(w, "No task was solved by every algorithm.\n");
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "The {} tasks that every seed of every algorithm above solved: the same episodes for \
+         each, so that the means compare across action rates, which the table above's do not \
+         (a timeout's cost depends on the rate). Per task the mean over seeds, then mean (SD) \
+         over the tasks.\n",
+        common.len()
+    );
+    let _ = writeln!(w, "| Algorithm | Energy mean (SD) | Time mean (SD), s |");
+    let _ = writeln!(w, "| --- | ---: | ---: |");
+    for (algo, runs) in evaluated {
+        let over = |value: fn(&EvalRow) -> f64| -> Vec<f64> {
+            let means = per_task_means(runs, value);
+            common
+                .iter()
+                .filter_map(|t| means.get(t).copied())
+                .collect()
+        };
+        let (energy, energy_sd) = mean_sd(&over(|e| e.energy));
+        let (time, time_sd) = mean_sd(&over(|e| e.time_s));
+        let _ = writeln!(
+            w,
+            "| {algo} | {} ({}) | {} ({}) |",
+            f3(energy),
+            f3(energy_sd),
+            f3(time),
+            f3(time_sd)
+        );
+    }
+    let _ = writeln!(w);
 }
 
 #[cfg(test)]
@@ -77,5 +141,36 @@ mod tests {
             md.contains("| ctco | not evaluated | | | | | | | | |"),
             "{md}"
         );
+        // Two evaluated algorithms: the statistics sections compare them; no common table.
+        assert!(!md.contains("every algorithm solved"), "{md}");
+    }
+
+    #[test]
+    fn three_algorithms_are_compared_on_the_tasks_every_one_solved() {
+        let mut runs = runs(12_000);
+        // A third algorithm, MOSEAC's episodes but failed on task 3 (SEAC failed on task 7).
+        let mut third = runs[0].clone();
+        third.algo = "sac-20hz".into();
+        let eval = third.eval.as_mut().unwrap();
+        eval[3].success = false;
+        eval[3].energy = 500.0;
+        runs.push(third);
+        let m = manifest();
+        let mut md = String::new();
+        write(&report(&runs, &m), &mut md);
+        let common = md
+            .split("### On the tasks every algorithm solved")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no common table: {md}"));
+        assert!(common.contains("The 6 tasks"), "{common}");
+        // MOSEAC on tasks 0, 1, 2, 4, 5, 6: energies 3, 4, 5, 4, 5, 3 (mean 4, SD 0.894), times
+        // 0.90 to 0.96 without 0.93 (mean 0.93); over all 8 tasks its mean energy is 3.875.
+        assert!(
+            common.contains("| moseac | 4.000 (0.894) | 0.930 (0.024) |"),
+            "{common}"
+        );
+        // SEAC on the same tasks: 4 + t % 3 + t % 2 = 4, 6, 6, 5, 7, 4 (mean 5.333).
+        assert!(common.contains("| seac | 5.333 ("), "{common}");
+        assert!(common.contains("| sac-20hz | 4.000 (0.894) |"), "{common}");
     }
 }
