@@ -1,5 +1,6 @@
 //! The evaluation of one algorithm pooled over its seeds: per-task means, the tasks every seed
-//! solved, and the summary row of the report's evaluation table ([`EvalSummary`]).
+//! solved, and the summary row of the report's evaluation table ([`EvalSummary`]); and of three
+//! algorithms or more on the same tasks, those every one solved ([`SolvedByAll`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -117,6 +118,80 @@ pub fn eval_summary(runs: &[&Run]) -> Option<EvalSummary> {
         time_sd,
         return_mean: stat(|r| r.episode_return).0,
         task_return_mean: stat(|r| r.task_return).0,
+    })
+}
+
+/// Energy and time of each evaluated algorithm over the same tasks: those that every seed of
+/// every evaluated algorithm solved. The pooled evaluation counts each failure at its cost,
+/// which depends on the action rate (500 actions are 25 s at 20 Hz and up to 500 s with
+/// durations of up to 1 s), so its means do not compare across rates; these do.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolvedByAll {
+    /// The tasks every seed of every evaluated algorithm solved.
+    pub tasks: usize,
+    /// Each algorithm's means over them, in the groups' order.
+    pub algorithms: Vec<OnSolvedTasks>,
+}
+
+/// One algorithm over the tasks of a [`SolvedByAll`]: per task the mean over seeds, then the
+/// mean and sample SD over the tasks.
+#[derive(Debug, Clone, Serialize)]
+pub struct OnSolvedTasks {
+    /// The algorithm.
+    pub algo: String,
+    /// The mean number of actions per task.
+    pub energy_mean: f64,
+    /// Their sample SD.
+    pub energy_sd: f64,
+    /// The mean episode time, in seconds.
+    pub time_mean: f64,
+    /// Its sample SD.
+    pub time_sd: f64,
+}
+
+/// The algorithms of `groups` that were evaluated, over the tasks every one of them solved, or
+/// `None` with fewer than three: two are compared on the tasks both solved by the paper's
+/// statistics already.
+pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
+    let evaluated: Vec<&Group<'_>> = groups
+        .iter()
+        .filter(|(_, runs)| {
+            runs.iter()
+                .any(|r| r.eval.as_ref().is_some_and(|e| !e.is_empty()))
+        })
+        .collect();
+    if evaluated.len() < 3 {
+        return None;
+    }
+    let common = evaluated
+        .iter()
+        .map(|(_, runs)| solved_tasks(runs))
+        .reduce(|a, b| a.intersection(&b).copied().collect())
+        .unwrap_or_default();
+    let algorithms = evaluated
+        .iter()
+        .map(|(algo, runs)| {
+            let over = |value: fn(&EvalRow) -> f64| -> Vec<f64> {
+                let means = per_task_means(runs, value);
+                common
+                    .iter()
+                    .filter_map(|t| means.get(t).copied())
+                    .collect()
+            };
+            let (energy_mean, energy_sd) = mean_sd(&over(|e| e.energy));
+            let (time_mean, time_sd) = mean_sd(&over(|e| e.time_s));
+            OnSolvedTasks {
+                algo: algo.clone(),
+                energy_mean,
+                energy_sd,
+                time_mean,
+                time_sd,
+            }
+        })
+        .collect();
+    Some(SolvedByAll {
+        tasks: common.len(),
+        algorithms,
     })
 }
 

@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use crate::comparison::{Comparison, Comparisons, moseac_and_seac};
-use crate::evaluation::{EvalSummary, eval_summaries};
+use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all};
 use crate::manifest::{self, Manifest};
 use crate::markdown::rate;
 use crate::optimum::AgainstOptimum;
@@ -74,6 +74,8 @@ pub struct Report<'a> {
     pub notes: Vec<String>,
     /// Each evaluated algorithm's evaluation pooled over seeds.
     pub evaluation: BTreeMap<String, EvalSummary>,
+    /// With three evaluated algorithms or more, each over the tasks every one solved.
+    pub solved_by_all: Option<SolvedByAll>,
     /// Energy, MOSEAC against SEAC, over all tasks: the verdict's basis.
     pub energy: Comparison,
     /// Time, MOSEAC against SEAC, over all tasks: the verdict's basis.
@@ -119,6 +121,7 @@ impl<'a> Report<'a> {
             both_solved,
         } = Comparisons::of(&groups);
         let evaluation = eval_summaries(&groups);
+        let solved_by_all = solved_by_all(&groups);
         let both_solve = ["moseac", "seac"].iter().all(|a| {
             evaluation
                 .get(*a)
@@ -147,6 +150,7 @@ impl<'a> Report<'a> {
             figures,
             notes,
             evaluation,
+            solved_by_all,
             energy,
             time,
             energy_solved,

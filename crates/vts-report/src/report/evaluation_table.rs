@@ -3,14 +3,9 @@
 
 use std::fmt::Write as _;
 
-use vts_run::EvalRow;
-
 use super::context::Report;
-use crate::evaluation::{per_task_means, solved_tasks};
 use crate::markdown::f3;
 use crate::paper::EVAL_TASKS;
-use crate::runs::Group;
-use crate::stats::mean_sd;
 
 /// One row per finished algorithm: success, crashes, energy, time and returns.
 pub fn write(r: &Report<'_>, w: &mut String) {
@@ -55,28 +50,14 @@ pub fn write(r: &Report<'_>, w: &mut String) {
     write_common(r, w);
 }
 
-/// `### On the tasks every algorithm solved`, with three evaluated algorithms or more: each
-/// one's energy and time over the same episodes. The table above counts every failure at its
-/// cost, which depends on the action rate (a timeout of 500 actions is 25 s at 20 Hz and up
-/// to 500 s with durations of up to 1 s), so its means do not compare across rates; over the
-/// tasks all solved they do. With two algorithms the statistics sections compare them on the
-/// tasks both solved already.
+/// `### On the tasks every algorithm solved`, with three evaluated algorithms or more
+/// ([`crate::evaluation::solved_by_all`]): each one's energy and time over the same episodes.
 fn write_common(r: &Report<'_>, w: &mut String) {
-    let evaluated: Vec<&Group<'_>> = r
-        .groups
-        .iter()
-        .filter(|(algo, _)| r.evaluation.contains_key(algo))
-        .collect();
-    if evaluated.len() < 3 {
+    let Some(common) = &r.solved_by_all else {
         return;
-    }
-    let common = evaluated
-        .iter()
-        .map(|(_, runs)| solved_tasks(runs))
-        .reduce(|a, b| a.intersection(&b).copied().collect())
-        .unwrap_or_default();
+    };
     let _ = writeln!(w, "### On the tasks every algorithm solved\n");
-    if common.is_empty() {
+    if common.tasks == 0 {
         let _ = writeln!(w, "No task was solved by every algorithm.\n");
         return;
     }
@@ -86,27 +67,19 @@ fn write_common(r: &Report<'_>, w: &mut String) {
          each, so that the means compare across action rates, which the table above's do not \
          (a timeout's cost depends on the rate). Per task the mean over seeds, then mean (SD) \
          over the tasks.\n",
-        common.len()
+        common.tasks
     );
     let _ = writeln!(w, "| Algorithm | Energy mean (SD) | Time mean (SD), s |");
     let _ = writeln!(w, "| --- | ---: | ---: |");
-    for (algo, runs) in evaluated {
-        let over = |value: fn(&EvalRow) -> f64| -> Vec<f64> {
-            let means = per_task_means(runs, value);
-            common
-                .iter()
-                .filter_map(|t| means.get(t).copied())
-                .collect()
-        };
-        let (energy, energy_sd) = mean_sd(&over(|e| e.energy));
-        let (time, time_sd) = mean_sd(&over(|e| e.time_s));
+    for a in &common.algorithms {
         let _ = writeln!(
             w,
-            "| {algo} | {} ({}) | {} ({}) |",
-            f3(energy),
-            f3(energy_sd),
-            f3(time),
-            f3(time_sd)
+            "| {} | {} ({}) | {} ({}) |",
+            a.algo,
+            f3(a.energy_mean),
+            f3(a.energy_sd),
+            f3(a.time_mean),
+            f3(a.time_sd)
         );
     }
     let _ = writeln!(w);

@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use super::context::Report;
 use crate::comparison::Comparison;
-use crate::evaluation::EvalSummary;
+use crate::evaluation::{EvalSummary, SolvedByAll};
 use crate::manifest::Profile;
 use crate::paper::{Outcome, outcome};
 use crate::shipped::{Check, Reproduction, Shipped};
@@ -19,6 +19,10 @@ pub struct Summary<'a> {
     machine: &'a str,
     runs: Vec<RunSummary>,
     evaluation: &'a BTreeMap<String, EvalSummary>,
+    /// With three evaluated algorithms or more, each one's energy and time over the tasks every
+    /// one solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solved_by_all: Option<&'a SolvedByAll>,
     moseac_vs_seac_energy: &'a Comparison,
     moseac_vs_seac_time: &'a Comparison,
     supports_paper_energy: Option<bool>,
@@ -157,6 +161,7 @@ impl<'a> Summary<'a> {
             machine: &r.provenance.machine,
             runs,
             evaluation: &r.evaluation,
+            solved_by_all: r.solved_by_all.as_ref(),
             supports_paper_energy: outcome(&r.energy).map(Outcome::supports),
             supports_paper_time: outcome(&r.time).map(Outcome::supports),
             moseac_vs_seac_energy: &r.energy,
@@ -203,5 +208,31 @@ mod tests {
         assert_eq!(v["runs"][1]["steps"], 12_000);
         assert_eq!(v["runs"][1]["status"], "finished");
         assert!(v.get("shipped").is_none(), "{v}");
+        // Two algorithms: their comparison is the paper's, on the tasks both solved.
+        assert!(v.get("solved_by_all").is_none(), "{v}");
+    }
+
+    #[test]
+    fn with_three_algorithms_the_summary_has_them_on_the_tasks_every_one_solved() {
+        let mut runs = runs(12_000);
+        // MOSEAC's episodes again, failed on task 0 (SEAC failed on task 7).
+        let mut third = runs[0].clone();
+        third.algo = "sac-20hz".into();
+        third.eval.as_mut().unwrap()[0].success = false;
+        runs.push(third);
+        let m = manifest();
+        let v: serde_json::Value =
+            serde_json::from_str(&json(&report(&runs, &m)).unwrap()).unwrap();
+        let common = &v["solved_by_all"];
+        assert_eq!(common["tasks"], 6, "{v}");
+        let algos: Vec<&str> = common["algorithms"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a["algo"].as_str().unwrap())
+            .collect();
+        assert_eq!(algos, ["moseac", "seac", "sac-20hz"]);
+        // MOSEAC on tasks 1 to 6: energies 4, 5, 3, 4, 5, 3, mean 4 (over all 8 it is 3.875).
+        assert_eq!(common["algorithms"][0]["energy_mean"], 4.0, "{v}");
     }
 }
