@@ -37,6 +37,23 @@ pub const CONVERGED_SUCCESS: f64 = 0.9;
 /// shortest task.
 pub const SETTLED_ENERGY: f64 = 5.0;
 
+/// How far a smoothed value may miss a threshold by rounding alone and still count as at it.
+/// The curves are means of rates such as 0.2 or 0.8, which binary floating point holds only
+/// approximately: ten evaluations whose rates sum to exactly 9 average to 0.8999999999999999
+/// in `f64`, not to 0.9. One episode of the 50 in a window moves a smoothed success rate by
+/// 0.02 and a smoothed energy by at least as much, so no real difference is this small.
+pub const ROUNDING: f64 = 1e-9;
+
+/// Whether a smoothed success rate is at or above [`CONVERGED_SUCCESS`].
+fn converged(v: f64) -> bool {
+    v >= CONVERGED_SUCCESS - ROUNDING
+}
+
+/// Whether a smoothed energy is at or below [`SETTLED_ENERGY`].
+fn few_actions(v: f64) -> bool {
+    v <= SETTLED_ENERGY + ROUNDING
+}
+
 /// What the runs say of a claim.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -148,8 +165,8 @@ pub fn decide(
 /// and its success curve at or above [`CONVERGED_SUCCESS`] (both smoothed), the later of the
 /// two: low energy alone is also what a policy that crashes or gives up early shows.
 fn energy_settled(groups: &[Group<'_>], algo: &str) -> Option<Option<u64>> {
-    let energy = algo_settled(groups, algo, |r| r.avg_energy, |v| v <= SETTLED_ENERGY)?;
-    let success = algo_settled(groups, algo, |r| r.success_rate, |v| v >= CONVERGED_SUCCESS)?;
+    let energy = algo_settled(groups, algo, |r| r.avg_energy, few_actions)?;
+    let success = algo_settled(groups, algo, |r| r.success_rate, converged)?;
     Some(energy.zip(success).map(|(e, s)| e.max(s)))
 }
 
@@ -234,7 +251,6 @@ fn sac_late_and_worse(
 ) -> Claim {
     let claim = "SAC at 20 Hz and 60 Hz converge late and worse than MOSEAC and SEAC";
     let decided_by = "figures/training_success.svg and the evaluation table";
-    let converged = |v: f64| v >= CONVERGED_SUCCESS;
     let settled = |a: &str| algo_settled(groups, a, |r| r.success_rate, converged);
     let rate = |a: &str| evaluation.get(a).map(|e| e.success_rate);
     let needed = ["moseac", "seac", "sac-20hz", "sac-60hz"];
@@ -504,5 +520,31 @@ mod tests {
             Some(1000)
         );
         assert_eq!(settled_at(&[], |r| r.success_rate, |x| x >= 0.9), None);
+    }
+
+    #[test]
+    fn a_window_at_a_threshold_counts_as_at_it_whatever_the_rounding() {
+        // Three evaluations, then ten whose success rates sum to exactly 9: the moving mean's
+        // running sum makes their mean a hair below 0.9 in `f64`.
+        let mut v = vec![0.2, 0.0, 0.4];
+        v.extend([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.8, 0.8, 0.8, 0.6]);
+        let last = *moving_mean(&v, WINDOW).last().unwrap();
+        assert!(last < CONVERGED_SUCCESS, "the premise: {last}");
+        let success = |v: &[f64]| settled_at(&rows(v), |r| r.success_rate, converged);
+        assert_eq!(success(&v), Some(13_000));
+        // One episode fewer in the window (a sum of 8.8) is below the threshold.
+        v[12] = 0.4;
+        assert_eq!(success(&v), None);
+        // Energy alike: ten evaluations of 5 actions per episode on average, whose mean comes
+        // out a hair above 5 after ten of 8.
+        let mut e = vec![8.0; 10];
+        e.extend([5.4, 4.4, 4.2, 5.6, 4.4, 6.6, 6.6, 4.2, 4.4, 4.2]);
+        let last = *moving_mean(&e, WINDOW).last().unwrap();
+        assert!(last > SETTLED_ENERGY, "the premise: {last}");
+        let energy = |e: &[f64]| settled_at(&rows(e), |r| r.avg_energy, few_actions);
+        assert_eq!(energy(&e), Some(20_000));
+        // One action more in one episode of the window (a mean of 5.02) is above it.
+        e[19] = 4.4;
+        assert_eq!(energy(&e), None);
     }
 }

@@ -1,6 +1,6 @@
 //! The evaluation of one algorithm pooled over its seeds: per-task means, the tasks every seed
-//! solved, and the summary row of the report's evaluation table ([`EvalSummary`]); and of three
-//! algorithms or more on the same tasks, those every one solved ([`SolvedByAll`]).
+//! solved, and the summary row of the report's evaluation table ([`EvalSummary`]); and of the
+//! evaluated algorithms on the same tasks, those every one solved ([`SolvedByAll`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -150,8 +150,8 @@ pub struct OnSolvedTasks {
 }
 
 /// The algorithms of `groups` that were evaluated, over the tasks every one of them solved, or
-/// `None` with fewer than three: two are compared on the tasks both solved by the paper's
-/// statistics already.
+/// `None` with fewer than two, or when the two are MOSEAC and SEAC: the paper's statistics
+/// compare those on the tasks both solved already.
 pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
     let evaluated: Vec<&Group<'_>> = groups
         .iter()
@@ -160,7 +160,8 @@ pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
                 .any(|r| r.eval.as_ref().is_some_and(|e| !e.is_empty()))
         })
         .collect();
-    if evaluated.len() < 3 {
+    let names: Vec<&str> = evaluated.iter().map(|(a, _)| a.as_str()).collect();
+    if names.len() < 2 || names == ["moseac", "seac"] {
         return None;
     }
     let common = evaluated

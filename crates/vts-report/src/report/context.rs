@@ -74,7 +74,8 @@ pub struct Report<'a> {
     pub notes: Vec<String>,
     /// Each evaluated algorithm's evaluation pooled over seeds.
     pub evaluation: BTreeMap<String, EvalSummary>,
-    /// With three evaluated algorithms or more, each over the tasks every one solved.
+    /// The evaluated algorithms over the tasks every one solved, unless they are MOSEAC and
+    /// SEAC alone ([`crate::evaluation::solved_by_all`]).
     pub solved_by_all: Option<SolvedByAll>,
     /// Energy, MOSEAC against SEAC, over all tasks: the verdict's basis.
     pub energy: Comparison,

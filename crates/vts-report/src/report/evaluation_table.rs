@@ -1,5 +1,6 @@
-//! `## Evaluation on the 300 tasks`: each algorithm's evaluation pooled over its seeds, and,
-//! with three algorithms or more, their energy and time on the tasks every one of them solved.
+//! `## Evaluation on the 300 tasks`: each algorithm's evaluation pooled over its seeds, and
+//! their energy and time on the tasks every one of them solved (unless they are MOSEAC and
+//! SEAC alone, whom the statistics sections compare on that basis).
 
 use std::fmt::Write as _;
 
@@ -50,8 +51,8 @@ pub fn write(r: &Report<'_>, w: &mut String) {
     write_common(r, w);
 }
 
-/// `### On the tasks every algorithm solved`, with three evaluated algorithms or more
-/// ([`crate::evaluation::solved_by_all`]): each one's energy and time over the same episodes.
+/// `### On the tasks every algorithm solved` ([`crate::evaluation::solved_by_all`]): each
+/// evaluated algorithm's energy and time over the same episodes.
 fn write_common(r: &Report<'_>, w: &mut String) {
     let Some(common) = &r.solved_by_all else {
         return;
@@ -61,13 +62,16 @@ fn write_common(r: &Report<'_>, w: &mut String) {
         let _ = writeln!(w, "No task was solved by every algorithm.\n");
         return;
     }
+    let tasks = match common.tasks {
+        1 => "The one task".to_owned(),
+        n => format!("The {n} tasks"),
+    };
     let _ = writeln!(
         w,
-        "The {} tasks that every seed of every algorithm above solved: the same episodes for \
+        "{tasks} that every seed of every evaluated algorithm solved: the same episodes for \
          each, so that the means compare across action rates, which the table above's do not \
          (a timeout's cost depends on the rate). Per task the mean over seeds, then mean (SD) \
-         over the tasks.\n",
-        common.tasks
+         over the tasks.\n"
     );
     let _ = writeln!(w, "| Algorithm | Energy mean (SD) | Time mean (SD), s |");
     let _ = writeln!(w, "| --- | ---: | ---: |");
@@ -114,7 +118,7 @@ mod tests {
             md.contains("| ctco | not evaluated | | | | | | | | |"),
             "{md}"
         );
-        // Two evaluated algorithms: the statistics sections compare them; no common table.
+        // MOSEAC and SEAC alone: the statistics sections compare them; no common table.
         assert!(!md.contains("every algorithm solved"), "{md}");
     }
 
@@ -145,5 +149,15 @@ mod tests {
         // SEAC on the same tasks: 4 + t % 3 + t % 2 = 4, 6, 6, 5, 7, 4 (mean 5.333).
         assert!(common.contains("| seac | 5.333 ("), "{common}");
         assert!(common.contains("| sac-20hz | 4.000 (0.894) |"), "{common}");
+        // When no task is solved by all, the section says so instead of a table of NaN.
+        for row in runs[2].eval.as_mut().unwrap() {
+            row.success = false;
+        }
+        let mut md = String::new();
+        write(&report(&runs, &m), &mut md);
+        assert!(
+            md.contains("No task was solved by every algorithm.") && !md.contains("NaN"),
+            "{md}"
+        );
     }
 }

@@ -19,8 +19,8 @@ pub struct Summary<'a> {
     machine: &'a str,
     runs: Vec<RunSummary>,
     evaluation: &'a BTreeMap<String, EvalSummary>,
-    /// With three evaluated algorithms or more, each one's energy and time over the tasks every
-    /// one solved.
+    /// Each evaluated algorithm's energy and time over the tasks every one solved, unless they
+    /// are MOSEAC and SEAC alone.
     #[serde(skip_serializing_if = "Option::is_none")]
     solved_by_all: Option<&'a SolvedByAll>,
     moseac_vs_seac_energy: &'a Comparison,
@@ -208,7 +208,7 @@ mod tests {
         assert_eq!(v["runs"][1]["steps"], 12_000);
         assert_eq!(v["runs"][1]["status"], "finished");
         assert!(v.get("shipped").is_none(), "{v}");
-        // Two algorithms: their comparison is the paper's, on the tasks both solved.
+        // MOSEAC and SEAC alone: their comparison is the paper's, on the tasks both solved.
         assert!(v.get("solved_by_all").is_none(), "{v}");
     }
 
@@ -234,5 +234,10 @@ mod tests {
         assert_eq!(algos, ["moseac", "seac", "sac-20hz"]);
         // MOSEAC on tasks 1 to 6: energies 4, 5, 3, 4, 5, 3, mean 4 (over all 8 it is 3.875).
         assert_eq!(common["algorithms"][0]["energy_mean"], 4.0, "{v}");
+        // Two algorithms other than MOSEAC and SEAC alone: compared on their common tasks too.
+        let pair = [runs[0].clone(), runs[2].clone()];
+        let v: serde_json::Value =
+            serde_json::from_str(&json(&report(&pair, &m)).unwrap()).unwrap();
+        assert_eq!(v["solved_by_all"]["tasks"], 7, "{v}");
     }
 }
