@@ -25,6 +25,7 @@ use crate::comparison::Comparison;
 use crate::evaluation::EvalSummary;
 use crate::paper::{Outcome, outcome};
 use crate::runs::Group;
+use crate::shipped::thousands;
 
 /// Evaluations in the moving mean of a training curve.
 pub const WINDOW: usize = 10;
@@ -137,11 +138,19 @@ fn algo_settled(
     Some(steps.and_then(|s| s.into_iter().max()))
 }
 
-/// A settling step in words.
+/// A settling step in words: "2,955,000" or "never".
 fn step_words(s: Option<u64>) -> String {
     match s {
-        Some(s) => format!("{s}"),
+        Some(s) => thousands(s),
         None => "never".to_owned(),
+    }
+}
+
+/// Whether and where a curve settles, as a predicate: "settles at 940,000" or "never settles".
+fn settles(s: Option<u64>) -> String {
+    match s {
+        Some(s) => format!("settles at {}", thousands(s)),
+        None => "never settles".to_owned(),
     }
 }
 
@@ -290,8 +299,8 @@ fn sac_late_and_worse(
         let worse = success(sac) < success("moseac").min(success("seac"));
         verdicts.push(if worse { late } else { Some(false) });
         parts.push(format!(
-            "{sac} settles at {} and solves {}",
-            step_words(at(sac)),
+            "{sac} {} and solves {}",
+            settles(at(sac)),
             pct(success(sac))
         ));
     }
@@ -302,13 +311,13 @@ fn sac_late_and_worse(
     };
     let evidence = format!(
         "the first step from which the success curve, a moving mean over {WINDOW} evaluations, \
-         stays at or above {:.0}%, and the success on the evaluation tasks: MOSEAC settles at {} \
-         and solves {}, SEAC at {} and {}; {}. The claim holds if each SAC settles later than \
+         stays at or above {:.0}%, and the success on the evaluation tasks: MOSEAC {} and \
+         solves {}, SEAC {} and solves {}; {}. The claim holds if each SAC settles later than \
          both (or never) and solves fewer tasks than both",
         100.0 * CONVERGED_SUCCESS,
-        step_words(at("moseac")),
+        settles(at("moseac")),
         pct(success("moseac")),
-        step_words(at("seac")),
+        settles(at("seac")),
         pct(success("seac")),
         parts.join(", ")
     );
@@ -405,6 +414,10 @@ mod tests {
     }
 
     fn decisions(runs: &[crate::runs::Run]) -> Vec<Decision> {
+        claims(runs).into_iter().map(|c| c.decision).collect()
+    }
+
+    fn claims(runs: &[crate::runs::Run]) -> Vec<Claim> {
         let groups = crate::runs::by_algo(runs);
         let evaluation = groups
             .iter()
@@ -419,9 +432,26 @@ mod tests {
             [&missing, &missing],
             [&missing, &missing],
         )
-        .into_iter()
-        .map(|c| c.decision)
-        .collect()
+    }
+
+    #[test]
+    fn claim_three_says_where_each_curve_settles_in_words() {
+        let runs = [
+            run_of("moseac", &learns_at(40), 5),
+            run_of("seac", &learns_at(8), 10),
+            run_of("sac-20hz", &learns_at(20), 8),
+            run_of("sac-60hz", &learns_at(40), 9),
+        ];
+        let settled = settled_at(&runs[2].metrics, |r| r.success_rate, converged).unwrap();
+        assert!(settled >= 1000, "{settled}");
+        let evidence = &claims(&runs)[2].evidence;
+        for part in [
+            "MOSEAC never settles and solves".to_owned(),
+            format!("sac-20hz settles at {} and solves", thousands(settled)),
+            "sac-60hz never settles".to_owned(),
+        ] {
+            assert!(evidence.contains(&part), "{part:?} not in {evidence:?}");
+        }
     }
 
     #[test]
