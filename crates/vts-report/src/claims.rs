@@ -40,9 +40,11 @@ pub const SETTLED_ENERGY: f64 = 5.0;
 
 /// How far a smoothed value may miss a threshold by rounding alone and still count as at it.
 /// The curves are means of rates such as 0.2 or 0.8, which binary floating point holds only
-/// approximately: ten evaluations whose rates sum to exactly 9 average to 0.8999999999999999
-/// in `f64`, not to 0.9. One episode of the 50 in a window moves a smoothed success rate by
-/// 0.02 and a smoothed energy by at least as much, so no real difference is this small.
+/// approximately, and [`moving_mean`]'s running sum carries the rounding of the values it has
+/// dropped: on the paper-budget curves, windows whose rates sum to exactly 9 came out as
+/// 0.8999999999999992 to 0.8999999999999997, not 0.9. With `n` episodes per evaluation one
+/// episode moves a smoothed success rate by 1/(10 n) and a smoothed energy by at least as much
+/// (0.02 with the paper's 5), so no real difference is this small.
 pub const ROUNDING: f64 = 1e-9;
 
 /// Whether a smoothed success rate is at or above [`CONVERGED_SUCCESS`].
@@ -442,15 +444,16 @@ mod tests {
             run_of("sac-20hz", &learns_at(20), 8),
             run_of("sac-60hz", &learns_at(40), 9),
         ];
-        let settled = settled_at(&runs[2].metrics, |r| r.success_rate, converged).unwrap();
-        assert!(settled >= 1000, "{settled}");
+        // One evaluation every 1,000 steps: nine successes of the last ten from the 17th
+        // (SEAC, learning at the 9th) and the 29th (SAC 20 Hz, learning at the 21st).
         let evidence = &claims(&runs)[2].evidence;
         for part in [
-            "MOSEAC never settles and solves".to_owned(),
-            format!("sac-20hz settles at {} and solves", thousands(settled)),
-            "sac-60hz never settles".to_owned(),
+            "MOSEAC never settles and solves 50.0%",
+            "SEAC settles at 17,000 and solves 100.0%",
+            "sac-20hz settles at 29,000 and solves 80.0%",
+            "sac-60hz never settles and solves 90.0%",
         ] {
-            assert!(evidence.contains(&part), "{part:?} not in {evidence:?}");
+            assert!(evidence.contains(part), "{part:?} not in {evidence:?}");
         }
     }
 
