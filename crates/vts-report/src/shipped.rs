@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use vts_run::{EvalRow, Status, read_eval};
 
 use crate::comparison::Comparisons;
-use crate::evaluation::{EvalSummary, eval_summaries};
+use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all};
 use crate::markdown::f3;
 use crate::runs::{Run, algo_rank, by_algo};
 
@@ -227,6 +227,8 @@ pub struct Shipped {
     pub evaluation: BTreeMap<String, EvalSummary>,
     /// MOSEAC against SEAC, as the matrix's own runs are compared.
     pub comparisons: Comparisons,
+    /// The policies over the tasks every one solved, unless they are MOSEAC and SEAC alone.
+    pub solved_by_all: Option<SolvedByAll>,
 }
 
 impl Shipped {
@@ -372,6 +374,7 @@ pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
     Some(Shipped {
         evaluation: eval_summaries(&groups),
         comparisons: Comparisons::of(&groups),
+        solved_by_all: solved_by_all(&groups),
         manifest,
         policies,
     })
@@ -414,6 +417,25 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
             f3(time.moseac.0),
             f3(energy.seac.0),
             f3(time.seac.0)
+        ));
+    }
+    if let Some(common) = s.solved_by_all.as_ref().filter(|c| c.tasks > 0) {
+        let each: Vec<String> = common
+            .algorithms
+            .iter()
+            .map(|a| {
+                format!(
+                    "{} {:.2} actions and {:.2} s",
+                    display_name(&a.algo),
+                    a.energy_mean,
+                    a.time_mean
+                )
+            })
+            .collect();
+        lines.push(format!(
+            "  over the {} tasks every policy solved: {}",
+            common.tasks,
+            each.join(", ")
         ));
     }
     for f in &s.manifest.failed {

@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 
 use super::context::Report;
+use crate::evaluation::SolvedByAll;
 use crate::markdown::f3;
 use crate::paper::EVAL_TASKS;
 
@@ -58,8 +59,14 @@ fn write_common(r: &Report<'_>, w: &mut String) {
         return;
     };
     let _ = writeln!(w, "### On the tasks every algorithm solved\n");
+    solved_by_all_table(common, "every seed of every evaluated algorithm", w);
+}
+
+/// The paragraph and table of `common`, the tasks that `who` ("every shipped policy") solved,
+/// or a sentence saying there are none.
+pub(super) fn solved_by_all_table(common: &SolvedByAll, who: &str, w: &mut String) {
     if common.tasks == 0 {
-        let _ = writeln!(w, "No task was solved by every algorithm.\n");
+        let _ = writeln!(w, "No task was solved by {who}.\n");
         return;
     }
     let tasks = match common.tasks {
@@ -68,10 +75,9 @@ fn write_common(r: &Report<'_>, w: &mut String) {
     };
     let _ = writeln!(
         w,
-        "{tasks} that every seed of every evaluated algorithm solved: the same episodes for \
-         each, so that the means compare across action rates, which the table above's do not \
-         (a timeout's cost depends on the rate). Per task the mean over seeds, then mean (SD) \
-         over the tasks.\n"
+        "{tasks} that {who} solved: the same episodes for each, so that the means compare \
+         across action rates, which all-task means do not (a timeout's cost depends on the \
+         rate). Per task the mean over seeds, then mean (SD) over the tasks.\n"
     );
     let _ = writeln!(w, "| Algorithm | Energy mean (SD) | Time mean (SD), s |");
     let _ = writeln!(w, "| --- | ---: | ---: |");
@@ -156,7 +162,8 @@ mod tests {
         let mut md = String::new();
         write(&report(&runs, &m), &mut md);
         assert!(
-            md.contains("No task was solved by every algorithm.") && !md.contains("NaN"),
+            md.contains("No task was solved by every seed of every evaluated algorithm.")
+                && !md.contains("NaN"),
             "{md}"
         );
     }

@@ -6,6 +6,7 @@
 use std::fmt::Write as _;
 
 use super::context::Report;
+use super::evaluation_table::solved_by_all_table;
 use crate::comparison::Comparison;
 use crate::markdown::rate;
 use crate::paper::{PAPER_STEPS, claim_sentence_of, solved_sentence, table_beside_paper};
@@ -80,6 +81,9 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         "- {}\n",
         claim_sentence_of("their evaluation", "time", &c.time)
     );
+    if let Some(common) = &s.solved_by_all {
+        solved_by_all_table(common, "every shipped policy", w);
+    }
 }
 
 /// Whether each policy's evaluation here is the committed one, loudly when it is not.
@@ -222,6 +226,12 @@ mod tests {
         }
         assert_eq!(v["shipped"]["policies"][0]["env_step"], 3_000_000, "{v}");
         assert_eq!(v["shipped"]["tasks_solved_by_both"], 11, "{v}");
+        let common = r.shipped.as_ref().unwrap().solved_by_all.as_ref();
+        assert_eq!(
+            v["shipped"]["solved_by_all"]["tasks"],
+            common.map_or(serde_json::Value::Null, |c| c.tasks.into()),
+            "{v}"
+        );
         let mut result = String::new();
         crate::report::title::result(r, &mut result);
         assert!(result.starts_with("## This matrix's runs\n\n"), "{result}");
@@ -251,7 +261,24 @@ mod tests {
             .map(|l| l.split(':').next().unwrap().trim())
             .collect();
         assert_eq!(named, ["MOSEAC", "SEAC", "SAC 20 Hz"], "{lines:?}");
-        let md = with_report(s, |r| tests::section(write, r));
+        // All three solve tasks 0 to 10: MOSEAC's energies 3, 4, 5, ... (mean 43 / 11), SAC
+        // 20 Hz's 20, each time 0.5 s and a tenth of the energy.
+        assert!(
+            lines.iter().any(|l| l.starts_with(
+                "  over the 11 tasks every policy solved: MOSEAC 3.91 actions and 0.89 s, SEAC "
+            ) && l.ends_with(", SAC 20 Hz 20.00 actions and 2.50 s")),
+            "{lines:?}"
+        );
+        let md = section_of(s);
+        assert!(
+            md.contains("The 11 tasks that every shipped policy solved:"),
+            "{md}"
+        );
+        assert!(md.contains("| moseac | 3.909 ("), "{md}");
+        assert!(
+            md.contains("| sac-20hz | 20.000 (0.000) | 2.500 (0.000) |"),
+            "{md}"
+        );
         assert!(
             md.contains(
                 "Success: MOSEAC 91.7% (11 of 12 tasks), SEAC 91.7% (11 of 12 tasks), SAC 20 Hz \
@@ -277,6 +304,8 @@ mod tests {
             "{md}"
         );
         assert!(!md.contains("Not reproduced"), "{md}");
+        // MOSEAC and SEAC alone are compared by the paper's statistics, not a common table.
+        assert!(!md.contains("every shipped policy solved"), "{md}");
         assert!(
             md.contains("Success: MOSEAC 91.7% (11 of 12 tasks), SEAC 91.7% (11 of 12 tasks)."),
             "{md}"

@@ -64,6 +64,9 @@ struct ShippedSummary<'a> {
     moseac_vs_seac_time_solved: &'a Comparison,
     moseac_vs_seac_energy: &'a Comparison,
     moseac_vs_seac_time: &'a Comparison,
+    /// The policies over the tasks every one solved, unless they are MOSEAC and SEAC alone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solved_by_all: Option<&'a SolvedByAll>,
 }
 
 /// One shipped policy in `summary.json`.
@@ -118,6 +121,7 @@ impl<'a> ShippedSummary<'a> {
             moseac_vs_seac_time_solved: &c.time_solved,
             moseac_vs_seac_energy: &c.energy,
             moseac_vs_seac_time: &c.time,
+            solved_by_all: s.solved_by_all.as_ref(),
         }
     }
 }
