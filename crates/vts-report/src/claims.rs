@@ -44,7 +44,7 @@ pub const SETTLED_ENERGY: f64 = 5.0;
 /// dropped: on the paper-budget curves, windows whose rates sum to exactly 9 came out as
 /// 0.8999999999999992 to 0.8999999999999997, not 0.9. With `n` episodes per evaluation one
 /// episode moves a smoothed success rate by 1/(10 n) and a smoothed energy by at least as much
-/// (0.02 with the paper's 5), so no real difference is this small.
+/// (0.02 with the 5 of the `converge` profile), so no real difference is this small.
 pub const ROUNDING: f64 = 1e-9;
 
 /// Whether a smoothed success rate is at or above [`CONVERGED_SUCCESS`].
