@@ -6,8 +6,9 @@
 //! code's own curves):
 //! 1. MOSEAC trains slightly faster than SEAC (the paper's Figure 1b, energy against steps).
 //! 2. CTCO performs worse than both fixed-rate SACs.
-//! 3. SAC at 20 Hz and 60 Hz converge late (the published curves reach about +480 only after
-//!    about 2.5e6 steps) and worse than MOSEAC and SEAC.
+//! 3. SAC at 20 Hz and 60 Hz converge late (the published code's curves, its
+//!    `img/average_reward.jpg`, stay near 0 until about 1.8e6 steps and reach about +480 only
+//!    after 2.5e6, at about 2.6e6 for 20 Hz and 2.8e6 for 60 Hz) and worse than MOSEAC and SEAC.
 //! 4. MOSEAC's energy and time are lower than SEAC's (Tables 3-5), over the tasks both solve
 //!    and over all tasks.
 //!
