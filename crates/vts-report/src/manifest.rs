@@ -34,7 +34,7 @@ pub enum Profile {
     /// A tenth of the paper's budget (3e5 environment steps per run).
     Short,
     /// The paper's budget (3e6 environment steps per run) at the published learning rates, with
-    /// which MOSEAC and SEAC converge: the five runs take 12 to 25 hours on two cores, resumable.
+    /// which MOSEAC and SEAC converge: the five runs take 12 to 31 hours on two cores, resumable.
     Converge,
     /// The paper's budget (3e6 environment steps per run) with the configs as they are.
     Paper,
