@@ -26,7 +26,7 @@ use crate::comparison::Comparison;
 use crate::evaluation::EvalSummary;
 use crate::paper::{Outcome, outcome};
 use crate::runs::Group;
-use crate::shipped::thousands;
+use crate::shipped::{display_name, thousands};
 
 /// Evaluations in the moving mean of a training curve.
 pub const WINDOW: usize = 10;
@@ -302,7 +302,8 @@ fn sac_late_and_worse(
         let worse = success(sac) < success("moseac").min(success("seac"));
         verdicts.push(if worse { late } else { Some(false) });
         parts.push(format!(
-            "{sac} {} and solves {}",
+            "{} {} and solves {}",
+            display_name(sac),
             settles(at(sac)),
             pct(success(sac))
         ));
@@ -451,8 +452,8 @@ mod tests {
         for part in [
             "MOSEAC never settles and solves 50.0%",
             "SEAC settles at 17,000 and solves 100.0%",
-            "sac-20hz settles at 29,000 and solves 80.0%",
-            "sac-60hz never settles and solves 90.0%",
+            "SAC 20 Hz settles at 29,000 and solves 80.0%",
+            "SAC 60 Hz never settles and solves 90.0%",
         ] {
             assert!(evidence.contains(part), "{part:?} not in {evidence:?}");
         }
