@@ -36,4 +36,16 @@ if ! pgrep -f "watch.py $DIR" > /dev/null; then
     cp "$REPO/scripts/paper-budget/watch.py" "$DIR/watch.py"
     nohup python3 "$DIR/watch.py" "$DIR" > /dev/null 2>&1 &
 fi
+# Beside the matrix, once its SACs finished: SAC 20 Hz under the published code's reward
+# (docs/results/paper-budget/README.md, "Beside CTCO"), in DIR/extra, resumed here too, with its
+# own watcher started from inside DIR/extra so that its command line never matches the one above.
+EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
+if [ -f "$EXTRA/checkpoint.ckpt" ] && [ "$(cat "$EXTRA/status" 2>/dev/null || true)" != finished ]; then
+    if ! pgrep -f "vts train .*$EXTRA" > /dev/null; then
+        nohup nice -n 10 "$DIR/bin/vts" train --resume "$EXTRA" --threads 1 >> "$DIR/extra/run.log" 2>&1 &
+    fi
+    if ! pgrep -f "watch.py \.$" > /dev/null; then
+        (cd "$DIR/extra" && nohup python3 ./watch.py . > /dev/null 2>&1 &)
+    fi
+fi
 echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/run.log; milestones $DIR/milestones/watch.log"
