@@ -28,4 +28,10 @@ for run in "$RUNS"/*/; do
     printf '| %s | %s | %s (%s) | %s |\n' "$name" "$(date -u -r "$run/config.toml" '+%Y-%m-%d %H:%M UTC')" \
         "$(printf '%s' "$step" | sed ':a;s/\B[0-9]\{3\}\>/,&/;ta')" "$NOW" "$state"
 done
+# The run beside the matrix (README, "Beside CTCO"): its curve so far, beside its config.
+EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
+if [ -s "$EXTRA/metrics.csv" ]; then
+    cp "$EXTRA/metrics.csv" "$OUT/../sac-20hz-moseac-reward/progress.metrics.csv"
+    echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"
+fi
 echo "written: $OUT" >&2
