@@ -31,7 +31,7 @@ done
 # The run beside the matrix (README, "Beside CTCO"): its curve so far, beside its config.
 EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
 if [ -s "$EXTRA/metrics.csv" ]; then
-    cp "$EXTRA/metrics.csv" "$OUT/../sac-20hz-moseac-reward/progress.metrics.csv"
+    cp "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"
     echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"
 fi
 echo "written: $OUT" >&2
