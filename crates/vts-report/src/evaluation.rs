@@ -122,15 +122,30 @@ pub fn eval_summary(runs: &[&Run]) -> Option<EvalSummary> {
 }
 
 /// Energy and time of each evaluated algorithm over the same tasks: those that every seed of
-/// every evaluated algorithm solved. The pooled evaluation counts each failure at its cost,
-/// which depends on the action rate (500 actions are 25 s at 20 Hz and up to 500 s with
-/// durations of up to 1 s), so its means do not compare across rates; these do.
+/// every evaluated algorithm solved (or every one but those in `left_out`). The pooled
+/// evaluation counts each failure at its cost, which depends on the action rate (500 actions
+/// are 25 s at 20 Hz and up to 500 s with durations of up to 1 s), so its means do not compare
+/// across rates; these do.
 #[derive(Debug, Clone, Serialize)]
 pub struct SolvedByAll {
-    /// The tasks every seed of every evaluated algorithm solved.
+    /// The tasks every seed of every algorithm of `algorithms` solved.
     pub tasks: usize,
     /// Each algorithm's means over them, in the groups' order.
     pub algorithms: Vec<OnSolvedTasks>,
+    /// The evaluated algorithms left out ([`solved_by_most`]); empty in [`solved_by_all`].
+    pub left_out: Vec<String>,
+}
+
+impl SolvedByAll {
+    /// `""` without [`SolvedByAll::left_out`], else `" but ctco"` (`" but ctco and sac-60hz"`),
+    /// each algorithm named by `name`.
+    pub fn but(&self, name: impl Fn(&str) -> String) -> String {
+        if self.left_out.is_empty() {
+            return String::new();
+        }
+        let names: Vec<String> = self.left_out.iter().map(|a| name(a)).collect();
+        format!(" but {}", names.join(" and "))
+    }
 }
 
 /// One algorithm over the tasks of a [`SolvedByAll`]: per task the mean over seeds, then the
@@ -149,17 +164,47 @@ pub struct OnSolvedTasks {
     pub time_sd: f64,
 }
 
-/// The algorithms of `groups` that were evaluated, over the tasks every one of them solved, or
-/// `None` with fewer than two, or when the two are MOSEAC and SEAC: the paper's statistics
-/// compare those on the tasks both solved already.
-pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
-    let evaluated: Vec<&Group<'_>> = groups
+/// The share of its evaluated tasks below which an algorithm is left out of
+/// [`solved_by_most`]: one that solves fewer than half of them would shrink the tasks all
+/// solve to its few, and the others' comparison with them.
+pub const FEW_SOLVED: f64 = 0.5;
+
+/// The groups with an evaluation.
+fn evaluated<'g, 'a>(groups: &'g [Group<'a>]) -> Vec<&'g Group<'a>> {
+    groups
         .iter()
         .filter(|(_, runs)| {
             runs.iter()
                 .any(|r| r.eval.as_ref().is_some_and(|e| !e.is_empty()))
         })
-        .collect();
+        .collect()
+}
+
+/// The algorithms of `groups` that were evaluated, over the tasks every one of them solved, or
+/// `None` with fewer than two, or when the two are MOSEAC and SEAC: the paper's statistics
+/// compare those on the tasks both solved already.
+pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
+    over_common_tasks(&evaluated(groups), Vec::new())
+}
+
+/// As [`solved_by_all`], over the evaluated algorithms that each solved at least
+/// [`FEW_SOLVED`] of the tasks they were evaluated on; `None` when none solved fewer (the
+/// table would be [`solved_by_all`]'s) or when fewer than two, or MOSEAC and SEAC alone, are
+/// left.
+pub fn solved_by_most(groups: &[Group<'_>]) -> Option<SolvedByAll> {
+    let (kept, few): (Vec<&Group<'_>>, Vec<&Group<'_>>) =
+        evaluated(groups).into_iter().partition(|(_, runs)| {
+            let tasks = per_task_means(runs, |e| e.energy).len();
+            solved_tasks(runs).len() as f64 >= FEW_SOLVED * tasks as f64
+        });
+    if few.is_empty() {
+        return None;
+    }
+    over_common_tasks(&kept, few.iter().map(|(a, _)| a.clone()).collect())
+}
+
+/// `evaluated` over the tasks every one of them solved ([`solved_by_all`]'s rule for `None`).
+fn over_common_tasks(evaluated: &[&Group<'_>], left_out: Vec<String>) -> Option<SolvedByAll> {
     let names: Vec<&str> = evaluated.iter().map(|(a, _)| a.as_str()).collect();
     if names.len() < 2 || names == ["moseac", "seac"] {
         return None;
@@ -193,6 +238,7 @@ pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
     Some(SolvedByAll {
         tasks: common.len(),
         algorithms,
+        left_out,
     })
 }
 

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use vts_run::{EvalRow, Status, read_eval};
 
 use crate::comparison::Comparisons;
-use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all};
+use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all, solved_by_most};
 use crate::markdown::f3;
 use crate::runs::{Run, algo_rank, by_algo};
 
@@ -229,6 +229,9 @@ pub struct Shipped {
     pub comparisons: Comparisons,
     /// The policies over the tasks every one solved, unless they are MOSEAC and SEAC alone.
     pub solved_by_all: Option<SolvedByAll>,
+    /// The same without the policies that solved fewer than half of the tasks, when there are
+    /// some ([`crate::evaluation::solved_by_most`]).
+    pub solved_by_most: Option<SolvedByAll>,
 }
 
 impl Shipped {
@@ -375,6 +378,7 @@ pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
         evaluation: eval_summaries(&groups),
         comparisons: Comparisons::of(&groups),
         solved_by_all: solved_by_all(&groups),
+        solved_by_most: solved_by_most(&groups),
         manifest,
         policies,
     })
@@ -419,7 +423,8 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
             f3(time.seac.0)
         ));
     }
-    if let Some(common) = s.solved_by_all.as_ref().filter(|c| c.tasks > 0) {
+    let tables = [&s.solved_by_all, &s.solved_by_most];
+    for common in tables.into_iter().flatten().filter(|c| c.tasks > 0) {
         let each: Vec<String> = common
             .algorithms
             .iter()
@@ -433,8 +438,9 @@ pub fn summary_lines(s: &Shipped) -> Vec<String> {
             })
             .collect();
         lines.push(format!(
-            "  over the {} tasks every policy solved: {}",
+            "  over the {} tasks every policy{} solved: {}",
             common.tasks,
+            common.but(display_name),
             each.join(", ")
         ));
     }

@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use crate::comparison::{Comparison, Comparisons, moseac_and_seac};
-use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all};
+use crate::evaluation::{EvalSummary, SolvedByAll, eval_summaries, solved_by_all, solved_by_most};
 use crate::manifest::{self, Manifest};
 use crate::markdown::rate;
 use crate::optimum::AgainstOptimum;
@@ -77,6 +77,9 @@ pub struct Report<'a> {
     /// The evaluated algorithms over the tasks every one solved, unless they are MOSEAC and
     /// SEAC alone ([`crate::evaluation::solved_by_all`]).
     pub solved_by_all: Option<SolvedByAll>,
+    /// The same without the algorithms that solved fewer than half of the tasks, when there
+    /// are some ([`crate::evaluation::solved_by_most`]).
+    pub solved_by_most: Option<SolvedByAll>,
     /// Energy, MOSEAC against SEAC, over all tasks: the verdict's basis.
     pub energy: Comparison,
     /// Time, MOSEAC against SEAC, over all tasks: the verdict's basis.
@@ -123,6 +126,7 @@ impl<'a> Report<'a> {
         } = Comparisons::of(&groups);
         let evaluation = eval_summaries(&groups);
         let solved_by_all = solved_by_all(&groups);
+        let solved_by_most = solved_by_most(&groups);
         let both_solve = ["moseac", "seac"].iter().all(|a| {
             evaluation
                 .get(*a)
@@ -152,6 +156,7 @@ impl<'a> Report<'a> {
             notes,
             evaluation,
             solved_by_all,
+            solved_by_most,
             energy,
             time,
             energy_solved,

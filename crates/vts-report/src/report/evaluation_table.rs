@@ -60,11 +60,20 @@ fn write_common(r: &Report<'_>, w: &mut String) {
     };
     let _ = writeln!(w, "### On the tasks every algorithm solved\n");
     solved_by_all_table(common, "every seed of every evaluated algorithm", w);
+    if let Some(most) = &r.solved_by_most {
+        let _ = writeln!(
+            w,
+            "### On the tasks every algorithm{} solved\n",
+            most.but(str::to_owned)
+        );
+        solved_by_all_table(most, "every seed of every evaluated algorithm", w);
+    }
 }
 
-/// The paragraph and table of `common`, the tasks that `who` ("every shipped policy") solved,
-/// or a sentence saying there are none.
+/// The paragraph and table of `common`, the tasks that `who` ("every shipped policy"), but
+/// those `common` left out, solved, or a sentence saying there are none.
 pub(super) fn solved_by_all_table(common: &SolvedByAll, who: &str, w: &mut String) {
+    let who = &format!("{who}{}", common.but(str::to_owned));
     if common.tasks == 0 {
         let _ = writeln!(w, "No task was solved by {who}.\n");
         return;
@@ -73,11 +82,24 @@ pub(super) fn solved_by_all_table(common: &SolvedByAll, who: &str, w: &mut Strin
         1 => "The one task".to_owned(),
         n => format!("The {n} tasks"),
     };
+    // FEW_SOLVED is one half.
+    let left_out = match common.left_out.as_slice() {
+        [] => String::new(),
+        [one] => format!(
+            " ({one} solved fewer than half of the tasks and is left out, or the others would \
+             compare on its few only.)"
+        ),
+        some => format!(
+            " ({} solved fewer than half of the tasks each and are left out, or the others \
+             would compare on their few only.)",
+            some.join(" and ")
+        ),
+    };
     let _ = writeln!(
         w,
         "{tasks} that {who} solved: the same episodes for each, so that the means compare \
          across action rates, which all-task means do not (a timeout's cost depends on the \
-         rate). Per task the mean over seeds, then mean (SD) over the tasks.\n"
+         rate). Per task the mean over seeds, then mean (SD) over the tasks.{left_out}\n"
     );
     let _ = writeln!(w, "| Algorithm | Energy mean (SD) | Time mean (SD), s |");
     let _ = writeln!(w, "| --- | ---: | ---: |");
@@ -166,5 +188,47 @@ mod tests {
                 && !md.contains("NaN"),
             "{md}"
         );
+    }
+
+    #[test]
+    fn an_algorithm_that_solves_fewer_than_half_is_left_out_of_a_second_table() {
+        let mut runs = runs(12_000);
+        let mut third = runs[0].clone();
+        third.algo = "sac-20hz".into();
+        third.eval.as_mut().unwrap()[3].success = false;
+        runs.push(third);
+        // CTCO solves tasks 0, 1, 2 and 4 of 8: half, so it stays in the one table.
+        let mut ctco = runs[0].clone();
+        ctco.algo = "ctco".into();
+        for row in ctco.eval.as_mut().unwrap() {
+            row.success = [0, 1, 2, 4].contains(&row.task_id);
+        }
+        runs.push(ctco);
+        let m = manifest();
+        let mut md = String::new();
+        write(&report(&runs, &m), &mut md);
+        assert!(md.contains("The 4 tasks that every seed"), "{md}");
+        assert!(!md.contains("but ctco"), "{md}");
+        // Without task 4 it solves 3 of 8: the second table compares the other three on the 6
+        // tasks they all solve, as without CTCO.
+        runs[3].eval.as_mut().unwrap()[4].success = false;
+        let mut md = String::new();
+        write(&report(&runs, &m), &mut md);
+        assert!(md.contains("The 3 tasks that every seed"), "{md}");
+        let most = md
+            .split("### On the tasks every algorithm but ctco solved")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no second table: {md}"));
+        assert!(
+            most.contains("The 6 tasks that every seed of every evaluated algorithm but ctco")
+                && most.contains("(ctco solved fewer than half of the tasks"),
+            "{most}"
+        );
+        assert!(
+            most.contains("| moseac | 4.000 (0.894) | 0.930 (0.024) |"),
+            "{most}"
+        );
+        assert!(most.contains("| sac-20hz | 4.000 (0.894) |"), "{most}");
+        assert!(!most.contains("| ctco |"), "{most}");
     }
 }

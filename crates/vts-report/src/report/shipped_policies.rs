@@ -81,7 +81,7 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         "- {}\n",
         claim_sentence_of("their evaluation", "time", &c.time)
     );
-    if let Some(common) = &s.solved_by_all {
+    for common in [&s.solved_by_all, &s.solved_by_most].into_iter().flatten() {
         solved_by_all_table(common, "every shipped policy", w);
     }
 }

@@ -23,6 +23,9 @@ pub struct Summary<'a> {
     /// are MOSEAC and SEAC alone.
     #[serde(skip_serializing_if = "Option::is_none")]
     solved_by_all: Option<&'a SolvedByAll>,
+    /// The same without the algorithms that solved fewer than half of the tasks, if some did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solved_by_most: Option<&'a SolvedByAll>,
     moseac_vs_seac_energy: &'a Comparison,
     moseac_vs_seac_time: &'a Comparison,
     supports_paper_energy: Option<bool>,
@@ -67,6 +70,9 @@ struct ShippedSummary<'a> {
     /// The policies over the tasks every one solved, unless they are MOSEAC and SEAC alone.
     #[serde(skip_serializing_if = "Option::is_none")]
     solved_by_all: Option<&'a SolvedByAll>,
+    /// The same without the policies that solved fewer than half of the tasks, if some did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    solved_by_most: Option<&'a SolvedByAll>,
 }
 
 /// One shipped policy in `summary.json`.
@@ -122,6 +128,7 @@ impl<'a> ShippedSummary<'a> {
             moseac_vs_seac_energy: &c.energy,
             moseac_vs_seac_time: &c.time,
             solved_by_all: s.solved_by_all.as_ref(),
+            solved_by_most: s.solved_by_most.as_ref(),
         }
     }
 }
@@ -166,6 +173,7 @@ impl<'a> Summary<'a> {
             runs,
             evaluation: &r.evaluation,
             solved_by_all: r.solved_by_all.as_ref(),
+            solved_by_most: r.solved_by_most.as_ref(),
             supports_paper_energy: outcome(&r.energy).map(Outcome::supports),
             supports_paper_time: outcome(&r.time).map(Outcome::supports),
             moseac_vs_seac_energy: &r.energy,
@@ -243,5 +251,28 @@ mod tests {
         let v: serde_json::Value =
             serde_json::from_str(&json(&report(&pair, &m)).unwrap()).unwrap();
         assert_eq!(v["solved_by_all"]["tasks"], 7, "{v}");
+        // Every algorithm solved at least half of the tasks: no second table.
+        assert!(v.get("solved_by_most").is_none(), "{v}");
+        // One that solves 3 of 8 is left out of a second one, over the others' 6 common tasks.
+        let mut ctco = runs[0].clone();
+        ctco.algo = "ctco".into();
+        for row in ctco.eval.as_mut().unwrap() {
+            row.success = row.task_id < 3;
+        }
+        runs.push(ctco);
+        let v: serde_json::Value =
+            serde_json::from_str(&json(&report(&runs, &m)).unwrap()).unwrap();
+        assert_eq!(v["solved_by_all"]["tasks"], 2, "{v}");
+        assert_eq!(v["solved_by_most"]["tasks"], 6, "{v}");
+        assert_eq!(
+            v["solved_by_most"]["left_out"],
+            serde_json::json!(["ctco"]),
+            "{v}"
+        );
+        assert_eq!(
+            v["solved_by_most"]["algorithms"].as_array().unwrap().len(),
+            3,
+            "{v}"
+        );
     }
 }
