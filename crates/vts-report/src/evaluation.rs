@@ -133,7 +133,28 @@ pub struct SolvedByAll {
     /// Each algorithm's means over them, in the groups' order.
     pub algorithms: Vec<OnSolvedTasks>,
     /// The evaluated algorithms left out ([`solved_by_most`]); empty in [`solved_by_all`].
-    pub left_out: Vec<String>,
+    pub left_out: Vec<LeftOut>,
+}
+
+/// An algorithm [`solved_by_most`] left out, and why: it solved fewer than [`FEW_SOLVED`] of
+/// its tasks.
+#[derive(Debug, Clone, Serialize)]
+pub struct LeftOut {
+    /// The algorithm.
+    pub algo: String,
+    /// The tasks every one of its seeds solved.
+    pub solved: usize,
+    /// The tasks every one of its seeds was evaluated on.
+    pub tasks: usize,
+}
+
+/// `names` as a list in words: `a`, `a and b`, `a, b and c`.
+fn in_words(names: &[String]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
 }
 
 impl SolvedByAll {
@@ -143,8 +164,37 @@ impl SolvedByAll {
         if self.left_out.is_empty() {
             return String::new();
         }
-        let names: Vec<String> = self.left_out.iter().map(|a| name(a)).collect();
-        format!(" but {}", names.join(" and "))
+        let names: Vec<String> = self.left_out.iter().map(|a| name(&a.algo)).collect();
+        format!(" but {}", in_words(&names))
+    }
+
+    /// `""` without [`SolvedByAll::left_out`], else why they are left out: `" (ctco solved 27
+    /// of the 300 tasks it was evaluated on, fewer than half, and is left out: ...)"`.
+    pub fn why_left_out(&self) -> String {
+        let each: Vec<String> = self
+            .left_out
+            .iter()
+            .map(|a| {
+                format!(
+                    "{} solved {} of the {} tasks it was evaluated on",
+                    a.algo, a.solved, a.tasks
+                )
+            })
+            .collect();
+        let share = format!("{:.0}%", 100.0 * FEW_SOLVED);
+        match each.len() {
+            0 => String::new(),
+            1 => format!(
+                " ({}, fewer than {share}, and is left out: with it the others would be \
+                 compared on its few tasks only.)",
+                each[0]
+            ),
+            _ => format!(
+                " ({}, each fewer than {share}; they are left out: with them the others would \
+                 be compared on their few tasks only.)",
+                in_words(&each)
+            ),
+        }
     }
 }
 
@@ -192,19 +242,31 @@ pub fn solved_by_all(groups: &[Group<'_>]) -> Option<SolvedByAll> {
 /// table would be [`solved_by_all`]'s) or when fewer than two, or MOSEAC and SEAC alone, are
 /// left.
 pub fn solved_by_most(groups: &[Group<'_>]) -> Option<SolvedByAll> {
-    let (kept, few): (Vec<&Group<'_>>, Vec<&Group<'_>>) =
-        evaluated(groups).into_iter().partition(|(_, runs)| {
-            let tasks = per_task_means(runs, |e| e.energy).len();
-            solved_tasks(runs).len() as f64 >= FEW_SOLVED * tasks as f64
-        });
+    let mut kept = Vec::new();
+    let mut few = Vec::new();
+    for group in evaluated(groups) {
+        let (algo, runs) = group;
+        let tasks = per_task_means(runs, |e| e.energy).len();
+        let solved = solved_tasks(runs).len();
+        // No task that every seed evaluated counts as too few: it would empty the common set.
+        if tasks > 0 && solved as f64 >= FEW_SOLVED * tasks as f64 {
+            kept.push(group);
+        } else {
+            few.push(LeftOut {
+                algo: algo.clone(),
+                solved,
+                tasks,
+            });
+        }
+    }
     if few.is_empty() {
         return None;
     }
-    over_common_tasks(&kept, few.iter().map(|(a, _)| a.clone()).collect())
+    over_common_tasks(&kept, few)
 }
 
 /// `evaluated` over the tasks every one of them solved ([`solved_by_all`]'s rule for `None`).
-fn over_common_tasks(evaluated: &[&Group<'_>], left_out: Vec<String>) -> Option<SolvedByAll> {
+fn over_common_tasks(evaluated: &[&Group<'_>], left_out: Vec<LeftOut>) -> Option<SolvedByAll> {
     let names: Vec<&str> = evaluated.iter().map(|(a, _)| a.as_str()).collect();
     if names.len() < 2 || names == ["moseac", "seac"] {
         return None;
@@ -284,5 +346,83 @@ mod tests {
         let mut unevaluated = run("seac", 2, 10, &[]);
         unevaluated.eval = None;
         assert!(eval_summary(&[&unevaluated]).is_none());
+    }
+
+    /// Eight tasks, those of `solved` reached (1 action and 1 s each), the others timed out.
+    fn solving(algo: &str, seed: i64, solved: &[u64]) -> Run {
+        let rows: Vec<(u64, bool, f64, f64)> = (0..8)
+            .map(|t| {
+                let ok = solved.contains(&t);
+                (t, ok, if ok { 1.0 } else { 500.0 }, 1.0)
+            })
+            .collect();
+        run(algo, seed, 10, &rows)
+    }
+
+    #[test]
+    fn an_algorithm_whose_seeds_together_solve_fewer_than_half_is_left_out() {
+        let all: Vec<u64> = (0..8).collect();
+        let runs = vec![
+            solving("moseac", 0, &all),
+            solving("seac", 0, &all),
+            solving("sac-20hz", 0, &all[..7]),
+            // CTCO's two seeds reach the goal in 11 of 16 episodes (69%), but both on only
+            // tasks 3, 4 and 5: 3 of 8 solved, fewer than half.
+            solving("ctco", 0, &all[..6]),
+            solving("ctco", 1, &all[3..]),
+        ];
+        let groups = crate::runs::by_algo(&runs);
+        assert_eq!(solved_by_all(&groups).unwrap().tasks, 3);
+        let most = solved_by_most(&groups).unwrap();
+        assert_eq!(most.tasks, 7);
+        let algos: Vec<&str> = most.algorithms.iter().map(|a| a.algo.as_str()).collect();
+        assert_eq!(algos, ["moseac", "seac", "sac-20hz"]);
+        let left = &most.left_out[0];
+        assert_eq!(
+            (left.algo.as_str(), left.solved, left.tasks),
+            ("ctco", 3, 8)
+        );
+        assert_eq!(most.but(str::to_owned), " but ctco");
+        // Its seeds solving tasks 0-5 and 1-6 (5 of 8 by both), it stays: no second table.
+        let runs = [
+            &runs[..3],
+            &[
+                solving("ctco", 0, &all[..6]),
+                solving("ctco", 1, &all[1..7]),
+            ],
+        ]
+        .concat();
+        assert!(solved_by_most(&crate::runs::by_algo(&runs)).is_none());
+    }
+
+    #[test]
+    fn no_second_table_leaves_only_moseac_and_seac_and_none_is_empty_from_no_evaluation() {
+        let all: Vec<u64> = (0..8).collect();
+        let mut runs = vec![
+            solving("moseac", 0, &all),
+            solving("seac", 0, &all),
+            solving("ctco", 0, &all[..2]),
+        ];
+        // MOSEAC and SEAC alone would be left: the statistics sections compare them.
+        assert!(solved_by_most(&crate::runs::by_algo(&runs)).is_none());
+        // A fixed-rate SAC whose seeds evaluated no task in common counts as solving too few
+        // (0 of 0), so it does not empty the others' common tasks.
+        runs.push(solving("sac-20hz", 0, &all));
+        runs.push(solving("sac-60hz", 0, &all));
+        let mut apart = solving("sac-60hz", 1, &all);
+        for row in apart.eval.as_mut().unwrap() {
+            row.task_id += 100;
+        }
+        runs.push(apart);
+        let groups = crate::runs::by_algo(&runs);
+        let most = solved_by_most(&groups).unwrap();
+        let left: Vec<(&str, usize, usize)> = most
+            .left_out
+            .iter()
+            .map(|a| (a.algo.as_str(), a.solved, a.tasks))
+            .collect();
+        assert_eq!(left, [("ctco", 2, 8), ("sac-60hz", 0, 0)]);
+        assert_eq!(most.tasks, 8);
+        assert_eq!(most.but(str::to_owned), " but ctco and sac-60hz");
     }
 }

@@ -82,19 +82,7 @@ pub(super) fn solved_by_all_table(common: &SolvedByAll, who: &str, w: &mut Strin
         1 => "The one task".to_owned(),
         n => format!("The {n} tasks"),
     };
-    // FEW_SOLVED is one half.
-    let left_out = match common.left_out.as_slice() {
-        [] => String::new(),
-        [one] => format!(
-            " ({one} solved fewer than half of the tasks and is left out, or the others would \
-             compare on its few only.)"
-        ),
-        some => format!(
-            " ({} solved fewer than half of the tasks each and are left out, or the others \
-             would compare on their few only.)",
-            some.join(" and ")
-        ),
-    };
+    let left_out = common.why_left_out();
     let _ = writeln!(
         w,
         "{tasks} that {who} solved: the same episodes for each, so that the means compare \
@@ -221,7 +209,10 @@ mod tests {
             .unwrap_or_else(|| panic!("no second table: {md}"));
         assert!(
             most.contains("The 6 tasks that every seed of every evaluated algorithm but ctco")
-                && most.contains("(ctco solved fewer than half of the tasks"),
+                && most.contains(
+                    "(ctco solved 3 of the 8 tasks it was evaluated on, fewer than 50%, and is \
+                     left out"
+                ),
             "{most}"
         );
         assert!(

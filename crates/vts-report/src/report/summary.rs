@@ -266,7 +266,7 @@ mod tests {
         assert_eq!(v["solved_by_most"]["tasks"], 6, "{v}");
         assert_eq!(
             v["solved_by_most"]["left_out"],
-            serde_json::json!(["ctco"]),
+            serde_json::json!([{"algo": "ctco", "solved": 3, "tasks": 8}]),
             "{v}"
         );
         assert_eq!(
