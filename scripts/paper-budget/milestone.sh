@@ -54,7 +54,25 @@ for run in "$KEPT"/*/; do
     awk -F, -v step="$STEP" 'NR == 1 || $1 <= step' "$run/metrics.csv" > "$dest/metrics.csv"
     sed "s/^total_steps = .*/total_steps = $STEP/" "$run/config.toml" > "$dest/config.toml"
     echo finished > "$dest/status"
-    "$VTS" export --run "$run" --out "$dest/policy.safetensors"
+    # A milestone run again (for a run that joined it later) exports every kept run again: a
+    # policy whose tensors and metadata are those already there, but the exporting commit and the
+    # checksum over it, stays as it was, so that its file changes only when its policy does.
+    "$VTS" export --run "$run" --out "$dest/policy.safetensors.new"
+    if [ -f "$dest/policy.safetensors" ] && python3 - "$dest/policy.safetensors" "$dest/policy.safetensors.new" <<'EOF'
+import json, struct, sys
+def policy(path):
+    raw = open(path, "rb").read()
+    n = struct.unpack("<Q", raw[:8])[0]
+    header = json.loads(raw[8:8 + n])
+    meta = {k: v for k, v in header.pop("__metadata__", {}).items() if k not in ("commit", "checksum")}
+    return header, meta, raw[8 + n:]
+sys.exit(0 if policy(sys.argv[1]) == policy(sys.argv[2]) else 1)
+EOF
+    then
+        rm "$dest/policy.safetensors.new"
+    else
+        mv "$dest/policy.safetensors.new" "$dest/policy.safetensors"
+    fi
     # policies/ ships each algorithm's latest milestone: a run kept at an earlier step (MOSEAC's
     # 1e6 checkpoint when the 1e6 milestone is run again for the fixed-rate SACs) leaves it be.
     newer=
