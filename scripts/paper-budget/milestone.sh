@@ -57,6 +57,7 @@ for run in "$KEPT"/*/; do
     # A milestone run again (for a run that joined it later) exports every kept run again: a
     # policy whose tensors and metadata are those already there, but the exporting commit and the
     # checksum over it, stays as it was, so that its file changes only when its policy does.
+    # (A failed export stops the script and leaves the .new file; the next run overwrites it.)
     "$VTS" export --run "$run" --out "$dest/policy.safetensors.new"
     if [ -f "$dest/policy.safetensors" ] && python3 - "$dest/policy.safetensors" "$dest/policy.safetensors.new" <<'EOF'
 import json, struct, sys
