@@ -1,5 +1,6 @@
 //! The SAC update under this machine's products rule (`sac::products_rule`: on AMD with
-//! AVX2 and FMA the narrow products go to the `gemm` crate) against the same update with every
+//! AVX2 and FMA the narrow products go to the `gemm` crate, on Zen 2 every product of a batch
+//! with two columns or more) against the same update with every
 //! product through MKL (`sac::with_mkl_only`), in one process, round by round.
 //!
 //! ```sh

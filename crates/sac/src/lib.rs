@@ -23,8 +23,8 @@
 //!   `agent/update.rs`) on buffers allocated once, the weight gradients landing in views of one
 //!   flat gradient tensor; the tests check every gradient against autograd. On the CPU the
 //!   products call MKL's `sgemm_` (which libtorch exports) on the tensors' memory (on AMD the
-//!   narrow ones, 2 to 8 output columns by 32 rows or more, the `gemm` crate:
-//!   [`products_rule`]), and the
+//!   narrow ones, 2 to 8 output columns by 32 rows or more, the `gemm` crate, and on Zen 2 every
+//!   product of 32 rows or more with 2 columns or more: [`products_rule`]), and the
 //!   per-row arithmetic between them (the policy head, the target, the losses, the twin
 //!   minimum) runs as plain Rust loops, so an update makes a few dozen libtorch calls instead
 //!   of some 170; other devices take the same steps as tensor operations.

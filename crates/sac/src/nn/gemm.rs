@@ -16,6 +16,18 @@
 //! 480 rounds against MKL alone (`cargo bench -p sac --bench rule`, docs/performance.md). Those
 //! two generations are the AMD processors measured; the rule takes every AMD processor with AVX2
 //! and FMA on the assumption that MKL's narrow path is the same on all of them (it was on both).
+//!
+//! On Zen 2 (AMD family 23, models 48 and up) the rule goes further: every product of 32 rows
+//! or more with 2 output columns or more goes to the `gemm` crate, the 256-cube hidden products
+//! among them. There MKL multiplies those at 59-67 GFLOP/s, two thirds of the core's FMA peak,
+//! and the `gemm` crate at 78-85, 1.28-1.31x faster; an update's products run 1.26-1.36x faster
+//! through it than through MKL, and a whole update on one thread 1.20x faster than with every
+//! product through MKL, in all of 80 rounds (the narrow rule alone: 1.02x; on two threads 1.08x;
+//! docs/performance.md, "On Zen 2"). One-wide outputs (the critics' heads, which MKL takes as `gemv`) stay MKL's, where the
+//! two tie. On the first Zen generation and on Zen 3 MKL's kernel runs the hidden products at
+//! 75-90% of the peak and the `gemm` crate is no faster, so there only the narrow products move
+//! (Zen 4 and later were not measured, and take the narrow rule).
+//!
 //! The rule is fixed by the CPU and the shape, never by a measurement, so a run repeats bit for
 //! bit on its machine; on Intel, where nothing was measured, every product stays MKL's.
 
@@ -76,6 +88,9 @@ pub(crate) enum Library {
 struct Cpu {
     amd: bool,
     avx2_fma: bool,
+    /// AMD family 23 (17h), models 48 (30h) and up: Zen 2. Models below are the first Zen
+    /// generation and Zen+; Zen 3 and later are families 25 and 26.
+    zen2: bool,
 }
 
 /// Output columns of the products the `gemm` crate takes on AMD: the measured narrow shapes
@@ -89,7 +104,11 @@ const NARROW_MIN_ROWS: i64 = 32;
 
 /// The library for `c[m, n] = a[m, k] b[k, n]` on `cpu` (see the module's documentation).
 fn route(cpu: Cpu, m: i64, n: i64) -> Library {
-    if cpu.amd && cpu.avx2_fma && NARROW_COLUMNS.contains(&n) && m >= NARROW_MIN_ROWS {
+    let gemm_crate = cpu.amd
+        && cpu.avx2_fma
+        && m >= NARROW_MIN_ROWS
+        && (NARROW_COLUMNS.contains(&n) || (cpu.zen2 && n >= 2));
+    if gemm_crate {
         Library::GemmCrate
     } else {
         Library::Mkl
@@ -106,15 +125,23 @@ fn this_cpu() -> Cpu {
             // CPUID leaf 0: the vendor's twelve bytes in EBX, EDX, ECX.
             let v = std::arch::x86_64::__cpuid(0);
             let vendor = [v.ebx, v.edx, v.ecx].map(u32::to_le_bytes).concat();
+            // Leaf 1's EAX: base family in bits 8-11 (15 on AMD since family 15, the extended
+            // family in bits 20-27 added to it), base model in bits 4-7, extended model in 16-19.
+            let eax = std::arch::x86_64::__cpuid(1).eax;
+            let family = ((eax >> 8) & 0xf) + ((eax >> 20) & 0xff);
+            let model = ((eax >> 16) & 0xf) << 4 | ((eax >> 4) & 0xf);
+            let amd = vendor == b"AuthenticAMD";
             Cpu {
-                amd: vendor == b"AuthenticAMD",
+                amd,
                 avx2_fma: host::uses_avx2() && std::arch::is_x86_feature_detected!("fma"),
+                zen2: amd && family == 0x17 && model >= 0x30,
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         Cpu {
             amd: false,
             avx2_fma: false,
+            zen2: false,
         }
     })
 }
@@ -131,7 +158,10 @@ pub(crate) fn library(m: i64, n: i64) -> Library {
 /// What [`library`] does on this machine, in words (`vts bench` prints it).
 pub fn products_rule() -> &'static str {
     let cpu = this_cpu();
-    if route(cpu, NARROW_MIN_ROWS, *NARROW_COLUMNS.start()) == Library::GemmCrate {
+    if route(cpu, NARROW_MIN_ROWS, 256) == Library::GemmCrate {
+        "the gemm crate for products of 32 rows or more with 2 output columns or more, MKL's \
+         sgemm for the rest (AMD Zen 2, AVX2 and FMA)"
+    } else if route(cpu, NARROW_MIN_ROWS, *NARROW_COLUMNS.start()) == Library::GemmCrate {
         "MKL's sgemm, except products of 32 rows or more with 2 to 8 output columns: the gemm \
          crate (AMD, AVX2 and FMA)"
     } else {
@@ -445,6 +475,7 @@ mod tests {
         let amd = Cpu {
             amd: true,
             avx2_fma: true,
+            zen2: false,
         };
         // The update's narrow products: the actor's head (6) forward and its weight gradient,
         // the critics' gradient to the action (3).
@@ -469,19 +500,59 @@ mod tests {
             Cpu {
                 amd: false,
                 avx2_fma: true,
+                zen2: false,
             },
             Cpu {
                 amd: true,
                 avx2_fma: false,
+                zen2: false,
+            },
+            Cpu {
+                amd: true,
+                avx2_fma: false,
+                zen2: true,
             },
         ] {
             assert_eq!(route(cpu, 256, 6), Library::Mkl, "{cpu:?}");
+            assert_eq!(route(cpu, 256, 256), Library::Mkl, "{cpu:?}");
+        }
+    }
+
+    #[test]
+    fn on_zen2_the_rule_sends_every_batch_product_with_two_columns_or_more_to_the_gemm_crate() {
+        let zen2 = Cpu {
+            amd: true,
+            avx2_fma: true,
+            zen2: true,
+        };
+        // Hidden and input layers forward, their input gradients, the heads with several
+        // outputs, the weight gradients with a batch of rows (the hidden ones: 256 rows).
+        for (m, n) in [
+            (256, 256),
+            (256, 14),
+            (128, 256),
+            (256, 6),
+            (256, 3),
+            (32, 2),
+        ] {
+            assert_eq!(route(zen2, m, n), Library::GemmCrate, "{m}x{n}");
+        }
+        // One observation, the one-wide critic heads, the input layers' weight gradients (11
+        // and 14 rows), fewer than 32 rows.
+        for (m, n) in [(1, 256), (1, 6), (256, 1), (14, 256), (11, 256), (31, 256)] {
+            assert_eq!(route(zen2, m, n), Library::Mkl, "{m}x{n}");
         }
     }
 
     #[test]
     fn the_gemm_crate_computes_what_libtorch_does_for_every_layout() {
-        for (m, k, n) in [(256, 256, 6), (256, 256, 3), (64, 14, 2), (40, 1, 8)] {
+        for (m, k, n) in [
+            (256, 256, 6),
+            (256, 256, 3),
+            (64, 14, 2),
+            (40, 1, 8),
+            (130, 200, 70),
+        ] {
             for (x, y) in &layouts(m, k, n) {
                 let want = x.mm(y);
                 let c = matrix(m, n, 5);
