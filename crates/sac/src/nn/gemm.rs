@@ -115,6 +115,16 @@ fn route(cpu: Cpu, m: i64, n: i64) -> Library {
     }
 }
 
+/// Whether an AMD processor's CPUID leaf 1 `eax` (its signature) is Zen 2's: family 23 (17h),
+/// models 48 (30h) and up. The family is the base family (bits 8-11, 15 on AMD since family 15)
+/// plus the extended family (bits 20-27); the model the extended model (bits 16-19) above the
+/// base model (bits 4-7).
+fn is_zen2(eax: u32) -> bool {
+    let family = ((eax >> 8) & 0xf) + ((eax >> 20) & 0xff);
+    let model = ((eax >> 16) & 0xf) << 4 | ((eax >> 4) & 0xf);
+    family == 0x17 && model >= 0x30
+}
+
 /// This machine's CPU, read once. The host loops' [`host::SIMD_ENV`]`=baseline` counts as a CPU
 /// without AVX2 here too, so `cargo xtask test --cpu-levels` runs MKL for every product.
 fn this_cpu() -> Cpu {
@@ -125,16 +135,11 @@ fn this_cpu() -> Cpu {
             // CPUID leaf 0: the vendor's twelve bytes in EBX, EDX, ECX.
             let v = std::arch::x86_64::__cpuid(0);
             let vendor = [v.ebx, v.edx, v.ecx].map(u32::to_le_bytes).concat();
-            // Leaf 1's EAX: base family in bits 8-11 (15 on AMD since family 15, the extended
-            // family in bits 20-27 added to it), base model in bits 4-7, extended model in 16-19.
-            let eax = std::arch::x86_64::__cpuid(1).eax;
-            let family = ((eax >> 8) & 0xf) + ((eax >> 20) & 0xff);
-            let model = ((eax >> 16) & 0xf) << 4 | ((eax >> 4) & 0xf);
             let amd = vendor == b"AuthenticAMD";
             Cpu {
                 amd,
                 avx2_fma: host::uses_avx2() && std::arch::is_x86_feature_detected!("fma"),
-                zen2: amd && family == 0x17 && model >= 0x30,
+                zen2: amd && is_zen2(std::arch::x86_64::__cpuid(1).eax),
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -515,6 +520,20 @@ mod tests {
         ] {
             assert_eq!(route(cpu, 256, 6), Library::Mkl, "{cpu:?}");
             assert_eq!(route(cpu, 256, 256), Library::Mkl, "{cpu:?}");
+        }
+    }
+
+    #[test]
+    fn zen2_is_told_from_its_neighbours_by_the_signature() {
+        // Published CPUID signatures: Zen 2 (EPYC 7002 "Rome", family 17h model 31h; Ryzen
+        // 3000 "Matisse", 71h; Ryzen 4000 "Renoir", 60h), the first Zen generation (EPYC 7001
+        // "Naples", 17h model 01h; Ryzen 2000 "Pinnacle Ridge", Zen+, 08h), Zen 3 (EPYC 7003
+        // "Milan", 19h model 01h) and Zen 4 (EPYC 9004 "Genoa", 19h model 11h).
+        for eax in [0x0083_0F10, 0x0087_0F10, 0x0086_0F01] {
+            assert!(is_zen2(eax), "{eax:#010x}");
+        }
+        for eax in [0x0080_0F12, 0x0080_0F82, 0x00A0_0F11, 0x00A1_0F11] {
+            assert!(!is_zen2(eax), "{eax:#010x}");
         }
     }
 
