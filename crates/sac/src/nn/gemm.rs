@@ -19,15 +19,16 @@
 //!
 //! On Zen 2 (AMD family 23, models 48 and up) the rule goes further: every product of 32 rows
 //! or more with 2 output columns or more goes to the `gemm` crate, the 256-cube hidden products
-//! among them. There MKL multiplies those at 59-67 GFLOP/s, two thirds of the core's FMA peak,
-//! and the `gemm` crate at 78-85, 1.28-1.31x faster; an update's products run 1.26-1.36x faster
-//! through it than through MKL, and a whole update on one thread 1.20x faster than with every
-//! product through MKL, in all 80 rounds of each of two runs (the narrow rule alone: 1.02x; on
-//! two threads 1.08x; docs/performance.md, "On Zen 2"). One-wide outputs (the critics' heads,
-//! which MKL takes as `gemv`) stay MKL's, where the two tie. On the first Zen generation and on
-//! Zen 3 MKL's kernel runs the hidden products at 75-90% of the peak and the `gemm` crate is no
-//! faster, so there only the narrow products move (Zen 4 and later were not measured, and take
-//! the narrow rule).
+//! among them. There MKL multiplies the hidden products forward and backward (13 of an update's
+//! 16 of that size) at 59-67 GFLOP/s, two thirds of the core's FMA peak, and the `gemm` crate at
+//! 78-85, 1.28-1.31x faster; an update's products run 1.26-1.36x faster through it than through
+//! MKL, and a whole update on one thread 1.20x faster than with every product through MKL, in
+//! all 80 rounds of each of two runs (the narrow rule alone: 1.02x; on two threads 1.08x;
+//! docs/performance.md, "On Zen 2"). One-wide outputs (the critics' heads, which MKL takes as
+//! `gemv`) stay MKL's, where the two are within 5% or MKL wins. On the first Zen generation and
+//! on Zen 3 MKL's kernel runs the hidden products at 75-90% of the peak and the `gemm` crate is
+//! no faster, so there only the narrow products move (Zen 4 and later were not measured, and
+//! take the narrow rule).
 //!
 //! The rule is fixed by the CPU and the shape, never by a measurement, so a run repeats bit for
 //! bit on its machine; on Intel, where nothing was measured, every product stays MKL's.
