@@ -1,7 +1,7 @@
 //! The SAC update under this machine's products rule (`sac::products_rule`: on AMD with
 //! AVX2 and FMA the narrow products go to the `gemm` crate, on Zen 2 every product of a batch
-//! with two columns or more) against the same update with every
-//! product through MKL (`sac::with_mkl_only`), in one process, round by round.
+//! with two columns or more) against the same update with every product through MKL
+//! (`sac::with_mkl_only`), in one process, round by round.
 //!
 //! ```sh
 //! cargo bench -p sac --bench rule                  # 80 rounds of 10 updates each way

@@ -90,9 +90,9 @@ pub(crate) unsafe fn with_slices<const N: usize, const M: usize, R>(
 /// CPU without AVX2 would (`cargo xtask test --cpu-levels` runs the suite so). It is read once,
 /// when the first loop runs; the two builds of the loops compute the same bits. On AMD,
 /// `baseline` also sends the products the `gemm` crate would take (the narrow ones, and on Zen 2
-/// all but the one-wide) to MKL, as on
-/// a CPU without AVX2 ([`crate::products_rule`]), so there the update's numbers differ from
-/// `native`'s in the last bits, and a run resumes bit for bit only under the setting it ran with.
+/// all but the one-wide) to MKL, as on a CPU without AVX2 ([`crate::products_rule`]), so there
+/// the update's numbers differ from `native`'s in the last bits, and a run resumes bit for bit
+/// only under the setting it ran with.
 pub const SIMD_ENV: &str = "VTS_HOST_SIMD";
 
 /// Whether the host loops run their AVX2 build: the CPU has it and [`SIMD_ENV`] allows it.
