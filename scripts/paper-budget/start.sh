@@ -1,8 +1,10 @@
 #!/bin/sh
 # Starts, or resumes, the paper-budget matrix (docs/results/paper-budget/README.md) in DIR
 # (default /work/paper-budget), outside the repository, in the background:
-#   - the first time, copies the release `vts` and `xtask` into DIR/bin and records their
-#     commit in DIR/bin/COMMIT, so that no later change of the repository alters a run halfway;
+#   - the first time, builds `vts` and `xtask` of the commit named in binaries.commit beside this
+#     script (CTCO's training code since the fourth start) in a git worktree, DIR/src, copies them
+#     into DIR/bin and records that commit in DIR/bin/COMMIT, so that no later change of the
+#     repository alters a run halfway, and a start on a new machine trains what the last did;
 #   - runs `xtask experiments --profile converge` on those copies at nice 10 (finished runs are
 #     skipped, interrupted ones resume bit for bit from their checkpoints), for the one run
 #     still owed: CTCO. MOSEAC, SEAC and the two SACs finished first; their 3e6 results are
@@ -12,14 +14,26 @@
 #     beside CTCO;
 #   - runs watch.py, which keeps each run's checkpoint at 1e6, 2e6 and 3e6 steps in
 #     DIR/milestones/<step>/runs/<run>/.
-# Run it from the repository; `cargo build --release -p cli -p xtask` first.
+# Run it from the repository, with libtorch provisioned (`cargo xtask setup`); the first time it
+# builds for some minutes before anything trains.
 set -eu
 DIR=${1:-/work/paper-budget}
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 mkdir -p "$DIR/bin" "$DIR/milestones"
 if [ ! -x "$DIR/bin/vts" ]; then
-    cp "$REPO/target/release/vts" "$REPO/target/release/xtask" "$DIR/bin/"
-    git -C "$REPO" rev-parse HEAD > "$DIR/bin/COMMIT"
+    PIN=$(cat "$REPO/scripts/paper-budget/binaries.commit")
+    SRC="$DIR/src"
+    [ -e "$REPO/.libtorch" ] || { echo "start.sh: no $REPO/.libtorch: run cargo xtask setup first" >&2; exit 2; }
+    if [ ! -d "$SRC" ]; then
+        git -C "$REPO" worktree prune
+        git -C "$REPO" worktree add --detach "$SRC" "$PIN"
+    fi
+    # The worktree's builds read libtorch from its own .libtorch (.cargo/config.toml).
+    [ -e "$SRC/.libtorch" ] || ln -s "$(readlink -f "$REPO/.libtorch")" "$SRC/.libtorch"
+    echo "building vts and xtask of $PIN in $SRC" >&2
+    (cd "$SRC" && cargo build --release -p cli -p xtask)
+    cp "$SRC/target/release/vts" "$SRC/target/release/xtask" "$DIR/bin/"
+    git -C "$SRC" rev-parse HEAD > "$DIR/bin/COMMIT"
 fi
 if pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
     echo "the matrix already runs in $DIR" >&2
