@@ -16,7 +16,8 @@
 //!
 //! Each shape is one product of the update at the paper's size (batch 256, 256x256 networks,
 //! 11 observations, 3 action dimensions; the actor's head has 6 outputs, the critics' input 14),
-//! in the layout the update passes it (`dW` products read their left operand transposed), with
+//! in the layout the update passes it (`dW` products read their left operand transposed, the
+//! backward products through `W^T` their right one), with
 //! the number of times one update computes it. Each library's figure is the median of five
 //! slices, the libraries alternating slice by slice so that all see the same minute of the
 //! machine. The last lines weigh the shapes by their counts: the update's products on one thread
@@ -45,14 +46,16 @@ type Sgemm = unsafe extern "C" fn(
     *const c_int,
 );
 
-/// One product `C[m, n] = op(A)[m, k] B[k, n]`, row-major, `op(A)` a transposed view when
-/// `a_transposed` (A stored `[k, m]`), as the update computes it `per_update` times.
+/// One product `C[m, n] = op(A)[m, k] op(B)[k, n]`, row-major, `op(A)` a transposed view when
+/// `a_transposed` (A stored `[k, m]`) and `op(B)` one when `b_transposed` (B stored `[n, k]`: the
+/// backward passes' products with `W^T`), as the update computes it `per_update` times.
 struct Shape {
     what: &'static str,
     m: usize,
     n: usize,
     k: usize,
     a_transposed: bool,
+    b_transposed: bool,
     per_update: u32,
 }
 
@@ -63,13 +66,14 @@ const H: usize = 256;
 /// on the next observations, both target critics, both critics forward and backward with their
 /// weight gradients) and the actor step (the actor, both critics forward and back to the
 /// action, the actor backward with its weight gradients).
-const SHAPES: [Shape; 15] = [
+const SHAPES: [Shape; 16] = [
     Shape {
         what: "forward, critic input (14)",
         m: B,
         n: H,
         k: 14,
         a_transposed: false,
+        b_transposed: false,
         per_update: 6,
     },
     Shape {
@@ -78,15 +82,26 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: 11,
         a_transposed: false,
+        b_transposed: false,
         per_update: 2,
     },
     Shape {
-        what: "forward hidden, dh hidden",
+        what: "forward hidden",
         m: B,
         n: H,
         k: H,
         a_transposed: false,
-        per_update: 13,
+        b_transposed: false,
+        per_update: 8,
+    },
+    Shape {
+        what: "dh hidden",
+        m: B,
+        n: H,
+        k: H,
+        a_transposed: false,
+        b_transposed: true,
+        per_update: 5,
     },
     Shape {
         what: "forward, critic head (1)",
@@ -94,6 +109,7 @@ const SHAPES: [Shape; 15] = [
         n: 1,
         k: H,
         a_transposed: false,
+        b_transposed: false,
         per_update: 6,
     },
     Shape {
@@ -102,6 +118,7 @@ const SHAPES: [Shape; 15] = [
         n: 6,
         k: H,
         a_transposed: false,
+        b_transposed: false,
         per_update: 2,
     },
     Shape {
@@ -110,6 +127,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: B,
         a_transposed: true,
+        b_transposed: false,
         per_update: 3,
     },
     Shape {
@@ -118,6 +136,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: B,
         a_transposed: true,
+        b_transposed: false,
         per_update: 2,
     },
     Shape {
@@ -126,6 +145,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: B,
         a_transposed: true,
+        b_transposed: false,
         per_update: 1,
     },
     Shape {
@@ -134,6 +154,7 @@ const SHAPES: [Shape; 15] = [
         n: 1,
         k: B,
         a_transposed: true,
+        b_transposed: false,
         per_update: 2,
     },
     Shape {
@@ -142,6 +163,7 @@ const SHAPES: [Shape; 15] = [
         n: 6,
         k: B,
         a_transposed: true,
+        b_transposed: false,
         per_update: 1,
     },
     Shape {
@@ -150,6 +172,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: 1,
         a_transposed: false,
+        b_transposed: false,
         per_update: 4,
     },
     Shape {
@@ -158,6 +181,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: 6,
         a_transposed: false,
+        b_transposed: true,
         per_update: 1,
     },
     Shape {
@@ -166,6 +190,7 @@ const SHAPES: [Shape; 15] = [
         n: 3,
         k: H,
         a_transposed: false,
+        b_transposed: true,
         per_update: 2,
     },
     // The two-thread update's halves of the batch (each thread's share of the hidden products),
@@ -176,6 +201,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: H,
         a_transposed: false,
+        b_transposed: false,
         per_update: 0,
     },
     Shape {
@@ -184,6 +210,7 @@ const SHAPES: [Shape; 15] = [
         n: H,
         k: B / 2,
         a_transposed: true,
+        b_transposed: false,
         per_update: 0,
     },
 ];
@@ -273,7 +300,12 @@ fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     } else {
         (b'N' as c_char, s.k as c_int)
     };
-    let (tb, ldb, ldc) = (b'N' as c_char, n, n);
+    let (tb, ldb) = if s.b_transposed {
+        (b'T' as c_char, k)
+    } else {
+        (b'N' as c_char, n)
+    };
+    let ldc = n;
     #[allow(unsafe_code)]
     // SAFETY: the buffers hold the shapes and leading dimensions passed, C overlaps neither.
     unsafe {
@@ -302,6 +334,11 @@ fn gemm_crate(s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     } else {
         (s.k as isize, 1)
     };
+    let (b_row, b_col) = if s.b_transposed {
+        (1, s.k as isize)
+    } else {
+        (s.n as isize, 1)
+    };
     #[allow(unsafe_code)]
     // SAFETY: as for `blas`, with the strides of the same layouts.
     unsafe {
@@ -317,8 +354,8 @@ fn gemm_crate(s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
             a_col,
             a_row,
             b.as_ptr(),
-            1,
-            s.n as isize,
+            b_col,
+            b_row,
             0.0,
             1.0,
             false,
