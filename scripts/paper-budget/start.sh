@@ -8,10 +8,10 @@
 #   - runs `xtask experiments --profile converge` on those copies at nice 10 (finished runs are
 #     skipped, interrupted ones resume bit for bit from their checkpoints), for the one run
 #     still owed: CTCO. MOSEAC, SEAC and the two SACs finished first; their 3e6 results are
-#     committed in docs/results/paper-budget/ and their run folders went with the third machine
-#     (2026-12-21) and the fourth (after 2026-12-22 03:53 UTC), so the whole matrix here would train them again. The report
-#     over all five is milestone.sh's, over each milestone's folder, which holds the four
-#     beside CTCO;
+#     committed in docs/results/paper-budget/ and their run folders went with the third
+#     machine (2026-12-21) and the fourth (after 2026-12-22 03:53 UTC), so the whole matrix
+#     here would train them again. The report over all five is milestone.sh's, over each
+#     milestone's folder, which holds the four beside CTCO;
 #   - runs watch.py, which keeps each run's checkpoint at 1e6, 2e6 and 3e6 steps in
 #     DIR/milestones/<step>/runs/<run>/.
 # Run it from the repository, with libtorch provisioned (`cargo xtask setup`); the first time it
