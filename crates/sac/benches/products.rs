@@ -290,21 +290,24 @@ fn values(len: usize, salt: usize) -> Vec<f32> {
         .collect()
 }
 
+/// How an operand `op(X)[rows, cols]` lies in memory: row-major `[rows, cols]`, or, when
+/// `transposed`, a transposed view of a row-major `[cols, rows]`. Returns BLAS's flag and leading
+/// dimension for it (read column-major, as `blas` passes it) and its row and column strides.
+fn layout(transposed: bool, rows: usize, cols: usize) -> (c_char, c_int, isize, isize) {
+    if transposed {
+        (b'T' as c_char, rows as c_int, 1, rows as isize)
+    } else {
+        (b'N' as c_char, cols as c_int, cols as isize, 1)
+    }
+}
+
 /// The product through a BLAS `sgemm_` (MKL's, BLIS's or OpenBLAS's): row-major `C = op(A) B` is
 /// column-major `C^T = B^T op(A)^T`.
 fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
     let (m, n, k) = (s.m as c_int, s.n as c_int, s.k as c_int);
     let (alpha, beta) = (1f32, 0f32);
-    let (ta, lda) = if s.a_transposed {
-        (b'T' as c_char, s.m as c_int)
-    } else {
-        (b'N' as c_char, s.k as c_int)
-    };
-    let (tb, ldb) = if s.b_transposed {
-        (b'T' as c_char, k)
-    } else {
-        (b'N' as c_char, n)
-    };
+    let (ta, lda, ..) = layout(s.a_transposed, s.m, s.k);
+    let (tb, ldb, ..) = layout(s.b_transposed, s.k, s.n);
     let ldc = n;
     #[allow(unsafe_code)]
     // SAFETY: the buffers hold the shapes and leading dimensions passed, C overlaps neither.
@@ -329,16 +332,8 @@ fn blas(f: Sgemm, s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
 
 /// The same product through the `gemm` crate, on this thread.
 fn gemm_crate(s: &Shape, a: &[f32], b: &[f32], c: &mut [f32]) {
-    let (a_row, a_col) = if s.a_transposed {
-        (1, s.m as isize)
-    } else {
-        (s.k as isize, 1)
-    };
-    let (b_row, b_col) = if s.b_transposed {
-        (1, s.k as isize)
-    } else {
-        (s.n as isize, 1)
-    };
+    let (.., a_row, a_col) = layout(s.a_transposed, s.m, s.k);
+    let (.., b_row, b_col) = layout(s.b_transposed, s.k, s.n);
     #[allow(unsafe_code)]
     // SAFETY: as for `blas`, with the strides of the same layouts.
     unsafe {
