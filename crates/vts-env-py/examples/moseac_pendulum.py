@@ -21,9 +21,9 @@ from vts_env.wrappers import MoseacReward, VariableTimeStep
 
 def make_env(psi: float, learning_starts: int) -> MoseacReward:
     env = VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.05, t_max=0.5)
-    # SB3's SAC updates after every step once `learning_starts` have passed: the same update
-    # points for the trend check.
-    return MoseacReward(env, psi=psi, learning_starts=learning_starts)
+    # SB3's SAC updates after every step once `num_timesteps > learning_starts`, from step
+    # learning_starts + 1 on: the same update points for the trend check.
+    return MoseacReward(env, psi=psi, learning_starts=learning_starts + 1)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,6 +16,9 @@ import vts_env
 from vts_env.wrappers import MoseacReward, VariableTimeStep
 
 STEPS = 2000
+# SB3's SAC updates once `num_timesteps > learning_starts`: MoseacReward's update points (from
+# `learning_starts` on) match it given one more.
+SB3_STARTS = 200
 
 
 def test_sb3_sac_trains_for_a_few_thousand_steps():
@@ -62,14 +65,16 @@ class Recorded(gym.Wrapper):
 
 
 def learn_and_check(env, steps):
-    """SB3's SAC learns `steps` decisions on `env` (a MoseacReward inside a recorder): the rewards
-    it stored are MOSEAC's, and the scheduler's trend checks ran inside SB3's loop."""
+    """SB3's SAC learns `steps` decisions on `env` (a MoseacReward made with `learning_starts=
+    SB3_STARTS + 1`, inside a recorder): the rewards it stored are MOSEAC's, the wrapper's update
+    points are SB3's updates, one for one, and the scheduler's trend checks ran at them."""
+    assert env.learning_starts == SB3_STARTS + 1
     torch.set_num_threads(1)
     recorded = Recorded(env)
     model = SAC(
         "MlpPolicy",
         recorded,
-        learning_starts=200,
+        learning_starts=SB3_STARTS,
         batch_size=64,
         buffer_size=steps,
         policy_kwargs={"net_arch": [64, 64]},
@@ -80,12 +85,17 @@ def learn_and_check(env, steps):
     assert model.num_timesteps == steps and env.env_steps == steps
     stored = model.replay_buffer.rewards[:steps, 0]
     assert np.array_equal(stored, np.float32(recorded.rewards)), "SB3 trained on MOSEAC's reward"
-    assert env.scheduler.checks == steps // 50, "a trend check every 50 environment steps"
+    assert env.updates == model._n_updates == steps - SB3_STARTS, "an update point per SB3 update"
+    # The first update point is past 50 steps, so it checks; then every 50 steps.
+    checks = len(range(SB3_STARTS + 1, steps + 1, 50))
+    assert env.scheduler.checks == checks, "a trend check every 50 environment steps"
     return model
 
 
 def test_sb3_sac_trains_on_pendulum_with_learned_durations_and_moseacs_reward():
-    env = MoseacReward(VariableTimeStep(gym.make("Pendulum-v1"), 0.05, 0.5), psi=0.1)
+    env = MoseacReward(
+        VariableTimeStep(gym.make("Pendulum-v1"), 0.05, 0.5), psi=0.1, learning_starts=SB3_STARTS + 1
+    )
     model = learn_and_check(env, STEPS)
     # Pendulum's reward is never positive, so Definition 1's averages fall as often as not.
     assert env.episodes > 0
@@ -96,7 +106,7 @@ def test_sb3_sac_trains_on_pendulum_with_learned_durations_and_moseacs_reward():
 
 
 def test_sb3_sac_trains_on_kinematics_with_moseacs_reward():
-    env = MoseacReward(gym.make(vts_env.ENV_ID, max_steps=50), psi=0.1)
+    env = MoseacReward(gym.make(vts_env.ENV_ID, max_steps=50), psi=0.1, learning_starts=SB3_STARTS + 1)
     learn_and_check(env, STEPS)
     assert env.episodes >= STEPS // 50
 

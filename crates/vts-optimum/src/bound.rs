@@ -225,4 +225,45 @@ mod tests {
         };
         assert_eq!(lower_bound(&along, &stuck), f64::INFINITY);
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+
+        /// The closed form against a brute force over the disc, for any offset and radius:
+        /// never above the smallest L-infinity distance to the disc (the bound relies on that),
+        /// and within the brute force's own resolution of it (20,000 points on the boundary:
+        /// r * 2 pi / 20,000 apart). Inside the disc the gap is zero.
+        #[test]
+        fn the_gap_is_the_smallest_chebyshev_distance_to_the_disc(
+            dx in -2.0..=2.0f64, dy in -2.0..=2.0f64, r in 0.01..=0.5f64,
+        ) {
+            let gap = chebyshev_gap(dx, dy, r);
+            let brute = if dx.hypot(dy) <= r {
+                0.0
+            } else {
+                (0..20_000)
+                    .map(|k| {
+                        let th = k as f64 / 20_000.0 * std::f64::consts::TAU;
+                        let (px, py) = (dx + r * th.cos(), dy + r * th.sin());
+                        px.abs().max(py.abs())
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            };
+            proptest::prop_assert!(gap >= 0.0);
+            proptest::prop_assert!(
+                gap <= brute + 1e-12 && brute - gap <= r * std::f64::consts::TAU / 20_000.0,
+                "{dx},{dy},{r}: {gap} against {brute}"
+            );
+        }
+
+        /// `reach_time` inverts the bang-bang distance for any time, acceleration and cap, on
+        /// both sides of the ramp.
+        #[test]
+        fn reach_time_inverts_reach_distance(
+            t in 1e-3..=5.0f64, accel in 0.1..=20.0f64, speed in 0.1..=5.0f64,
+        ) {
+            let back = reach_time(reach_distance(t, accel, speed), accel, speed);
+            proptest::prop_assert!((back - t).abs() <= 1e-9 * t.max(1.0), "{t} -> {back}");
+        }
+    }
 }

@@ -98,6 +98,10 @@ pub fn run_env(config: &toml::Table) -> Result<EnvConfig, String> {
 /// The optimum of the evaluation set `evaluation_tasks(seed, n, config)`, the tasks `vts eval
 /// --seed SEED --tasks N` evaluates a run on (with the run's environment), one row per task in
 /// order, searched on `threads` threads.
+///
+/// # Panics
+///
+/// As [`optima`](crate::optima) does.
 pub fn evaluation_bounds(
     seed: u64,
     n: usize,

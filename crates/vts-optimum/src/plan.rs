@@ -58,6 +58,11 @@ const SAMPLES: usize = 16;
 ///
 /// Actions are passed as they are; the environment clamps them as its contract says. An empty
 /// plan ends [`Ending::Short`] at time 0.
+///
+/// # Panics
+///
+/// If the task is not inside the environment's world, or an action holds a NaN or infinite
+/// value (the step refuses them, docs/env.md): a search's plans never do.
 pub fn rollout(env: &mut KinematicsEnv, task: &Task, plan: &Plan) -> Rollout {
     env.reset_to(*task);
     let goal = task.goal;

@@ -32,7 +32,7 @@ const TOLERANCE: f64 = 1e-10;
 const TIE: f64 = 1e-9;
 
 /// How hard the search tries. The defaults search plans of up to 4 actions, all 300 evaluation
-/// tasks within a minute on one core (docs/optimum.md, "Cost").
+/// tasks within a minute on one core (docs/optimum.md, "On the 300 evaluation tasks").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SearchConfig {
@@ -165,13 +165,21 @@ impl CostFunction for &Objective<'_> {
 /// Finds the optimum of `task` under `config` (the bound, then the search).
 ///
 /// Deterministic: the same task, configuration and search configuration give the same result
-/// on every call and platform (Nelder-Mead draws no random numbers, and the pseudo-random
-/// starts come from a fixed SplitMix64 stream).
+/// on every call (Nelder-Mead draws no random numbers, and the pseudo-random starts come from a
+/// fixed SplitMix64 stream). Across platforms only as far as their `f64::hypot`, which the
+/// search's distances use, rounds alike: it comes from the platform's libm (the environment's
+/// own arithmetic is correctly rounded), and a search can carry a last-bit difference into a
+/// different plan of nearly the same time.
 ///
 /// # Panics
 ///
-/// If `config` is not valid ([`EnvConfig::validate`]) or the task is not inside its world.
+/// If `config` is not valid ([`EnvConfig::validate`]), the task is not inside its world, or
+/// `search.max_actions` is 0 (no plan to search).
 pub fn optimum(task: &Task, config: &EnvConfig, search: &SearchConfig) -> Optimum {
+    assert!(
+        search.max_actions >= 1,
+        "SearchConfig::max_actions must be at least 1 (plans of 1..=K actions are searched)"
+    );
     let env = KinematicsEnv::new(config.clone()).expect("a valid environment configuration");
     let objective = Objective {
         env: RefCell::new(env),
@@ -183,7 +191,7 @@ pub fn optimum(task: &Task, config: &EnvConfig, search: &SearchConfig) -> Optimu
     let mut by_actions: Vec<Option<Found>> = Vec::new();
     // The best normalised plan so far (of fewer actions), extended into each larger k.
     let mut incumbent: Option<(f64, Vec<f64>)> = None;
-    for k in 1..=search.max_actions.max(1) {
+    for k in 1..=search.max_actions {
         let mut starts = structured_starts(task, config, k);
         if let Some((_, z)) = &incumbent {
             starts.extend(extensions(z, k));
@@ -240,6 +248,10 @@ pub fn optimum(task: &Task, config: &EnvConfig, search: &SearchConfig) -> Optimu
 
 /// The optimum of each task, in order, on `threads` threads (at least one); the result does not
 /// depend on the number of threads.
+///
+/// # Panics
+///
+/// As [`optimum`] does.
 pub fn optima(
     tasks: &[Task],
     config: &EnvConfig,
@@ -285,7 +297,8 @@ fn nelder_mead(
     let mut simplex = vec![z.clone()];
     for i in 0..z.len() {
         let mut v = z.clone();
-        // Step inwards from a bound, so no vertex starts in the clamped flat beyond it.
+        // Step inwards from a bound, so that, from a start inside the box, no vertex starts in
+        // the clamped flat beyond it (a start outside it, as an extension may be, stays there).
         let (lo, hi) = if i % 3 == 0 { (0.0, 1.0) } else { (-1.0, 1.0) };
         v[i] = if v[i] + step <= hi {
             v[i] + step
@@ -388,7 +401,9 @@ fn straight(from: [f64; 2], to: [f64; 2], c: &EnvConfig, k: usize, pace: f64) ->
 }
 
 /// The best plan of fewer actions, grown to `k` actions: its longest action split in two halves
-/// (the same motion when no speed cap bends it), and its last action repeated.
+/// of its normalised duration (each `t_min + u R / 2`, so together `t_min` longer than the
+/// action they replace, and otherwise the same motion when no speed cap bends it: a start, not
+/// a plan of equal time), and its last action repeated.
 fn extensions(z: &[f64], k: usize) -> Vec<Vec<f64>> {
     let have = z.len() / 3;
     if have == 0 || have >= k {

@@ -105,3 +105,86 @@ proptest! {
         }
     }
 }
+
+/// The plan that attains the bound where it is exact: full force on the axes the goal lies
+/// along, first for the time the speed takes to reach its cap (split into equal actions no
+/// longer than `t_max`: within one step the acceleration is `(v1 - v0) / T`, so a step longer
+/// than the ramp would accelerate less), then cruising at the cap.
+fn bang_bang(cfg: &EnvConfig, signs: [f64; 2]) -> Plan {
+    let diagonal = signs[0] != 0.0 && signs[1] != 0.0;
+    // Per axis, friction takes mu g / sqrt(2) of each axis' push on the diagonal (docs/env.md's
+    // impulse against the free velocity).
+    let friction = if diagonal {
+        cfg.mu() * cfg.gravity / std::f64::consts::SQRT_2
+    } else {
+        cfg.mu() * cfg.gravity
+    };
+    let ramp = cfg.max_speed / (cfg.max_force / cfg.mass - friction);
+    let pieces = (ramp / cfg.t_max).ceil().max(1.0);
+    let force = [cfg.max_force * signs[0], cfg.max_force * signs[1]];
+    let push = PlanAction {
+        duration: ramp / pieces,
+        force,
+    };
+    let cruise = PlanAction {
+        duration: cfg.t_max,
+        force,
+    };
+    Plan {
+        actions: std::iter::repeat_n(push, pieces as usize)
+            .chain(std::iter::repeat_n(cruise, 4))
+            .collect(),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2_000))]
+
+    /// The bound is not only never beaten but met where the argument says it is exact: along an
+    /// axis without friction, and on a diagonal with any friction that lets the agent move. A
+    /// bound that was too low (zero, say) fails this.
+    #[test]
+    fn full_force_meets_the_bound_where_it_is_exact(
+        agent in point(),
+        axis in 0usize..8,
+        frac in 0.0..=1.0f64,
+        mu in 0.0..=0.6f64,
+    ) {
+        // Four axis directions (frictionless) and four diagonals (with friction mu).
+        let signs = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0],
+                     [1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]][axis];
+        let diagonal = axis >= 4;
+        let cfg = EnvConfig {
+            surface: Surface::Mu(if diagonal { mu } else { 0.0 }),
+            ..EnvConfig::default()
+        };
+        // The goal `frac` of the way from just beyond the contact radius to the wall ahead.
+        let room = (0..2)
+            .filter(|&i| signs[i] != 0.0)
+            .map(|i| cfg.world_half_extent - signs[i] * agent[i])
+            .fold(f64::INFINITY, f64::min);
+        let (near, far) = (1.2 * cfg.contact_radius, if diagonal { room * std::f64::consts::SQRT_2 } else { room });
+        prop_assume!(far > near);
+        let step = (near + frac * (far - near)) / if diagonal { std::f64::consts::SQRT_2 } else { 1.0 };
+        let goal = [agent[0] + signs[0] * step, agent[1] + signs[1] * step];
+        // The obstacle in the corner farthest from the segment, never near the path.
+        let obstacle = [[-0.95, -0.95], [-0.95, 0.95], [0.95, -0.95], [0.95, 0.95]]
+            .into_iter()
+            .max_by(|a, b| segment_distance(*a, agent, goal).total_cmp(&segment_distance(*b, agent, goal)))
+            .unwrap();
+        prop_assume!(segment_distance(obstacle, agent, goal) > 2.0 * cfg.contact_radius);
+        let t = Task { agent, goal, obstacle };
+        let mut env = KinematicsEnv::new(cfg.clone()).unwrap();
+        let r = rollout(&mut env, &t, &bang_bang(&cfg, signs));
+        let lb = lower_bound(&t, &cfg);
+        prop_assert_eq!(r.ending, Ending::Goal, "{:?}", r);
+        prop_assert!((r.time_s - lb).abs() < 1e-6, "{r:?} against the bound {lb}");
+    }
+}
+
+/// The distance from `p` to the segment from `a` to `b`.
+fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+    let s = ((ap[0] * ab[0] + ap[1] * ab[1]) / (ab[0] * ab[0] + ab[1] * ab[1])).clamp(0.0, 1.0);
+    (ap[0] - s * ab[0]).hypot(ap[1] - s * ab[1])
+}

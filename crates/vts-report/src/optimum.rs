@@ -15,7 +15,7 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 use serde::Serialize;
-use vts_optimum::{BoundsRow, SearchConfig, evaluation_bounds, read_bounds, run_env};
+use vts_optimum::{BoundsRow, SearchConfig, evaluation_bounds, lower_bound, read_bounds, run_env};
 
 use crate::comparison::solved_pairs;
 use crate::evaluation::{per_task_means, solved_tasks};
@@ -74,7 +74,8 @@ fn computed(env: &vts_env::EnvConfig, seed: u64, n: usize) -> Arc<TaskOptima> {
 }
 
 /// The optimum of every evaluated algorithm's tasks: read from `<dir>/bounds.csv` if present
-/// (a file that does not read is noted and computed instead), else computed with
+/// and it holds that algorithm's tasks ([`check_file`]; a file that does not read, or was
+/// written for other tasks, is noted and the optimum computed instead), else computed with
 /// `vts-optimum` for each algorithm's evaluation seed, tasks and environment.
 pub fn load(
     dir: &Path,
@@ -83,46 +84,101 @@ pub fn load(
     notes: &mut Vec<String>,
 ) -> Optima {
     let path = dir.join(BOUNDS_FILE);
-    if path.exists() {
+    let file: Option<Arc<TaskOptima>> = if path.exists() {
         match read_bounds(&path) {
-            Ok(rows) => {
-                let shared = Arc::new(rows.into_iter().map(|r| (r.task_id, r)).collect());
-                return Optima {
-                    source: format!(
-                        "The optimum is read from `{BOUNDS_FILE}` in the results folder \
-                         (`cargo xtask bounds`), for every algorithm."
-                    ),
-                    by_algo: groups
-                        .iter()
-                        .map(|(a, _)| (a.clone(), Ok(Arc::clone(&shared))))
-                        .collect(),
-                };
+            Ok(rows) => Some(Arc::new(rows.into_iter().map(|r| (r.task_id, r)).collect())),
+            Err(e) => {
+                notes.push(format!(
+                    "{BOUNDS_FILE}: {e}; the optimum was computed instead"
+                ));
+                None
             }
-            Err(e) => notes.push(format!(
-                "{BOUNDS_FILE}: {e}; the optimum was computed instead"
-            )),
         }
-    }
+    } else {
+        None
+    };
     let seed = eval_seed(manifest);
+    let (mut read, mut computed_for) = (Vec::new(), Vec::new());
     let by_algo = groups
         .iter()
-        .map(|(algo, runs)| (algo.clone(), algo_optima(runs, seed)))
+        .map(|(algo, runs)| {
+            let optima = algo_tasks(runs).map(|(env, n)| match &file {
+                Some(rows) => match check_file(rows, &env, seed, n) {
+                    Ok(()) => {
+                        read.push(algo.as_str());
+                        Arc::clone(rows)
+                    }
+                    Err(why) => {
+                        notes.push(format!(
+                            "{BOUNDS_FILE} does not hold the tasks {algo} was evaluated on ({why}: \
+                             was it written with another `--seed` or `--config`?); its optimum \
+                             was computed instead"
+                        ));
+                        computed_for.push(algo.as_str());
+                        computed(&env, seed, n)
+                    }
+                },
+                None => {
+                    computed_for.push(algo.as_str());
+                    computed(&env, seed, n)
+                }
+            });
+            (algo.clone(), optima)
+        })
         .collect();
     let search = SearchConfig::default();
-    Optima {
-        source: format!(
-            "The optimum is computed by `vts-optimum` on the tasks of `vts eval --seed {seed}` in \
-             each run's environment (its `config.toml`), plans of up to {} actions \
-             (`cargo xtask bounds` writes the same as a CSV).",
-            search.max_actions
+    let computed_sentence = format!(
+        "computed by `vts-optimum` on the tasks of `vts eval --seed {seed}` in each run's \
+         environment (its `config.toml`), plans of up to {} actions (`cargo xtask bounds` writes \
+         the same as a CSV)",
+        search.max_actions
+    );
+    let source = match (read.is_empty(), computed_for.is_empty()) {
+        (false, true) => format!(
+            "The optimum is read from `{BOUNDS_FILE}` in the results folder (`cargo xtask \
+             bounds`), for every algorithm."
         ),
-        by_algo,
-    }
+        (false, false) => format!(
+            "The optimum is read from `{BOUNDS_FILE}` in the results folder (`cargo xtask \
+             bounds`) for {}, and {computed_sentence} for {}.",
+            read.join(", "),
+            computed_for.join(", ")
+        ),
+        (true, _) => format!("The optimum is {computed_sentence}."),
+    };
+    Optima { source, by_algo }
 }
 
-/// The optimum of one algorithm's evaluation tasks, in the environment of its first evaluated
-/// run (every seed of a matrix shares it).
-fn algo_optima(runs: &[&Run], seed: u64) -> Result<Arc<TaskOptima>, String> {
+/// Whether the rows of a bounds file are those of the first `n` tasks of `vts eval --seed
+/// SEED` in `env`: each task is there and its lower bound, which depends on nothing but the
+/// task and the environment, is the one [`lower_bound`] gives (to a relative 1e-9, so that a
+/// file written on another machine, whose libm may round `hypot` otherwise, still reads). The
+/// search settings are the file's own: a longer search is why one writes it.
+pub fn check_file(
+    rows: &TaskOptima,
+    env: &vts_env::EnvConfig,
+    seed: u64,
+    n: usize,
+) -> Result<(), String> {
+    for (id, task) in (0u64..).zip(vts_env::evaluation_tasks(seed, n, env)) {
+        let want = lower_bound(&task, env);
+        let row = rows
+            .get(&id)
+            .ok_or_else(|| format!("it has no row for task {id}"))?;
+        let got = row.lower_bound_s;
+        let same = got == want || (got - want).abs() <= 1e-9 * want.abs().max(1.0);
+        if !same {
+            return Err(format!(
+                "task {id}'s lower bound is {got} s in it, {want} s on those tasks"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The environment of an algorithm's first evaluated run (every seed of a matrix shares it)
+/// and the number of tasks its runs were evaluated on.
+fn algo_tasks(runs: &[&Run]) -> Result<(vts_env::EnvConfig, usize), String> {
     let evaluated: Vec<&&Run> = runs.iter().filter(|r| r.eval.is_some()).collect();
     let first = evaluated.first().ok_or("not evaluated")?;
     let env = match &first.config {
@@ -141,7 +197,7 @@ fn algo_optima(runs: &[&Run], seed: u64) -> Result<Arc<TaskOptima>, String> {
         .map(|row| row.task_id + 1)
         .max()
         .unwrap_or(0) as usize;
-    Ok(computed(&env, seed, n))
+    Ok((env, n))
 }
 
 /// One task: the policy (means over seeds) beside the optimum.
@@ -472,7 +528,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn the_seed_is_the_manifests_and_a_bounds_file_is_read_first() {
+    fn the_seed_is_the_manifests_and_a_bounds_file_is_read_for_the_tasks_it_holds() {
         let mut m = crate::report::context::tests::manifest();
         assert_eq!(eval_seed(Some(&m)), EVAL_SEED);
         m.settings.push(crate::manifest::Setting {
@@ -483,20 +539,88 @@ pub(crate) mod tests {
         assert_eq!(eval_seed(Some(&m)), 7);
         let dir = std::env::temp_dir().join(format!("vts-report-bounds-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let rows: Vec<BoundsRow> = optima().by_algo["moseac"]
-            .as_ref()
-            .unwrap()
-            .values()
-            .cloned()
-            .collect();
-        vts_optimum::write_bounds_file(&dir.join(BOUNDS_FILE), &rows).unwrap();
+        // The hand-made matrix's 8 tasks are those of seed 7 in the default environment (its
+        // config.toml has no [env]): a file holding their lower bounds is read for both.
+        let env = vts_env::EnvConfig::default();
+        let file_of = |seed: u64| -> Vec<BoundsRow> {
+            (0u64..)
+                .zip(vts_env::evaluation_tasks(seed, 8, &env))
+                .map(|(task_id, task)| BoundsRow {
+                    task_id,
+                    lower_bound_s: lower_bound(&task, &env),
+                    plan_time_s: Some(9.0),
+                    plan_actions: Some(3),
+                    fewest_actions: Some(3),
+                    found: true,
+                })
+                .collect()
+        };
+        vts_optimum::write_bounds_file(&dir.join(BOUNDS_FILE), &file_of(7)).unwrap();
         let runs = runs(12_000);
         let groups = by_algo(&runs);
         let mut notes = Vec::new();
         let o = load(&dir, Some(&m), &groups, &mut notes);
-        assert!(o.source.contains("read from `bounds.csv`"), "{}", o.source);
-        assert_eq!(o.by_algo["seac"].as_ref().unwrap().len(), 8);
-        assert!(notes.is_empty());
+        assert!(
+            o.source.contains("read from `bounds.csv`") && o.source.contains("every algorithm"),
+            "{}",
+            o.source
+        );
+        let seac = o.by_algo["seac"].as_ref().unwrap();
+        assert_eq!(seac.len(), 8);
+        assert_eq!(seac[&3].plan_time_s, Some(9.0));
+        assert!(notes.is_empty(), "{notes:?}");
+        // Written for the tasks of another seed, or missing one, it is refused with the reason,
+        // and the optimum computed (no plan is 9 s long).
+        for (rows, why) in [
+            (file_of(EVAL_SEED), "task 0's lower bound is"),
+            (file_of(7)[..5].to_vec(), "it has no row for task 5"),
+        ] {
+            vts_optimum::write_bounds_file(&dir.join(BOUNDS_FILE), &rows).unwrap();
+            let mut notes = Vec::new();
+            let o = load(&dir, Some(&m), &groups, &mut notes);
+            assert!(
+                o.source.starts_with("The optimum is computed"),
+                "{}",
+                o.source
+            );
+            assert_eq!(notes.len(), 2, "{notes:?}");
+            assert!(
+                notes[0].contains("does not hold the tasks moseac was evaluated on")
+                    && notes[0].contains(why),
+                "{notes:?}"
+            );
+            assert_eq!(**o.by_algo["seac"].as_ref().unwrap(), *computed(&env, 7, 8));
+        }
+        // A file that holds one algorithm's tasks and not another's (SEAC evaluated on snow):
+        // read for the first, computed for the second, and the sentence says which.
+        vts_optimum::write_bounds_file(&dir.join(BOUNDS_FILE), &file_of(7)).unwrap();
+        let mut snow = runs;
+        let env_table: toml::Table = "surface = \"snow\"".parse().unwrap();
+        snow[1]
+            .config
+            .as_mut()
+            .unwrap()
+            .insert("env".into(), env_table.into());
+        let mut notes = Vec::new();
+        let o = load(&dir, Some(&m), &by_algo(&snow), &mut notes);
+        assert!(
+            o.source
+                .contains("`cargo xtask bounds`) for moseac, and computed")
+                && o.source.ends_with("for seac."),
+            "{}",
+            o.source
+        );
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(notes[0].contains("seac was evaluated on"), "{notes:?}");
+        assert_eq!(
+            o.by_algo["moseac"].as_ref().unwrap()[&3].plan_time_s,
+            Some(9.0)
+        );
+        let snowy = run_env(snow[1].config.as_ref().unwrap()).unwrap();
+        assert_eq!(
+            **o.by_algo["seac"].as_ref().unwrap(),
+            *computed(&snowy, 7, 8)
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

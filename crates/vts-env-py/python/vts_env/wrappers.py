@@ -174,7 +174,8 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     (Definitions 4 and 5); alpha_eps follows alpha_m (Definition 3). With the defaults an update
     point is every step, so the check runs every ``check_every`` steps; to reproduce a trainer
     that updates every 50 steps from step 1000 (``vts train``'s ``train.update_every`` and
-    ``train.learning_starts``), pass those.
+    ``train.learning_starts``), pass those. Stable-Baselines3 updates once ``num_timesteps >
+    learning_starts``: pass its ``learning_starts + 1``.
 
     Arguments left as ``None`` take the ``preset``'s value: ``"paper"`` (the paper's table: psi
     1e-4, alpha_m_init 1, no cap, Definition 1, the episode's mean reward per action, the slope
