@@ -67,14 +67,14 @@ impl NativeEnv {
     fn reset_to<'py>(
         &mut self,
         py: Python<'py>,
-        agent: [f64; 2],
-        goal: [f64; 2],
-        obstacle: [f64; 2],
+        agent: &Bound<'py, PyAny>,
+        goal: &Bound<'py, PyAny>,
+        obstacle: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let task = Task {
-            agent,
-            goal,
-            obstacle,
+            agent: read_point("agent", agent)?,
+            goal: read_point("goal", goal)?,
+            obstacle: read_point("obstacle", obstacle)?,
         };
         task.validate(self.env.config())
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -468,6 +468,19 @@ fn read_action(action: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
             .map_or_else(|_| "?".to_owned(), |r| r.to_string());
         PyValueError::new_err(format!(
             "action must be three numbers (duration in s, fx in N, fy in N), got {shown}"
+        ))
+    })
+}
+
+/// A task's point `(x, y)`: any sequence of two numbers, else a `ValueError` naming the point
+/// (pyo3's own error for a sequence of the wrong length names no argument).
+fn read_point(name: &str, point: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
+    point.extract::<[f64; 2]>().map_err(|_| {
+        let shown = point
+            .repr()
+            .map_or_else(|_| "?".to_owned(), |r| r.to_string());
+        PyValueError::new_err(format!(
+            "{name} must be a point (x, y): two numbers in metres, got {shown}"
         ))
     })
 }

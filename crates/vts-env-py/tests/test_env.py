@@ -143,6 +143,9 @@ def test_reset_takes_an_explicit_task():
         env.reset(options={"task": {**BLOCKED, "goal": (1.5, 0.0)}})
     with pytest.raises(ValueError, match="lacks"):
         env.reset(options={"task": {"agent": (0.0, 0.0)}})
+    for point, bad in [("goal", (0.5, 0.0, 1.0)), ("obstacle", (0.5,)), ("agent", "xy")]:
+        with pytest.raises(ValueError, match=rf"^{point} must be a point \(x, y\)"):
+            env.reset(options={"task": {**BLOCKED, point: bad}})
     with pytest.raises(ValueError, match="unknown reset options"):
         env.reset(options={"tsak": BLOCKED})
 
