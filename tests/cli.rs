@@ -301,6 +301,35 @@ fn the_tensorboard_file_holds_every_tag_and_the_evaluations_of_metrics_csv() {
         assert_eq!(from_board, from_csv, "{tag}");
     }
 
+    // An event file whose first record is damaged is not continued, nor emptied: the resume
+    // fails before training, saying what to do, and the run's status says why.
+    let events = dir.join("events.out.tfevents.vts");
+    let mut bytes = std::fs::read(&events).unwrap();
+    bytes[14] ^= 0x10;
+    std::fs::write(&events, &bytes).unwrap();
+    let out = vts()
+        .args(["train", "--resume"])
+        .arg(&dir)
+        .args(["--steps", "1100", "--tensorboard-every", "50"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("cannot be continued: move") && stderr.contains("first record is damaged"),
+        "{stderr}"
+    );
+    let status = std::fs::read_to_string(dir.join("status")).unwrap();
+    assert!(
+        status.starts_with("failed\n") && status.contains("cannot be continued"),
+        "{status}"
+    );
+    assert_eq!(
+        std::fs::read(&events).unwrap(),
+        bytes,
+        "the file is left as it was"
+    );
+
     // --tensorboard-every 0 writes no file.
     let off = scratch("board-off");
     run_ok(tiny_train("seac", 400, 4, &off).args(["--tensorboard-every", "0"]));

@@ -18,7 +18,7 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use baselines::{StepReport, Trainer};
 use vts_run::MetricsRow;
 use vts_tensorboard::EventWriter;
@@ -41,7 +41,13 @@ impl Board {
             (_, false) => Some(EventWriter::create(&path)?),
             (_, true) => {
                 let through = i64::try_from(trainer.env_steps()).unwrap_or(i64::MAX);
-                Some(EventWriter::resume(&path, through)?)
+                Some(EventWriter::resume(&path, through).with_context(|| {
+                    format!(
+                        "the run's TensorBoard file cannot be continued: move {} aside to \
+                         resume without the curves it holds",
+                        path.display()
+                    )
+                })?)
             }
         };
         Ok(Self {

@@ -224,14 +224,21 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
     if let Some(note) = fallback {
         warn!("{note}");
     }
-    write_status(&dir, &Status::Running);
-    let board = Board::open(
+    let board = match Board::open(
         &dir,
         &trainer,
         args.resume.is_some(),
         args.tensorboard_every,
-    )
-    .map_err(Failure::run)?;
+    ) {
+        Ok(board) => board,
+        Err(e) => {
+            // Said in `status` too, so that the report and `xtask experiments` see the cause
+            // rather than a run still "running".
+            write_status(&dir, &Status::Failed(format!("{e:#}")));
+            return Err(Failure::run(e));
+        }
+    };
+    write_status(&dir, &Status::Running);
     let run_args = RunArgs {
         wall_offset,
         bar,
@@ -264,9 +271,16 @@ enum Finish {
     Interrupted,
 }
 
-/// Writes the run's checkpoint, after making the TensorBoard file durable up to it; a failed write
-/// keeps the last good one, and says so.
-fn save(trainer: &Trainer, dir: &Path, board: &mut Board) -> Result<()> {
+/// Writes the run's checkpoint, after making metrics.csv and the TensorBoard file durable up to
+/// it (a checkpoint on the disk whose rows were not would resume past rows lost for good); a
+/// failed write keeps the last good one, and says so.
+fn save(
+    trainer: &Trainer,
+    dir: &Path,
+    board: &mut Board,
+    metrics: &mut MetricsWriter,
+) -> Result<()> {
+    metrics.sync()?;
     board.flush()?;
     trainer.save(&dir.join(CHECKPOINT)).with_context(|| {
         format!(
@@ -329,7 +343,7 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
     let mut last_eval = None;
     while !trainer.finished() {
         if stop.load(Ordering::SeqCst) {
-            save(trainer, dir, &mut board)?;
+            save(trainer, dir, &mut board, &mut metrics)?;
             if let Some(log) = &mut step_log {
                 log.flush()?;
             }
@@ -384,7 +398,7 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
             }
         }
         if step % cfg.train.checkpoint_every == 0 || trainer.finished() {
-            save(trainer, dir, &mut board)?;
+            save(trainer, dir, &mut board, &mut metrics)?;
             if let Some(log) = &mut step_log {
                 log.flush()?;
             }

@@ -79,16 +79,36 @@ pub fn parse_run_name(name: &str) -> (String, Option<i64>) {
     }
 }
 
-/// Writes `text` to `path` through a temporary file beside it (`<name>.tmp`) renamed into place,
-/// so a reader, or a crash, sees the old file or the new one, never half of one.
+/// Writes `text` to `path` through a temporary file beside it (its extension replaced by `tmp`:
+/// `config.tmp` for `config.toml`), on the disk before it is renamed into place, so a reader, a
+/// crash of the process or one of the machine sees the old file or the new one, never half of
+/// one or an empty one.
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
+    use std::io::Write;
     let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
+    std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(text.as_bytes())?;
+            f.sync_data()
+        })
         .and_then(|()| std::fs::rename(&tmp, path))
         .map_err(|source| Error::Io {
             path: path.to_owned(),
             source,
-        })
+        })?;
+    sync_parent(path);
+    Ok(())
+}
+
+/// Makes a rename into the directory of `path` durable (its directory entry on the disk), as far
+/// as the platform allows: a directory that cannot be opened or synced (not every file system
+/// or platform can) is left to the operating system, as before the rename's file was.
+pub(crate) fn sync_parent(path: &Path) {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && let Ok(d) = std::fs::File::open(dir)
+    {
+        let _ = d.sync_all();
+    }
 }
 
 /// The names of the files in a run directory.

@@ -2,7 +2,8 @@
 //!
 //! The struct is the format: its fields are the columns, in order, and [`METRICS_COLUMNS`] and
 //! [`EVAL_COLUMNS`] are checked against it in the tests. Floats are written as the shortest
-//! text that reads back to the same bits, so a row read back equals the row written.
+//! text that reads back to the same bits, so a row read back equals the row written (but for
+//! `metrics.csv`'s wall time, which [`MetricsWriter`] rounds to the millisecond).
 
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
@@ -255,12 +256,20 @@ impl MetricsWriter {
         })
     }
 
-    /// Writes one row and flushes it to the file.
+    /// Writes one row and flushes it to the file (the operating system's, not yet the disk's:
+    /// [`sync`](Self::sync)), its wall time rounded to the millisecond.
     pub fn write(&mut self, row: &MetricsRow) -> Result<(), Error> {
         let mut row = row.clone();
         row.wall_time_s = (row.wall_time_s * 1000.0).round() / 1000.0;
         self.inner.serialize(&row).map_err(csv_error(&self.path))?;
         self.inner.flush().map_err(io(&self.path))
+    }
+
+    /// Makes every row written so far durable: on the disk, so that a power loss or a crash of
+    /// the machine keeps them (a checkpoint written after this cannot outlive them).
+    pub fn sync(&mut self) -> Result<(), Error> {
+        self.inner.flush().map_err(io(&self.path))?;
+        self.inner.get_ref().sync_data().map_err(io(&self.path))
     }
 }
 
@@ -387,8 +396,12 @@ pub fn truncate_metrics(path: &Path, step: u64) -> Result<f64, Error> {
         for row in &kept {
             w.write(row)?;
         }
+        // On the disk before the rename, so that a crash of the machine cannot leave an empty
+        // file in place of the curve.
+        w.sync()?;
     }
     fs::rename(&tmp, path).map_err(io(path))?;
+    crate::sync_parent(path);
     Ok(kept.last().map_or(0.0, |r| r.wall_time_s))
 }
 

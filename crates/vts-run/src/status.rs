@@ -23,10 +23,14 @@ pub enum Status {
 }
 
 impl Status {
-    /// Reads `<dir>/status`.
+    /// Reads `<dir>/status`: [`Status::Missing`] when there is none, [`Status::Unknown`] with the
+    /// reason when it cannot be read (permissions, not UTF-8), so that neither passes for a run
+    /// not yet started.
     pub fn read(dir: &Path) -> Status {
-        let Ok(text) = std::fs::read_to_string(dir.join(files::STATUS)) else {
-            return Status::Missing;
+        let text = match std::fs::read_to_string(dir.join(files::STATUS)) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Status::Missing,
+            Err(e) => return Status::Unknown(format!("(unreadable: {e})")),
         };
         let mut lines = text.lines();
         match lines.next().map(str::trim) {
@@ -111,6 +115,13 @@ mod tests {
         assert!(Status::Missing.write(&dir).is_err());
         std::fs::write(dir.join("status"), "paused\n").unwrap();
         assert_eq!(Status::read(&dir), Status::Unknown("paused".into()));
+        // A file there that cannot be read is no missing status.
+        std::fs::write(dir.join("status"), b"\xff\xfe\n").unwrap();
+        assert!(
+            matches!(Status::read(&dir), Status::Unknown(why) if why.starts_with("(unreadable: ")),
+            "{:?}",
+            Status::read(&dir)
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -78,8 +78,8 @@ pub enum Error {
         /// The cause.
         source: prost::DecodeError,
     },
-    /// The file does not start with an event file's first record.
-    #[error("{}: not a TensorBoard event file (it does not begin with {FILE_VERSION:?})", path.display())]
+    /// The file does not start with an event file's first record, whole and intact.
+    #[error("{}: not a TensorBoard event file, or one whose first record is damaged (it does not begin with {FILE_VERSION:?})", path.display())]
     NotEvents {
         /// The file.
         path: PathBuf,
@@ -113,8 +113,10 @@ impl EventWriter {
 
     /// Reopens the file at `path` to go on from step `through`: the records logged after it
     /// are dropped (they will be logged again), as is a torn or damaged tail, and new scalars are
-    /// appended. A file that does not exist yet, or holds not even its first record, is created.
-    /// Returns the writer; [`read_scalars`] shows what was kept.
+    /// appended. A file that does not exist yet, or holds not even its first record whole (its
+    /// write died), is created. A file whose first record is damaged, or not an event file's, is
+    /// refused ([`Error::NotEvents`]) and left as it is. Returns the writer; [`read_scalars`]
+    /// shows what was kept.
     pub fn resume(path: &Path, through: i64) -> Result<Self, Error> {
         let bytes = match std::fs::read(path) {
             Ok(bytes) => bytes,
@@ -123,7 +125,12 @@ impl EventWriter {
         };
         let records = parse(path, &bytes)?;
         let Some(first) = records.first() else {
-            return Self::create(path);
+            if record::torn(&bytes) {
+                return Self::create(path);
+            }
+            return Err(Error::NotEvents {
+                path: path.to_owned(),
+            });
         };
         if first.event.file_version.as_deref() != Some(FILE_VERSION) {
             return Err(Error::NotEvents {

@@ -45,6 +45,21 @@ pub fn unframe(bytes: &[u8]) -> Option<(&[u8], usize)> {
     (masked_crc(data) == data_crc).then_some((data, end + 4))
 }
 
+/// Whether `bytes`, which hold no whole record, may be the start of one cut short (a write that
+/// died): fewer bytes than a length and its check, or an intact length that asks for more bytes
+/// than there are. A length whose check fails, or a record of its whole length whose data fails
+/// its check, is damage, not a torn write.
+pub fn torn(bytes: &[u8]) -> bool {
+    let (Some(len_bytes), Some(len_crc)) = (bytes.get(..8), bytes.get(8..12)) else {
+        return true;
+    };
+    if masked_crc(len_bytes) != u32::from_le_bytes(len_crc.try_into().expect("4 bytes")) {
+        return false;
+    }
+    let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes"));
+    len.saturating_add(OVERHEAD as u64) > bytes.len() as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,6 +87,20 @@ mod tests {
             let mut bad = framed.clone();
             bad[i] ^= 0x10;
             assert_eq!(unframe(&bad), None, "flipped byte {i}");
+        }
+    }
+
+    #[test]
+    fn a_cut_record_is_torn_and_a_flipped_one_is_not() {
+        let framed = frame(b"hello");
+        for cut in 0..framed.len() {
+            assert!(torn(&framed[..cut]), "cut at {cut}");
+        }
+        // A flipped byte of the length's check or of the data (the record whole): damage.
+        for i in (8..12).chain(12..framed.len()) {
+            let mut bad = framed.clone();
+            bad[i] ^= 0x10;
+            assert!(!torn(&bad), "flipped byte {i}");
         }
     }
 }

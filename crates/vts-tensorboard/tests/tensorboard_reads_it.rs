@@ -167,5 +167,30 @@ fn resuming_a_missing_file_starts_one_and_a_foreign_file_is_refused() {
         err.to_string().contains("not a TensorBoard event file"),
         "{err}"
     );
+
+    // A first record cut short (its write died) starts the file afresh; a damaged one (a byte
+    // of its data flipped) is refused and the file left as it was, curves and all.
+    let logged = dir.join("events.out.tfevents.logged");
+    let mut w = EventWriter::create(&logged).expect("create");
+    w.scalars(1, &[("x", 1.0)]).expect("write");
+    w.flush().expect("flush");
+    drop(w);
+    let whole = std::fs::read(&logged).expect("read");
+    std::fs::write(&logged, &whole[..header - 3]).expect("tear the first record");
+    drop(EventWriter::resume(&logged, 0).expect("a torn first record is started afresh"));
+    assert_eq!(std::fs::read(&logged).expect("read").len(), header);
+    let mut damaged = whole.clone();
+    damaged[14] ^= 0x10;
+    std::fs::write(&logged, &damaged).expect("damage the first record");
+    let err = EventWriter::resume(&logged, 0).expect_err("refused");
+    assert!(
+        err.to_string().contains("not a TensorBoard event file"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&logged).expect("read"),
+        damaged,
+        "left as it was"
+    );
     std::fs::remove_dir_all(&dir).expect("clean up");
 }
