@@ -27,6 +27,11 @@ pub enum ActionConfig {
         /// How the option's base-step rewards add up.
         #[serde(default)]
         option_reward: OptionReward,
+        /// Subtracted once from every option's reward, finite and >= 0: the CTCO authors'
+        /// `Duration_penalty_const` (`CTCO/run.py`, `R -= ...`; 0.02 in their example config),
+        /// a price on each option that favours fewer, longer ones. 0 (the default) adds none.
+        #[serde(default)]
+        option_penalty: f64,
     },
 }
 
@@ -64,9 +69,21 @@ impl ActionConfig {
         match *self {
             ActionConfig::Variable {} => Ok(()),
             ActionConfig::Fixed { duration } => within("duration", duration),
-            ActionConfig::Ctco { n_basis, dt, .. } => {
+            ActionConfig::Ctco {
+                n_basis,
+                dt,
+                option_penalty,
+                ..
+            } => {
                 if n_basis == 0 {
                     return Err(vts_core::ConfigError::new("n_basis", "an integer >= 1", 0));
+                }
+                if !(option_penalty.is_finite() && option_penalty >= 0.0) {
+                    return Err(vts_core::ConfigError::new(
+                        "option_penalty",
+                        "a finite number >= 0 (the CTCO authors' 0.02; 0 for none)",
+                        option_penalty,
+                    ));
                 }
                 within("dt", dt)
             }

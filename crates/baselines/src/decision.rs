@@ -131,6 +131,7 @@ pub fn execute(
             n_basis,
             dt,
             option_reward,
+            option_penalty,
         } => {
             let d = range.from_unit(u[0] as f64);
             let k = base_steps(d, dt);
@@ -177,6 +178,9 @@ pub fn execute(
                     break;
                 }
             }
+            // The authors' price on the option, once, after its reward (`CTCO/run.py`); x - 0 is
+            // x, bit for bit, so the default changes nothing.
+            out.reward -= option_penalty;
             Ok(out)
         }
     }

@@ -46,6 +46,7 @@ fn a_ctco_option_runs_k_base_steps_with_the_basis_forces_and_discounts() {
             n_basis: 3,
             dt,
             option_reward: baselines::OptionReward::Sum,
+            option_penalty: 0.0,
         },
         FirstSquash::Tanh,
         &u,
@@ -137,6 +138,7 @@ fn a_ctco_integral_weights_each_base_step_by_dt() {
                 n_basis: 3,
                 dt: 0.01,
                 option_reward,
+                option_penalty: 0.0,
             },
             FirstSquash::Tanh,
             &u,
@@ -153,6 +155,46 @@ fn a_ctco_integral_weights_each_base_step_by_dt() {
     assert!(sum.reward.abs() > 1e-3, "a reward to scale: {}", sum.reward);
     assert!((integral.reward - 0.01 * sum.reward).abs() < 1e-15);
     assert_eq!(integral.task_reward, sum.task_reward);
+}
+
+#[test]
+fn a_ctco_option_penalty_is_paid_once_per_option_and_nothing_else_changes() {
+    // Five base steps; the penalty comes off the option's reward once, not per step, and leaves
+    // the task reward, the discount and the time as they were.
+    let u = [unit_duration(0.05), 0.9, -0.2, 0.4, 0.3, 0.7, -1.0];
+    let run = |option_penalty| {
+        execute(
+            &mut env(),
+            &ActionConfig::Ctco {
+                n_basis: 3,
+                dt: 0.01,
+                option_reward: baselines::OptionReward::Sum,
+                option_penalty,
+            },
+            FirstSquash::Tanh,
+            &u,
+            &TaskReward,
+            0.99,
+        )
+        .unwrap()
+    };
+    let (free, priced) = (run(0.0), run(0.02));
+    assert_eq!(free.base_steps, 5);
+    assert_eq!(priced.reward, free.reward - 0.02);
+    assert_eq!(
+        (
+            priced.task_reward,
+            priced.discount,
+            priced.elapsed,
+            priced.base_steps
+        ),
+        (
+            free.task_reward,
+            free.discount,
+            free.elapsed,
+            free.base_steps
+        )
+    );
 }
 
 proptest::proptest! {

@@ -489,6 +489,12 @@ const CASES: &[Case] = &[
         "action",
         "`sum` or `integral`",
     ),
+    case(
+        "action.option_penalty",
+        &["-0.01", "nan", "inf"],
+        "action.option_penalty",
+        "a finite number >= 0",
+    ),
 ];
 
 /// Keys whose every value of their type is valid: seeds, switches, and the warm-up counts (0 acts
