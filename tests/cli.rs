@@ -156,6 +156,40 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_metrics() {
         "header and 5 evaluations"
     );
 
+    // A copy resumed with TensorBoard off still cuts the event file at the checkpoint (step
+    // 800): the first life's records after it are gone, those before it kept.
+    let quiet = base.join("quiet");
+    std::fs::create_dir_all(&quiet).unwrap();
+    for entry in std::fs::read_dir(&killed).unwrap() {
+        let path = entry.unwrap().path();
+        assert!(
+            path.is_file(),
+            "a run folder holds files only: {}",
+            path.display()
+        );
+        std::fs::copy(&path, quiet.join(path.file_name().unwrap())).unwrap();
+    }
+    // What the killed life had logged past its checkpoint may still have been in its buffer:
+    // a record at step 900 stands for it.
+    let mut w =
+        vts_tensorboard::EventWriter::resume(&quiet.join("events.out.tfevents.vts"), i64::MAX)
+            .unwrap();
+    w.scalars(900, &[("train/critic_loss", 1.0)]).unwrap();
+    w.flush().unwrap();
+    drop(w);
+    assert!(board(&quiet).iter().any(|s| s.1 == 900));
+    run_ok(
+        vts()
+            .args(["train", "--resume"])
+            .arg(&quiet)
+            .args(["--tensorboard-every", "0"]),
+    );
+    let before: Vec<_> = board(&straight)
+        .into_iter()
+        .filter(|s| s.1 <= 800)
+        .collect();
+    assert_eq!(board(&quiet), before);
+
     run_ok(vts().args(["train", "--resume"]).arg(&killed));
     assert_eq!(
         std::fs::read_to_string(killed.join("status"))

@@ -30,25 +30,39 @@ pub struct Board {
     logged_updates: u64,
 }
 
+/// The trainer's step as an event file's step.
+fn trainer_step(trainer: &Trainer) -> i64 {
+    i64::try_from(trainer.env_steps()).unwrap_or(i64::MAX)
+}
+
 impl Board {
     /// Opens the event file in `dir` for `trainer`: a fresh file for a new run, or the existing
     /// one cut at the trainer's step for a resumed one. `every` is the number of gradient steps
-    /// between `train/` scalars; 0 writes no file.
+    /// between `train/` scalars; 0 writes no file (and still cuts a resumed run's at the step).
     pub fn open(dir: &Path, trainer: &Trainer, resumed: bool, every: u64) -> Result<Self> {
         let path = dir.join(vts_run::files::EVENTS);
         let out = match (every, resumed) {
-            (0, _) => None,
+            // Off for this life: the file of an earlier one is still cut at the checkpoint, so
+            // that a later life that logs again does not leave the dropped steps' records in it.
+            (0, true) => {
+                if path.exists()
+                    && let Err(e) = EventWriter::resume(&path, trainer_step(trainer))
+                {
+                    tracing::warn!("{e}; TensorBoard logging is off, so the file is left as it is");
+                }
+                None
+            }
+            (0, false) => None,
             (_, false) => Some(EventWriter::create(&path)?),
-            (_, true) => {
-                let through = i64::try_from(trainer.env_steps()).unwrap_or(i64::MAX);
-                Some(EventWriter::resume(&path, through).with_context(|| {
+            (_, true) => Some(
+                EventWriter::resume(&path, trainer_step(trainer)).with_context(|| {
                     format!(
                         "the run's TensorBoard file cannot be continued: move {} aside to \
                          resume without the curves it holds",
                         path.display()
                     )
-                })?)
-            }
+                })?,
+            ),
         };
         Ok(Self {
             out,
