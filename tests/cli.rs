@@ -336,11 +336,27 @@ fn the_tensorboard_file_holds_every_tag_and_the_evaluations_of_metrics_csv() {
     }
 
     // An event file whose first record is damaged is not continued, nor emptied: the resume
-    // fails before training, saying what to do, and the run's status says why.
+    // fails before it changes anything in the folder (config.toml, metrics.csv, status), saying
+    // what to do.
     let events = dir.join("events.out.tfevents.vts");
     let mut bytes = std::fs::read(&events).unwrap();
     bytes[14] ^= 0x10;
     std::fs::write(&events, &bytes).unwrap();
+    let folder = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut files: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            // The log and the lock (which names the last process to take it) say a resume ran.
+            .filter(|p| !["train.log", "lock"].contains(&p.file_name().unwrap().to_str().unwrap()))
+            .map(|p| {
+                let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                (name, std::fs::read(&p).unwrap())
+            })
+            .collect();
+        files.sort();
+        files
+    };
+    let before = folder(&dir);
     let out = vts()
         .args(["train", "--resume"])
         .arg(&dir)
@@ -353,15 +369,15 @@ fn the_tensorboard_file_holds_every_tag_and_the_evaluations_of_metrics_csv() {
         stderr.contains("cannot be continued: move") && stderr.contains("first record is damaged"),
         "{stderr}"
     );
-    let status = std::fs::read_to_string(dir.join("status")).unwrap();
+    let after = folder(&dir);
+    let changed: Vec<&String> = after
+        .iter()
+        .filter(|f| !before.contains(f))
+        .map(|f| &f.0)
+        .collect();
     assert!(
-        status.starts_with("failed\n") && status.contains("cannot be continued"),
-        "{status}"
-    );
-    assert_eq!(
-        std::fs::read(&events).unwrap(),
-        bytes,
-        "the file is left as it was"
+        changed.is_empty() && after.len() == before.len(),
+        "changed: {changed:?}"
     );
 
     // --tensorboard-every 0 writes no file.

@@ -30,6 +30,25 @@ pub struct Board {
     logged_updates: u64,
 }
 
+/// Fails, changing nothing, when a resume of the run in `dir` that logs to TensorBoard
+/// (`every` > 0) could not continue its event file: called before the resume changes anything
+/// else in the folder.
+pub fn check_resumable(dir: &Path, every: u64) -> Result<()> {
+    let path = dir.join(vts_run::files::EVENTS);
+    if every > 0 {
+        EventWriter::check_resumable(&path).with_context(|| cannot_continue(&path))?;
+    }
+    Ok(())
+}
+
+fn cannot_continue(path: &Path) -> String {
+    format!(
+        "the run's TensorBoard file cannot be continued: move {} aside to resume without the \
+         curves it holds",
+        path.display()
+    )
+}
+
 /// The trainer's step as an event file's step.
 fn trainer_step(trainer: &Trainer) -> i64 {
     i64::try_from(trainer.env_steps()).unwrap_or(i64::MAX)
@@ -55,13 +74,8 @@ impl Board {
             (0, false) => None,
             (_, false) => Some(EventWriter::create(&path)?),
             (_, true) => Some(
-                EventWriter::resume(&path, trainer_step(trainer)).with_context(|| {
-                    format!(
-                        "the run's TensorBoard file cannot be continued: move {} aside to \
-                         resume without the curves it holds",
-                        path.display()
-                    )
-                })?,
+                EventWriter::resume(&path, trainer_step(trainer))
+                    .with_context(|| cannot_continue(&path))?,
             ),
         };
         Ok(Self {

@@ -158,6 +158,8 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             cfg.train.eval_every,
             cfg.train.checkpoint_every,
         );
+        // Refused before anything in the folder changes: an event file that cannot be continued.
+        crate::board::check_resumable(dir, args.tensorboard_every).map_err(Failure::run)?;
         // The directory's config.toml says what the run now is (`--steps` may have extended it).
         vts_run::write_atomically(&dir.join(CONFIG), &trainer.config().to_toml())?;
         let wall = vts_run::truncate_metrics(&dir.join(METRICS), trainer.env_steps())?;

@@ -151,9 +151,11 @@ pub fn load(
 
 /// Whether the rows of a bounds file are those of the first `n` tasks of `vts eval --seed
 /// SEED` in `env`: each task is there and its lower bound, which depends on nothing but the
-/// task and the environment, is the one [`lower_bound`] gives (to a relative 1e-9, so that a
-/// file written on another machine, whose libm may round `hypot` otherwise, still reads). The
-/// search settings are the file's own: a longer search is why one writes it.
+/// task and the environment, is the one [`lower_bound`] gives (to 1e-9 s, relative above 1 s,
+/// so that a file written on another machine, whose libm may round `hypot` otherwise, still
+/// reads). The bound reads only mass, force, speed, friction, gravity and the contact radius:
+/// a file written for another collision test, duration range or step limit passes. The search
+/// settings are the file's own: a longer search is why one writes it.
 pub fn check_file(
     rows: &TaskOptima,
     env: &vts_env::EnvConfig,
@@ -166,7 +168,9 @@ pub fn check_file(
             .get(&id)
             .ok_or_else(|| format!("it has no row for task {id}"))?;
         let got = row.lower_bound_s;
-        let same = got == want || (got - want).abs() <= 1e-9 * want.abs().max(1.0);
+        // An infinite bound (the agent cannot move) matches only itself.
+        let same =
+            got == want || (want.is_finite() && (got - want).abs() <= 1e-9 * want.abs().max(1.0));
         if !same {
             return Err(format!(
                 "task {id}'s lower bound is {got} s in it, {want} s on those tasks"
@@ -611,7 +615,10 @@ pub(crate) mod tests {
             o.source
         );
         assert_eq!(notes.len(), 1, "{notes:?}");
-        assert!(notes[0].contains("seac was evaluated on"), "{notes:?}");
+        assert!(
+            notes[0].contains("the tasks seac was evaluated on"),
+            "{notes:?}"
+        );
         assert_eq!(
             o.by_algo["moseac"].as_ref().unwrap()[&3].plan_time_s,
             Some(9.0)

@@ -356,9 +356,12 @@ pub fn write_eval(path: &Path, rows: &[EvalRow]) -> Result<(), Error> {
     if rows.is_empty() {
         w.write_record(EVAL_COLUMNS).map_err(csv_error(&tmp))?;
     }
-    w.flush().map_err(io(&tmp))?;
-    drop(w);
-    fs::rename(&tmp, path).map_err(io(path))
+    let file = w.into_inner().map_err(|e| io(&tmp)(e.into_error()))?;
+    file.sync_data().map_err(io(&tmp))?;
+    drop(file);
+    fs::rename(&tmp, path).map_err(io(path))?;
+    crate::sync_parent(path);
+    Ok(())
 }
 
 /// Reads `metrics.csv` for a resume: like [`read_metrics`], except that a last row that cannot

@@ -118,25 +118,9 @@ impl EventWriter {
     /// refused ([`Error::NotEvents`]) and left as it is. Returns the writer; [`read_scalars`]
     /// shows what was kept.
     pub fn resume(path: &Path, through: i64) -> Result<Self, Error> {
-        let bytes = match std::fs::read(path) {
-            Ok(bytes) => bytes,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Self::create(path),
-            Err(source) => return Err(io(path, source)),
+        let Some(records) = existing(path)? else {
+            return Self::create(path);
         };
-        let records = parse(path, &bytes)?;
-        let Some(first) = records.first() else {
-            if record::torn(&bytes) {
-                return Self::create(path);
-            }
-            return Err(Error::NotEvents {
-                path: path.to_owned(),
-            });
-        };
-        if first.event.file_version.as_deref() != Some(FILE_VERSION) {
-            return Err(Error::NotEvents {
-                path: path.to_owned(),
-            });
-        }
         let keep = records
             .iter()
             .skip(1)
@@ -155,6 +139,13 @@ impl EventWriter {
             path: path.to_owned(),
             out: BufWriter::new(file),
         })
+    }
+
+    /// Whether [`resume`](Self::resume) would take the file at `path` (missing, torn in its
+    /// first record, or an intact event file), without changing it: for a caller that must know
+    /// before it changes anything else.
+    pub fn check_resumable(path: &Path) -> Result<(), Error> {
+        existing(path).map(drop)
     }
 
     /// Logs `values` (tag, value) at `step`, as one event. Non-finite values are written as
@@ -229,6 +220,33 @@ struct Parsed {
 }
 
 /// The intact records at the start of `bytes`.
+/// The records of the event file at `path` for a resume: `None` when it is to be made anew
+/// (missing, or its first record cut short), an error when its first record is damaged or not
+/// an event file's.
+fn existing(path: &Path) -> Result<Option<Vec<Parsed>>, Error> {
+    let bytes = match std::fs::read(path) {
+        Ok(bytes) => bytes,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(io(path, source)),
+    };
+    let records = parse(path, &bytes)?;
+    let intact = match records.first() {
+        None => {
+            if record::torn(&bytes) {
+                return Ok(None);
+            }
+            false
+        }
+        Some(first) => first.event.file_version.as_deref() == Some(FILE_VERSION),
+    };
+    if !intact {
+        return Err(Error::NotEvents {
+            path: path.to_owned(),
+        });
+    }
+    Ok(Some(records))
+}
+
 fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Parsed>, Error> {
     let mut out = Vec::new();
     let mut at = 0;
