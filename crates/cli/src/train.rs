@@ -282,16 +282,17 @@ fn save(
     board: &mut Board,
     metrics: &mut MetricsWriter,
 ) -> Result<()> {
-    metrics.sync()?;
-    board.flush()?;
-    trainer.save(&dir.join(CHECKPOINT)).with_context(|| {
+    let kept = || {
         format!(
             "the checkpoint at step {} was not written; the last good one is kept, and \
              `vts train --resume {}` continues from it once the cause is fixed",
             trainer.env_steps(),
             dir.display()
         )
-    })
+    };
+    metrics.sync().with_context(kept)?;
+    board.flush().with_context(kept)?;
+    trainer.save(&dir.join(CHECKPOINT)).with_context(kept)
 }
 
 /// What `run` needs besides the trainer, its directory and its TensorBoard file.
