@@ -219,7 +219,6 @@ struct Parsed {
     event: Event,
 }
 
-/// The intact records at the start of `bytes`.
 /// The records of the event file at `path` for a resume: `None` when it is to be made anew
 /// (missing, or its first record cut short), an error when its first record is damaged or not
 /// an event file's.
@@ -247,6 +246,7 @@ fn existing(path: &Path) -> Result<Option<Vec<Parsed>>, Error> {
     Ok(Some(records))
 }
 
+/// The intact records at the start of `bytes`.
 fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Parsed>, Error> {
     let mut out = Vec::new();
     let mut at = 0;
