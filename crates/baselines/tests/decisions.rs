@@ -128,28 +128,35 @@ fn seac_reward_is_linear_in_task_reward_energy_and_time() {
     }
 }
 
+/// One CTCO option of three basis functions per axis, base steps of 0.01 s and gamma 0.99, from
+/// the start of a fresh environment, under the task reward.
+fn ctco_option(
+    u: &[f32],
+    option_reward: baselines::OptionReward,
+    option_penalty: f64,
+) -> baselines::Outcome {
+    execute(
+        &mut env(),
+        &ActionConfig::Ctco {
+            n_basis: 3,
+            dt: 0.01,
+            option_reward,
+            option_penalty,
+        },
+        FirstSquash::Tanh,
+        u,
+        &TaskReward,
+        0.99,
+    )
+    .unwrap()
+}
+
 #[test]
 fn a_ctco_integral_weights_each_base_step_by_dt() {
     let u = [unit_duration(0.05), 0.9, -0.2, 0.4, 0.3, 0.7, -1.0];
-    let run = |option_reward| {
-        execute(
-            &mut env(),
-            &ActionConfig::Ctco {
-                n_basis: 3,
-                dt: 0.01,
-                option_reward,
-                option_penalty: 0.0,
-            },
-            FirstSquash::Tanh,
-            &u,
-            &TaskReward,
-            0.99,
-        )
-        .unwrap()
-    };
     let (sum, integral) = (
-        run(baselines::OptionReward::Sum),
-        run(baselines::OptionReward::Integral),
+        ctco_option(&u, baselines::OptionReward::Sum, 0.0),
+        ctco_option(&u, baselines::OptionReward::Integral, 0.0),
     );
     assert_eq!(sum.base_steps, 5);
     assert!(sum.reward.abs() > 1e-3, "a reward to scale: {}", sum.reward);
@@ -162,23 +169,8 @@ fn a_ctco_option_penalty_is_paid_once_per_option_and_nothing_else_changes() {
     // Five base steps; the penalty comes off the option's reward once, not per step, and leaves
     // the task reward, the discount and the time as they were.
     let u = [unit_duration(0.05), 0.9, -0.2, 0.4, 0.3, 0.7, -1.0];
-    let run = |option_penalty| {
-        execute(
-            &mut env(),
-            &ActionConfig::Ctco {
-                n_basis: 3,
-                dt: 0.01,
-                option_reward: baselines::OptionReward::Sum,
-                option_penalty,
-            },
-            FirstSquash::Tanh,
-            &u,
-            &TaskReward,
-            0.99,
-        )
-        .unwrap()
-    };
-    let (free, priced) = (run(0.0), run(0.02));
+    let sum = baselines::OptionReward::Sum;
+    let (free, priced) = (ctco_option(&u, sum, 0.0), ctco_option(&u, sum, 0.02));
     assert_eq!(free.base_steps, 5);
     assert_eq!(priced.reward, free.reward - 0.02);
     assert_eq!(

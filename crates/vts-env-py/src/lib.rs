@@ -462,27 +462,30 @@ fn read_action(action: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
     {
         return Ok([duration, fx, fy]);
     }
-    action.extract::<[f64; 3]>().map_err(|_| {
-        let shown = action
+    extract_numbers(
+        action,
+        "action must be three numbers (duration in s, fx in N, fy in N)",
+    )
+}
+
+/// `N` numbers from any Python sequence of them, else a `ValueError` saying `what` and showing
+/// what came (pyo3's own errors name no argument).
+fn extract_numbers<const N: usize>(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; N]> {
+    value.extract::<[f64; N]>().map_err(|_| {
+        let shown = value
             .repr()
             .map_or_else(|_| "?".to_owned(), |r| r.to_string());
-        PyValueError::new_err(format!(
-            "action must be three numbers (duration in s, fx in N, fy in N), got {shown}"
-        ))
+        PyValueError::new_err(format!("{what}, got {shown}"))
     })
 }
 
 /// A task's point `(x, y)`: any sequence of two numbers, else a `ValueError` naming the point
 /// (pyo3's own error for a sequence of the wrong length names no argument).
 fn read_point(name: &str, point: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
-    point.extract::<[f64; 2]>().map_err(|_| {
-        let shown = point
-            .repr()
-            .map_or_else(|_| "?".to_owned(), |r| r.to_string());
-        PyValueError::new_err(format!(
-            "{name} must be a point (x, y): two numbers in metres, got {shown}"
-        ))
-    })
+    extract_numbers(
+        point,
+        &format!("{name} must be a point (x, y): two numbers in metres"),
+    )
 }
 
 fn step_error(e: StepError) -> PyErr {
