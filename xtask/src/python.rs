@@ -26,7 +26,7 @@ pub fn run(root: &Path) -> Result<PathBuf> {
             .args(["-m", "venv"])
             .arg(&venv)
             .status()
-            .context("running python3 -m venv: the tests need Python 3.10+")?
+            .context("running python3 -m venv: the tests need Python 3.11+")?
             .success();
         if !ok {
             bail!(
@@ -51,6 +51,7 @@ pub fn run(root: &Path) -> Result<PathBuf> {
         );
         return Ok(python);
     }
+    too_old(&python)?;
     eprintln!(
         "python: installing {} into {}",
         pins.join(" "),
@@ -76,6 +77,43 @@ pub fn run(root: &Path) -> Result<PathBuf> {
         );
     }
     Ok(python)
+}
+
+/// The oldest Python the tests run on: numpy 2.4 (pinned) needs 3.11, and the tests read TOML with
+/// `tomllib` (3.11). The package itself (crates/vts-env-py) serves 3.10 and later.
+const OLDEST: (u32, u32) = (3, 11);
+
+/// Fails, naming the version found and the one needed, where `python` is older than [`OLDEST`]
+/// (pip would otherwise say only that no numpy 2.4.6 exists for it).
+fn too_old(python: &Path) -> Result<()> {
+    let out = Command::new(python)
+        .args(["-c", "import sys; print(*sys.version_info[:2])"])
+        .output()
+        .with_context(|| format!("running {}", python.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let found = parse_version(&text)
+        .with_context(|| format!("{} printed {text:?} for its version", python.display()))?;
+    if found < OLDEST {
+        bail!(
+            "{} is Python {}.{}; the tests need Python {}.{} or later (numpy 2.4, tomllib): \
+             remove .venv and run again with a newer python3 first on PATH",
+            python.display(),
+            found.0,
+            found.1,
+            OLDEST.0,
+            OLDEST.1
+        );
+    }
+    Ok(())
+}
+
+/// `"3 11\n"` (what [`too_old`] asks the interpreter to print) as `(3, 11)`.
+fn parse_version(text: &str) -> Option<(u32, u32)> {
+    let mut parts = text.split_whitespace().map(str::parse::<u32>);
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(Ok(major)), Some(Ok(minor)), None) => Some((major, minor)),
+        _ => None,
+    }
 }
 
 /// The pins `name==version` that `python` does not have at exactly that version.
@@ -111,7 +149,20 @@ fn normalise(pin: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::normalise;
+    use super::{OLDEST, normalise, parse_version};
+
+    #[test]
+    fn the_interpreters_version_is_read_and_compared_as_numbers() {
+        assert_eq!(parse_version("3 11\n"), Some((3, 11)));
+        assert_eq!(parse_version("3 9"), Some((3, 9)));
+        assert!(parse_version("3 9").unwrap() < OLDEST);
+        assert!(parse_version("3 10").unwrap() < OLDEST);
+        assert!(parse_version("3 12").unwrap() >= OLDEST);
+        assert!(parse_version("4 0").unwrap() >= OLDEST);
+        assert_eq!(parse_version("3.11"), None);
+        assert_eq!(parse_version(""), None);
+        assert_eq!(parse_version("3 11 2"), None);
+    }
 
     #[test]
     fn names_compare_as_pip_compares_them() {

@@ -22,11 +22,12 @@ pub struct RunLock {
     _file: File,
 }
 
-/// How often, and how far apart, a writer tries a lock it finds held before it gives up: long
-/// enough to outlast a [`writer`] probe (which holds a shared lock for a few microseconds),
-/// never long enough to wait for a real holder.
-const TRIES: u32 = 20;
-const BETWEEN_TRIES: Duration = Duration::from_millis(5);
+/// How often, and how far apart, a writer tries a lock it finds held before it gives up: 2 s in
+/// all, long enough to outlast a [`writer`] probe (which holds a shared lock for a few
+/// microseconds, but may be descheduled while it does on a loaded machine), never long enough
+/// to wait for a real holder (a training holds it for as long as it trains).
+const TRIES: u32 = 100;
+const BETWEEN_TRIES: Duration = Duration::from_millis(20);
 
 /// Locks `dir` (which must exist) for writing, or fails with an input error (exit code 2)
 /// naming the directory and the holder's pid.

@@ -333,18 +333,31 @@ impl PolicyFile {
     }
 
     /// Writes the file at `path` through a temporary file beside it renamed into place, so a
-    /// reader sees the old file or the new one, never half of one.
+    /// reader sees the old file or the new one, never half of one. The temporary file is on the
+    /// disk before the rename, and the directory is synced after it (where the platform allows),
+    /// so a crash of the machine, not only of the process, leaves one of the two files whole.
     pub fn write(&self, path: &Path) -> Result<(), PolicyError> {
+        use std::io::Write;
         let bytes = self.to_bytes()?;
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");
         let tmp = std::path::PathBuf::from(tmp);
-        std::fs::write(&tmp, bytes)
+        std::fs::File::create(&tmp)
+            .and_then(|mut f| {
+                f.write_all(&bytes)?;
+                f.sync_data()
+            })
             .and_then(|()| std::fs::rename(&tmp, path))
             .map_err(|source| PolicyError::Io {
                 path: path.to_owned(),
                 source,
-            })
+            })?;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+            && let Ok(d) = std::fs::File::open(dir)
+        {
+            let _ = d.sync_all();
+        }
+        Ok(())
     }
 
     /// Reads the file at `path` (see [`PolicyFile::from_bytes`]).
