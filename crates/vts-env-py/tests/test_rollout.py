@@ -3,9 +3,12 @@ actions: it is the same Rust code.
 
 `vts rollout --task ... --actions FILE` replays a CSV of actions and prints one JSON line per
 step; its floats are the shortest decimals that read back to the same f64, so comparing the parsed
-numbers with == compares the bits. `cargo xtask test` passes the binary's path in VTS_BIN.
+numbers with == compares the bits. `cargo xtask test` passes the binary's path in VTS_BIN; run by
+hand without it, the tests build the workspace's debug binary first (a no-op when it is up to
+date), so that they never compare against a binary older than the sources.
 """
 
+import functools
 import json
 import os
 import subprocess
@@ -20,10 +23,16 @@ import vts_env
 ROOT = Path(__file__).resolve().parents[3]
 
 
+@functools.cache
 def vts_binary() -> Path:
-    path = Path(os.environ.get("VTS_BIN", ROOT / "target" / "debug" / "vts"))
-    assert path.is_file(), f"{path} is missing: build it with `cargo build -p cli --bin vts`"
-    return path
+    if "VTS_BIN" in os.environ:
+        path = Path(os.environ["VTS_BIN"])
+        assert path.is_file(), f"VTS_BIN={path} is not a file"
+        return path
+    command = ["cargo", "build", "--quiet", "-p", "cli", "--bin", "vts"]
+    built = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    assert built.returncode == 0, f"`{' '.join(command)}` failed:\n{built.stderr}"
+    return ROOT / "target" / "debug" / "vts"
 
 
 def rollout(tmp_path, task, actions, options):
