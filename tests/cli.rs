@@ -1253,3 +1253,35 @@ fn a_step_log_has_one_row_per_decision_and_a_bad_path_is_refused_first() {
     assert!(!other.exists(), "nothing is made when the log cannot be");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn a_resume_under_other_arithmetic_says_so_and_one_under_the_same_does_not() {
+    let base = scratch("arithmetic");
+    let dir = base.join("run");
+    run_ok(&mut tiny_train("moseac", 400, 3, &dir));
+    let resume = |steps: u64| {
+        let mut c = vts();
+        c.args(["train", "--steps", &steps.to_string(), "--resume"])
+            .arg(&dir);
+        run_ok(&mut c)
+    };
+    let said = |out: &std::process::Output| {
+        String::from_utf8_lossy(&out.stderr).contains("written under other arithmetic")
+    };
+    assert!(!said(&resume(800)), "the same machine and build");
+    // As if written on another machine: its record names another rule for the products.
+    let ckpt = dir.join("checkpoint.ckpt");
+    let loaded = sac::load_checkpoint(&ckpt).unwrap();
+    let mut extra = loaded.extra.clone();
+    extra["arithmetic"]["products"] = "MKL's sgemm on a machine far away".into();
+    sac::save_checkpoint(&ckpt, &loaded.agent, &loaded.buffer, &extra).unwrap();
+    let out = resume(1200);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said(&out) && err.contains("MKL's sgemm on a machine far away"),
+        "{err}"
+    );
+    let status = std::fs::read_to_string(dir.join("status")).unwrap();
+    assert!(status.starts_with("finished"), "it trains on: {status}");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -84,7 +84,7 @@ pub fn base_steps(d: f64, dt: f64) -> u32 {
 /// ```
 pub fn relu6_duration(range: DurationRange, a: f32) -> f64 {
     let a = (a as f64).clamp(0.0, 6.0);
-    (a / 6.0) * (range.max - range.min) + range.min
+    (a / 6.0) * (range.max() - range.min()) + range.min()
 }
 
 /// Executes the policy's normalised action `u` in `env`, under `reward` and `gamma`.

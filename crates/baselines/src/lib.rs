@@ -60,4 +60,6 @@ pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
 pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
-pub use trainer::{Decision, StepReport, TrainError, Trainer, action_mapping, policy_run};
+pub use trainer::{
+    Arithmetic, Decision, StepReport, TrainError, Trainer, action_mapping, policy_run,
+};

@@ -66,6 +66,38 @@ pub struct Trainer {
     reward: Reward,
     state: LoopState,
     eval: Evaluator,
+    /// The arithmetic the loaded checkpoint was written under, if it was loaded from one that
+    /// records it.
+    saved_arithmetic: Option<Arithmetic>,
+}
+
+/// What a run's numbers depend on besides its checkpoint and its configuration: the arithmetic
+/// this build chooses on this machine. A run resumes bit for bit where it is the same (and, as
+/// far as anyone can promise, on the same kind of CPU); where it differs, the resumed run is
+/// still a correct run, but not the bits an uninterrupted one would have given.
+///
+/// ```
+/// let here = baselines::Arithmetic::here();
+/// assert!(!here.products.is_empty());
+/// assert!(here.host_loops == "avx2" || here.host_loops == "baseline");
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Arithmetic {
+    /// Which library computes each matrix product ([`sac::products_rule`]).
+    pub products: String,
+    /// The build of the per-row host loops: `avx2` or `baseline` ([`sac::uses_avx2`], which
+    /// `VTS_HOST_SIMD` can turn off).
+    pub host_loops: String,
+}
+
+impl Arithmetic {
+    /// This process's arithmetic.
+    pub fn here() -> Self {
+        Self {
+            products: sac::products_rule().to_owned(),
+            host_loops: if sac::uses_avx2() { "avx2" } else { "baseline" }.to_owned(),
+        }
+    }
 }
 
 /// What one [`Trainer::step`] did.
@@ -134,9 +166,9 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
                         let d = (a.abs() / 100.0).max(cfg.env.t_min);
                         if relu6 {
                             // Adapter.py, Action_t_relu6_adapter_reverse.
-                            let width = range.max - range.min;
+                            let width = range.max() - range.min();
                             if width > 0.0 {
-                                ((d.min(range.max) - range.min) * 6.0) / width
+                                ((d.min(range.max()) - range.min()) * 6.0) / width
                             } else {
                                 0.0
                             }
@@ -199,6 +231,7 @@ impl Trainer {
             reward,
             state,
             eval,
+            saved_arithmetic: None,
         })
     }
 
@@ -222,6 +255,11 @@ impl Trainer {
         let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval = Evaluator::new(config.clone())?;
+        // Absent from the checkpoints written before it was recorded.
+        let saved_arithmetic = match ckpt.extra.get("arithmetic") {
+            None => None,
+            Some(v) => Some(serde_json::from_value(v.clone()).map_err(bad)?),
+        };
         Ok(Self {
             config,
             agent: ckpt.agent,
@@ -229,6 +267,7 @@ impl Trainer {
             reward,
             state,
             eval,
+            saved_arithmetic,
         })
     }
 
@@ -241,9 +280,17 @@ impl Trainer {
             "config": json(serde_json::to_value(&self.config))?,
             "state": json(serde_json::to_value(&self.state))?,
             "reward": json(serde_json::to_value(&self.reward))?,
+            "arithmetic": json(serde_json::to_value(Arithmetic::here()))?,
         });
         sac::save_checkpoint(path, &self.agent, &self.buffer, &extra)?;
         Ok(())
+    }
+
+    /// The arithmetic of the checkpoint this trainer was loaded from ([`Trainer::load`]), where
+    /// it records one (checkpoints written before it was recorded do not); `None` for a new run.
+    /// A resume compares it with [`Arithmetic::here`] to say whether it can be bit exact.
+    pub fn saved_arithmetic(&self) -> Option<&Arithmetic> {
+        self.saved_arithmetic.as_ref()
     }
 
     /// The run's configuration.
@@ -278,10 +325,25 @@ impl Trainer {
 
     /// Changes how long the run goes and how often it evaluates and checkpoints (for a resumed
     /// run given new budgets); everything that shapes learning stays as it was.
-    pub fn set_schedule(&mut self, total_steps: u64, eval_every: u64, checkpoint_every: u64) {
-        self.config.total_steps = total_steps;
-        self.config.train.eval_every = eval_every;
-        self.config.train.checkpoint_every = checkpoint_every;
+    ///
+    /// # Errors
+    ///
+    /// The [`crate::ConfigError`] of [`RunConfig::validate`] for a value out of range
+    /// (`total_steps`, `train.eval_every` or `train.checkpoint_every` of 0), which leaves the
+    /// schedule as it was: a checkpoint saved with it could not be loaded again.
+    pub fn set_schedule(
+        &mut self,
+        total_steps: u64,
+        eval_every: u64,
+        checkpoint_every: u64,
+    ) -> Result<(), crate::ConfigError> {
+        let mut config = self.config.clone();
+        config.total_steps = total_steps;
+        config.train.eval_every = eval_every;
+        config.train.checkpoint_every = checkpoint_every;
+        config.validate()?;
+        self.config = config;
+        Ok(())
     }
 
     /// Sets the threads of the learner's updates ([`sac::SacConfig::threads`]), in its
@@ -298,9 +360,11 @@ impl Trainer {
         self.state.env_steps >= self.config.total_steps
     }
 
-    /// The normalised action (each entry in `[-1, 1]`) the evaluation takes on the
+    /// The normalised action (each entry in `[-1, 1]`, the duration's in `[0, 6]` under the relu6
+    /// head) the evaluation takes on the
     /// environment's observation `obs`: the policy's input made as in training, then
-    /// `tanh(mean)`. An exported policy file ([`Trainer::export_policy`]) gives the same.
+    /// `tanh(mean)` (the first entry `relu6(mean)` under `sac.first_squash = "relu6"`). An
+    /// exported policy file ([`Trainer::export_policy`]) gives the same.
     pub fn act_deterministic(&mut self, obs: &[f64]) -> Vec<f32> {
         self.agent.act(&policy_input(&self.config, obs), true)
     }
@@ -444,7 +508,8 @@ impl Trainer {
         })
     }
 
-    /// Runs the deterministic policy (`tanh(mean)`) once on each task, leaving training untouched.
+    /// Runs the deterministic policy (`tanh(mean)`, or `relu6` of the duration's under
+    /// `sac.first_squash = "relu6"`) once on each task, leaving training untouched.
     pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
         let mut act = deterministic(&mut self.agent, &self.config);
         self.eval.evaluate(tasks, &self.reward, &mut act)
@@ -496,7 +561,8 @@ impl Trainer {
     }
 }
 
-/// The deterministic policy (`tanh(mean)`) of `agent` on the evaluation loop's observations,
+/// The deterministic policy (`tanh(mean)`, the duration's `relu6(mean)` under the relu6 head) of
+/// `agent` on the evaluation loop's observations,
 /// scaled as the run `config` scales them.
 fn deterministic<'a>(
     agent: &'a mut Sac,

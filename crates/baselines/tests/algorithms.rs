@@ -90,3 +90,61 @@ fn presets_parse_and_reject_unknown_keys() {
         assert!(err.contains("bogus"), "{algo} {section}: {err}");
     }
 }
+
+#[test]
+fn a_schedule_that_a_checkpoint_could_not_load_is_refused_and_changes_nothing() {
+    let mut trainer = Trainer::new(tiny(Algo::Moseac, 300)).unwrap();
+    for (steps, eval, ckpt, key) in [
+        (0, 100, 100, "total_steps"),
+        (500, 0, 100, "train.eval_every"),
+        (500, 100, 0, "train.checkpoint_every"),
+    ] {
+        let err = trainer.set_schedule(steps, eval, ckpt).unwrap_err();
+        assert!(err.to_string().starts_with(key), "{key}: {err}");
+        let cfg = trainer.config();
+        assert_eq!(cfg.total_steps, 300, "{key}");
+        assert_eq!(cfg.train, tiny(Algo::Moseac, 300).train, "{key}");
+    }
+    trainer.set_schedule(600, 200, 300).unwrap();
+    let cfg = trainer.config();
+    assert_eq!(
+        (
+            cfg.total_steps,
+            cfg.train.eval_every,
+            cfg.train.checkpoint_every
+        ),
+        (600, 200, 300)
+    );
+}
+
+#[test]
+fn a_checkpoint_records_the_arithmetic_it_was_written_under() {
+    let dir = std::env::temp_dir().join(format!("baselines-arith-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.ckpt");
+    let mut trainer = Trainer::new(tiny(Algo::Moseac, 300)).unwrap();
+    assert_eq!(trainer.saved_arithmetic(), None, "a new run has none");
+    for _ in 0..20 {
+        trainer.step().unwrap();
+    }
+    trainer.save(&path).unwrap();
+    let here = baselines::Arithmetic::here();
+    assert_eq!(
+        Trainer::load(&path).unwrap().saved_arithmetic(),
+        Some(&here)
+    );
+    // Written elsewhere: the record says so.
+    let ckpt = sac::load_checkpoint(&path).unwrap();
+    let mut extra = ckpt.extra.clone();
+    extra["arithmetic"]["products"] = "MKL's sgemm on a machine far away".into();
+    sac::save_checkpoint(&path, &ckpt.agent, &ckpt.buffer, &extra).unwrap();
+    let loaded = Trainer::load(&path).unwrap();
+    let saved = loaded.saved_arithmetic().unwrap();
+    assert_eq!(saved.products, "MKL's sgemm on a machine far away");
+    assert_ne!(saved, &here);
+    // Written before the record existed: none, and it loads.
+    extra.as_object_mut().unwrap().remove("arithmetic");
+    sac::save_checkpoint(&path, &ckpt.agent, &ckpt.buffer, &extra).unwrap();
+    assert_eq!(Trainer::load(&path).unwrap().saved_arithmetic(), None);
+    std::fs::remove_dir_all(&dir).ok();
+}

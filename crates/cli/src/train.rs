@@ -123,6 +123,23 @@ fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
     Ok((trainer, Some(note)))
 }
 
+/// What a resume says when its checkpoint was written under another arithmetic than this
+/// process's (another CPU, or another `VTS_HOST_SIMD`): the run goes on correctly, but its numbers
+/// from here are not those an uninterrupted run would have given. `None` where they agree, for a
+/// new run, and for a checkpoint that does not record it.
+fn arithmetic_change(trainer: &Trainer) -> Option<String> {
+    let saved = trainer.saved_arithmetic()?;
+    let here = baselines::Arithmetic::here();
+    (saved != &here).then(|| {
+        format!(
+            "the checkpoint was written under other arithmetic (products: {}; host loops: {}) \
+             than this machine's (products: {}; host loops: {}): the run continues, but not bit \
+             for bit as it would have where it was written",
+            saved.products, saved.host_loops, here.products, here.host_loops
+        )
+    })
+}
+
 /// `vts train`.
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
     // First, so that a path that cannot be written leaves no run directory behind.
@@ -152,12 +169,13 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         if let Some(n) = args.checkpoint_every {
             cfg.train.checkpoint_every = n;
         }
-        cfg.validate().map_err(Failure::input)?;
-        trainer.set_schedule(
-            cfg.total_steps,
-            cfg.train.eval_every,
-            cfg.train.checkpoint_every,
-        );
+        trainer
+            .set_schedule(
+                cfg.total_steps,
+                cfg.train.eval_every,
+                cfg.train.checkpoint_every,
+            )
+            .map_err(Failure::input)?;
         // Refused before anything in the folder changes: an event file that cannot be continued.
         crate::board::check_resumable(dir, args.tensorboard_every).map_err(Failure::run)?;
         // The directory's config.toml says what the run now is (`--steps` may have extended it).
@@ -224,6 +242,9 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
     let bar = std::io::stderr().is_terminal();
     init_logging(&dir, bar).map_err(Failure::run)?;
     if let Some(note) = fallback {
+        warn!("{note}");
+    }
+    if let Some(note) = arithmetic_change(&trainer) {
         warn!("{note}");
     }
     let board = match Board::open(
@@ -337,9 +358,10 @@ fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Re
     info!(algo = %cfg.algo, seed = cfg.seed, steps = cfg.total_steps, from = trainer.env_steps(), dir = %dir.display(), "training");
     // What a bit-for-bit resume depends on besides the checkpoint: the arithmetic this machine
     // and this build choose (the same on a resume here, not always on another machine).
+    let here = baselines::Arithmetic::here();
     info!(
-        products = sac::products_rule(),
-        host_loops = if sac::uses_avx2() { "avx2" } else { "baseline" },
+        products = here.products,
+        host_loops = here.host_loops,
         "arithmetic"
     );
     let tasks = trainer.eval_tasks();

@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut env = Line { x: 0.0, steps: 0 };
     // t_min must be the environment's shortest duration, so that R_tau lies in (0, 1].
     let config = MoseacConfig {
-        t_min: env.duration_range().min,
+        t_min: env.duration_range().min(),
         psi: 0.1,
         ..MoseacConfig::default()
     };
@@ -86,6 +86,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             stats.steps += 1;
             stats.elapsed += step.parts.elapsed;
             env_steps += 1;
+            // An episode that ends on this step is collected before this step's update point
+            // (the order `vts_core::RewardScheme` documents).
+            let done = step.done();
+            if done {
+                sched.on_episode_end(&stats);
+                episodes += 1;
+            }
             // The trainer's update point: every 50 env steps.
             if env_steps.is_multiple_of(50) {
                 let tick = UpdateTick {
@@ -97,12 +104,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     println!("env step {env_steps}: {:?}", sched.gauges());
                 }
             }
-            if step.done() {
+            if done {
                 break;
             }
         }
-        sched.on_episode_end(&stats);
-        episodes += 1;
     }
     println!(
         "final alpha_m {:.3}, alpha_eps {:.4}, {} raises in {} checks",

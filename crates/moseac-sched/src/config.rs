@@ -1,6 +1,7 @@
 //! MOSEAC's configuration: [`MoseacConfig`] (psi, the initial gain, the trend check) and the
 //! switches between the paper's and the published code's readings ([`CheckEvery`],
-//! [`RewardForm`], [`EpisodeAverage`], [`SlopeOver`]), each checked by `validate`.
+//! [`RewardForm`], [`EpisodeAverage`], [`SlopeOver`], [`TerminalReward`], [`ShortCheck`]), each
+//! checked by `validate`.
 
 use serde::{Deserialize, Serialize};
 pub use vts_core::ConfigError;
@@ -82,6 +83,50 @@ pub enum SlopeOver {
     Padded(u64),
 }
 
+/// What a terminal step's reward is (a goal reached, an obstacle hit).
+///
+/// In TOML: `terminal = "unscaled"` or `terminal = "shaped"`.
+///
+/// ```
+/// use moseac_sched::TerminalReward;
+/// assert_eq!(TerminalReward::default(), TerminalReward::Unscaled);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TerminalReward {
+    /// The task reward as it is (+500 at the goal, -500 on an obstacle), whatever alpha_m has
+    /// grown to, as the published code returns it (`envs/dynamic_world.py`, `step`).
+    #[default]
+    Unscaled,
+    /// Shaped like every other step, by [`RewardForm`] with Definition 2's R_tau: Definition 1
+    /// read literally, which singles out no step.
+    Shaped,
+}
+
+/// What a trend check that finds fewer than two episode averages (no slope to read) does with
+/// them. Only [`SlopeOver::Collected`] can find fewer; a padded buffer always holds its slots.
+///
+/// In TOML: `short_check = "keep"` or `short_check = "discard"`.
+///
+/// ```
+/// use moseac_sched::ShortCheck;
+/// assert_eq!(ShortCheck::default(), ShortCheck::Keep);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShortCheck {
+    /// Keep them for the next check, so that no episode's average goes unread when episodes
+    /// are longer than the check interval.
+    #[default]
+    Keep,
+    /// Discard them, as Algorithm 1 does after every update (`β_r = 0`, whatever the check
+    /// found) and as the published code does at every check (`reward_average_buffer.reset()`).
+    Discard,
+}
+
+/// The most slots [`SlopeOver::Padded`] may ask for: each check allocates that many.
+pub const MAX_PADDED_SLOTS: u64 = 1_000_000;
+
 /// The settings of MOSEAC's adaptive reward (Definitions 1 to 5 of the paper), with the paper's
 /// defaults (Appendix C).
 ///
@@ -125,6 +170,12 @@ pub struct MoseacConfig {
     pub episode_average: EpisodeAverage,
     /// Which averages the slope regresses over.
     pub slope: SlopeOver,
+    /// What a terminal step's reward is: the task reward unscaled (the default, as the published
+    /// code does) or shaped like any other step.
+    pub terminal: TerminalReward,
+    /// What a check with fewer than two averages does with them: keep them (the default) or
+    /// discard them, as Algorithm 1 does.
+    pub short_check: ShortCheck,
 }
 
 impl Default for MoseacConfig {
@@ -140,6 +191,10 @@ impl Default for MoseacConfig {
             form: RewardForm::Definition1,
             episode_average: EpisodeAverage::PerAction,
             slope: SlopeOver::Collected,
+            // Definition 1 singles out no step; see `TerminalReward` and docs/moseac-sched.md
+            // for why both presets keep the published code's unscaled terminal reward.
+            terminal: TerminalReward::Unscaled,
+            short_check: ShortCheck::Keep,
         }
     }
 }
@@ -171,6 +226,10 @@ impl MoseacConfig {
     }
 
     /// Checks every value, and names the first bad key with its valid range.
+    ///
+    /// # Errors
+    ///
+    /// A [`ConfigError`] naming the first key out of its range, the range, and the value found.
     ///
     /// ```
     /// use moseac_sched::MoseacConfig;
@@ -219,12 +278,16 @@ impl MoseacConfig {
                 0,
             ));
         }
-        if let SlopeOver::Padded(n @ (0 | 1)) = self.slope {
-            return Err(ConfigError::new(
-                "slope.padded",
-                "an integer >= 2 (a slope needs two points)",
-                n,
-            ));
+        if let SlopeOver::Padded(n) = self.slope
+            && !(2..=MAX_PADDED_SLOTS).contains(&n)
+        {
+            return Err(ConfigError {
+                key: "slope.padded",
+                expected: format!(
+                    "an integer from 2 (a slope needs two points) to {MAX_PADDED_SLOTS}"
+                ),
+                got: n.to_string(),
+            });
         }
         match self.check_every {
             CheckEvery::EnvSteps(0) => Err(ConfigError::new(

@@ -16,8 +16,9 @@
 //! rewards, set the sign of the slope (a single positive average followed by 49 zeros "falls");
 //! that, its per-500-slot episode average and its `alpha_m (R_t R_tau - alpha_eps)` form are
 //! switches ([`SlopeOver`], [`EpisodeAverage`], [`RewardForm`]) for reproducing it, off by
-//! default. Terminal rewards (+500 goal, -500 crash) pass through unscaled, as in the published
-//! code, so that the outcome of a task weighs the same however far alpha_m has climbed.
+//! default. Terminal rewards (+500 goal, -500 crash) pass through unscaled by default, as in the
+//! published code, so that the outcome of a task weighs the same however far alpha_m has climbed
+//! ([`TerminalReward::Shaped`] shapes them as Definition 1 read literally does).
 //! `docs/moseac-sched.md` lists every difference from the published code and why.
 //!
 //! ```
@@ -37,7 +38,10 @@ mod config;
 mod schedule;
 mod scheduler;
 
-pub use config::{CheckEvery, ConfigError, EpisodeAverage, MoseacConfig, RewardForm, SlopeOver};
+pub use config::{
+    CheckEvery, ConfigError, EpisodeAverage, MAX_PADDED_SLOTS, MoseacConfig, RewardForm,
+    ShortCheck, SlopeOver, TerminalReward,
+};
 pub use schedule::{alpha_eps_for, slope};
 pub use scheduler::MoseacScheduler;
 

@@ -6,16 +6,17 @@ use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
 use crate::{
-    CheckEvery, ConfigError, EpisodeAverage, MoseacConfig, RewardForm, SlopeOver, alpha_eps_for,
-    slope,
+    CheckEvery, ConfigError, EpisodeAverage, MoseacConfig, RewardForm, ShortCheck, SlopeOver,
+    TerminalReward, alpha_eps_for, slope,
 };
 
 /// MOSEAC's adaptive reward: shapes each step's reward (Definitions 1 and 2) and raises alpha_m
 /// by psi whenever the episode-average rewards collected since the last check trend downwards
 /// (Definitions 4 and 5, Algorithm 1), with alpha_eps following Definition 3.
 ///
-/// The whole state serialises, so a checkpoint restores the schedule exactly; deserialising
-/// validates the config and alpha_m again.
+/// The whole state serialises, so a checkpoint restores the schedule exactly (a NaN or infinite
+/// episode average, which JSON has no number for, as the string `"NaN"`, `"inf"` or `"-inf"`);
+/// deserialising validates the config, alpha_m, alpha_eps and the counters again.
 ///
 /// ```
 /// use moseac_sched::{MoseacConfig, MoseacScheduler};
@@ -38,6 +39,7 @@ pub struct MoseacScheduler {
     alpha_m: f64,
     alpha_eps: f64,
     /// Episode-average rewards since the last check that used them (Algorithm 1's β_r).
+    #[serde(with = "vts_core::nonfinite::vec")]
     averages: Vec<f64>,
     /// Episodes seen by `on_episode_end` since the start.
     episodes: u64,
@@ -58,6 +60,7 @@ struct State {
     config: MoseacConfig,
     alpha_m: f64,
     alpha_eps: f64,
+    #[serde(with = "vts_core::nonfinite::vec")]
     averages: Vec<f64>,
     episodes: u64,
     checks: u64,
@@ -91,6 +94,35 @@ impl TryFrom<State> for MoseacScheduler {
                 got: s.averages.len().to_string(),
             });
         }
+        // Definition 3 of the stored alpha_m, to a relative 1e-9: another platform's `exp` may
+        // round its last bit differently, nothing legitimate differs more.
+        let expected = alpha_eps_for(s.alpha_m);
+        // Written so that a NaN alpha_eps is refused too.
+        let close = (s.alpha_eps - expected).abs() <= 1e-9 * expected;
+        if !close {
+            return Err(ConfigError {
+                key: "alpha_eps",
+                expected: format!(
+                    "Definition 3 of alpha_m = {} (0.2 / (1 + exp(alpha_m - 1)) = {expected})",
+                    s.alpha_m
+                ),
+                got: s.alpha_eps.to_string(),
+            });
+        }
+        if s.raises > s.checks {
+            return Err(ConfigError {
+                key: "raises",
+                expected: format!("at most checks = {}", s.checks),
+                got: s.raises.to_string(),
+            });
+        }
+        if s.episodes_at_check > s.episodes {
+            return Err(ConfigError {
+                key: "episodes_at_check",
+                expected: format!("at most episodes = {}", s.episodes),
+                got: s.episodes_at_check.to_string(),
+            });
+        }
         Ok(Self {
             config: s.config,
             alpha_m: s.alpha_m,
@@ -110,6 +142,10 @@ impl TryFrom<State> for MoseacScheduler {
 impl MoseacScheduler {
     /// Validates `config` and starts the schedule at alpha_m = `alpha_m_init`, with alpha_eps
     /// from Definition 3, no averages collected and the last check at step and episode 0.
+    ///
+    /// # Errors
+    ///
+    /// The [`ConfigError`] of [`MoseacConfig::validate`] for a key out of its range.
     pub fn new(config: MoseacConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(Self {
@@ -170,6 +206,11 @@ impl MoseacScheduler {
         self.env_steps_at_check = tick.env_steps;
         self.episodes_at_check = self.episodes;
         let n = self.averages.len();
+        // A diverged episode (a NaN or infinite average) raises nothing, wherever it sits: the
+        // centred slope gives the middle of an odd count no weight, and an infinity can make
+        // the slope -inf, where Definition 4's closed form (and the published code's scipy)
+        // gives NaN.
+        let finite = self.averages.iter().all(|a| a.is_finite());
         let k_r = match self.config.slope {
             // Definition 4; `None` with fewer than two averages.
             SlopeOver::Collected => slope(&self.averages),
@@ -180,21 +221,26 @@ impl MoseacScheduler {
                 slope(&padded)
             }
         };
-        // With fewer than two averages nothing changes, and they are kept for the next check
-        // rather than thrown away (see docs/moseac-sched.md).
+        // With fewer than two averages nothing changes; they are kept for the next check (see
+        // docs/moseac-sched.md) or discarded as Algorithm 1 does, by `short_check`.
         let Some(k_r) = k_r else {
+            let discard = self.config.short_check == ShortCheck::Discard;
+            if discard {
+                self.averages.clear();
+            }
             tracing::debug!(
                 target: "moseac_sched",
                 n,
                 env_steps = tick.env_steps,
-                "trend check skipped: fewer than two episode averages, keeping them"
+                discarded = discard,
+                "trend check skipped: fewer than two episode averages"
             );
             return false;
         };
         // Algorithm 1: β_r = 0 after every check that regressed, whatever the outcome.
         self.averages.clear();
-        // Definition 5: raise only on a falling trend (NaN from a diverged episode does not).
-        if k_r.is_nan() || k_r >= 0.0 {
+        // Definition 5: raise only on a falling trend (a diverged episode's average does not).
+        if !finite || k_r.is_nan() || k_r >= 0.0 {
             tracing::debug!(target: "moseac_sched", n, slope = k_r, alpha_m = self.alpha_m, "trend check: no fall");
             return false;
         }
@@ -228,12 +274,13 @@ impl MoseacScheduler {
 impl RewardScheme for MoseacScheduler {
     /// Definition 1 with Definition 2's R_tau on a non-terminal step,
     /// `alpha_m * R_t * (t_min / t) - alpha_eps` with t the commanded duration (or the published
-    /// code's `alpha_m * (R_t * (t_min / t) - alpha_eps)`, [`RewardForm`]); the task reward
-    /// unscaled on a terminal step, as the published code does, so that the +500 / -500 of a
-    /// goal or crash keep their size whatever alpha_m has grown to. A duration below t_min (or
-    /// NaN) counts as t_min, so R_tau never exceeds 1.
+    /// code's `alpha_m * (R_t * (t_min / t) - alpha_eps)`, [`RewardForm`]); on a terminal step
+    /// the task reward unscaled by default, as the published code does, so that the +500 / -500
+    /// of a goal or crash keep their size whatever alpha_m has grown to, or shaped like any
+    /// other ([`TerminalReward`]). A duration below t_min (or NaN) counts as t_min, so R_tau
+    /// never exceeds 1.
     fn reward(&self, parts: &RewardParts) -> f64 {
-        if parts.terminal {
+        if parts.terminal && self.config.terminal == TerminalReward::Unscaled {
             return parts.task_reward;
         }
         // Definition 2; `f64::max` also maps a NaN duration to t_min.

@@ -151,6 +151,8 @@ fn toml_round_trips() {
             form: moseac_sched::RewardForm::GainOnPenalty,
             episode_average: moseac_sched::EpisodeAverage::PerSlots(500),
             slope: moseac_sched::SlopeOver::Padded(50),
+            terminal: moseac_sched::TerminalReward::Shaped,
+            short_check: moseac_sched::ShortCheck::Discard,
         },
     ] {
         let text = toml::to_string(&c).unwrap();
@@ -170,6 +172,8 @@ fn toml_rejects_unknown_keys_and_cadences() {
         "form = \"published\"",
         "slope = \"padded\"",
         "episode_average = { per_slots = -1 }",
+        "terminal = \"scaled\"",
+        "short_check = true",
     ] {
         assert!(
             toml::from_str::<MoseacConfig>(text).is_err(),

@@ -1,8 +1,8 @@
 //! Property tests of the schedule's invariants (the list).
 
 use moseac_sched::{
-    CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, SlopeOver,
-    alpha_eps_for, slope,
+    CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, ShortCheck, SlopeOver,
+    TerminalReward, alpha_eps_for, slope,
 };
 use proptest::prelude::*;
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
@@ -56,9 +56,21 @@ fn config() -> impl Strategy<Value = MoseacConfig> {
             Just(SlopeOver::Collected),
             (2..60_u64).prop_map(SlopeOver::Padded)
         ],
+        prop_oneof![Just(TerminalReward::Unscaled), Just(TerminalReward::Shaped)],
+        prop_oneof![Just(ShortCheck::Keep), Just(ShortCheck::Discard)],
     )
         .prop_map(
-            |(psi, alpha_m_init, headroom, check_every, form, episode_average, slope)| {
+            |(
+                psi,
+                alpha_m_init,
+                headroom,
+                check_every,
+                form,
+                episode_average,
+                slope,
+                terminal,
+                short_check,
+            )| {
                 MoseacConfig {
                     psi,
                     alpha_m_init,
@@ -68,9 +80,82 @@ fn config() -> impl Strategy<Value = MoseacConfig> {
                     form,
                     episode_average,
                     slope,
+                    terminal,
+                    short_check,
                 }
             },
         )
+}
+
+/// Now and then a diverged episode: a NaN or infinite average among finite ones.
+fn op_or_diverged() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        20 => op(),
+        1 => prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)]
+            .prop_map(Op::Episode),
+    ]
+}
+
+/// What the scheduler must hold, kept by hand: the averages pending since the last check that
+/// regressed, and when checks are due.
+struct Model {
+    config: MoseacConfig,
+    pending: Vec<f64>,
+    episodes: u64,
+    checks: u64,
+    env_steps_at_check: u64,
+    episodes_at_check: u64,
+}
+
+impl Model {
+    fn new(config: MoseacConfig) -> Self {
+        Self {
+            config,
+            pending: Vec::new(),
+            episodes: 0,
+            checks: 0,
+            env_steps_at_check: 0,
+            episodes_at_check: 0,
+        }
+    }
+
+    fn episode(&mut self, average: f64) {
+        let average = match self.config.episode_average {
+            EpisodeAverage::PerAction => average,
+            EpisodeAverage::PerSlots(n) => average / n as f64,
+        };
+        self.pending.push(average);
+        if let SlopeOver::Padded(n) = self.config.slope {
+            // The most recent n.
+            let excess = self.pending.len().saturating_sub(n as usize);
+            self.pending.drain(..excess);
+        }
+        self.episodes += 1;
+    }
+
+    /// Whether a check runs at this tick; updates the model as the check must.
+    fn tick(&mut self, env_steps: u64) -> bool {
+        let due = match self.config.check_every {
+            CheckEvery::EnvSteps(n) => env_steps - self.env_steps_at_check >= n,
+            CheckEvery::Episodes(n) => self.episodes - self.episodes_at_check >= n,
+        };
+        if due {
+            self.checks += 1;
+            self.env_steps_at_check = env_steps;
+            self.episodes_at_check = self.episodes;
+            let regressed =
+                matches!(self.config.slope, SlopeOver::Padded(_)) || self.pending.len() >= 2;
+            if regressed || self.config.short_check == ShortCheck::Discard {
+                self.pending.clear();
+            }
+        }
+        due
+    }
+}
+
+/// The bits of a list of floats, so that NaNs compare equal to themselves.
+fn bits(values: &[f64]) -> Vec<u64> {
+    values.iter().map(|v| v.to_bits()).collect()
 }
 
 /// Definition 4 exactly as the paper writes it, for comparison.
@@ -88,6 +173,81 @@ fn max_abs(y: &[f64]) -> f64 {
 }
 
 proptest! {
+    #[test]
+    fn checks_run_exactly_when_due_and_no_average_is_lost_or_kept_too_long(
+        config in config(),
+        ops in prop::collection::vec(op_or_diverged(), 0..300),
+    ) {
+        let mut s = MoseacScheduler::new(config).unwrap();
+        let mut model = Model::new(config);
+        let (mut env_steps, mut raises) = (0, 0);
+        for op in ops {
+            let raised = match op {
+                Op::Episode(avg) => {
+                    // One step, so that per-action and per-slot averages are avg and avg / n.
+                    s.on_episode_end(&episode(avg));
+                    model.episode(avg);
+                    false
+                }
+                Op::Tick(dt) => {
+                    env_steps += dt;
+                    let before = model.pending.clone();
+                    let checks = s.checks();
+                    let raised = s.on_update_tick(&UpdateTick { env_steps, episodes: model.episodes, gradient_steps: env_steps });
+                    let due = model.tick(env_steps);
+                    prop_assert_eq!(s.checks(), checks + u64::from(due), "a check runs exactly when due");
+                    // A diverged episode among those regressed never raises alpha_m.
+                    if before.iter().any(|a| !a.is_finite()) {
+                        prop_assert!(!raised, "raised over {:?}", before);
+                    }
+                    raised
+                }
+            };
+            raises += u64::from(raised);
+            prop_assert_eq!(s.raises(), raises, "raises() counts the checks that said they raised");
+            prop_assert!(s.raises() <= s.checks());
+            prop_assert_eq!(bits(s.pending_averages()), bits(&model.pending));
+            prop_assert_eq!(s.checks(), model.checks);
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_restores_the_schedule_exactly_through_json_and_toml(
+        config in config(),
+        before in prop::collection::vec(op_or_diverged(), 0..150),
+        after in prop::collection::vec(op_or_diverged(), 0..150),
+    ) {
+        let mut original = MoseacScheduler::new(config).unwrap();
+        let mut env_steps = 0;
+        let run = |s: &mut MoseacScheduler, ops: &[Op], env_steps: &mut u64| -> Vec<(bool, u64, u64, Vec<u64>)> {
+            ops.iter().map(|op| {
+                let raised = match *op {
+                    Op::Episode(avg) => {
+                        s.on_episode_end(&episode(avg));
+                        false
+                    }
+                    Op::Tick(dt) => {
+                        *env_steps += dt;
+                        s.on_update_tick(&UpdateTick { env_steps: *env_steps, episodes: 0, gradient_steps: 0 })
+                    }
+                };
+                (raised, s.alpha_m().to_bits(), s.alpha_eps().to_bits(), bits(s.pending_averages()))
+            }).collect()
+        };
+        run(&mut original, &before, &mut env_steps);
+        let json = serde_json::to_string(&original).unwrap();
+        let toml_text = toml::to_string(&original).unwrap();
+        let mut from_json: MoseacScheduler = serde_json::from_str(&json).unwrap();
+        let mut from_toml: MoseacScheduler = toml::from_str(&toml_text).unwrap();
+        prop_assert_eq!(serde_json::to_string(&from_json).unwrap(), json.clone());
+        prop_assert_eq!(serde_json::to_string(&from_toml).unwrap(), json);
+        let (mut a, mut b) = (env_steps, env_steps);
+        let expected = run(&mut original, &after, &mut env_steps);
+        prop_assert_eq!(run(&mut from_json, &after, &mut a), expected.clone());
+        prop_assert_eq!(run(&mut from_toml, &after, &mut b), expected);
+        prop_assert_eq!((from_json.checks(), from_json.raises()), (original.checks(), original.raises()));
+    }
+
     #[test]
     fn alpha_m_never_falls_and_alpha_eps_never_rises(config in config(), ops in prop::collection::vec(op(), 0..300)) {
         let mut s = MoseacScheduler::new(config).unwrap();

@@ -2,7 +2,8 @@
 //! tested in `events.rs`, a binary of their own).
 
 use moseac_sched::{
-    CheckEvery, EpisodeAverage, MoseacConfig, MoseacScheduler, RewardForm, SlopeOver, alpha_eps_for,
+    CheckEvery, EpisodeAverage, MAX_PADDED_SLOTS, MoseacConfig, MoseacScheduler, RewardForm,
+    ShortCheck, SlopeOver, TerminalReward, alpha_eps_for,
 };
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 
@@ -119,6 +120,25 @@ fn fewer_than_two_averages_change_nothing_and_are_kept() {
 }
 
 #[test]
+fn short_check_discard_drops_a_lone_average_as_algorithm_1_does() {
+    let mut s = MoseacScheduler::new(MoseacConfig {
+        psi: 0.1,
+        short_check: ShortCheck::Discard,
+        ..MoseacConfig::default()
+    })
+    .unwrap();
+    s.on_episode_end(&episode(5.0));
+    assert!(!s.on_update_tick(&tick(50)));
+    assert!(s.pending_averages().is_empty(), "β_r = 0 after the update");
+    s.on_episode_end(&episode(4.0));
+    assert!(
+        !s.on_update_tick(&tick(100)),
+        "4 alone, 5 having gone, is no trend"
+    );
+    assert_eq!((s.checks(), s.raises(), s.alpha_m()), (2, 0, 1.0));
+}
+
+#[test]
 fn averages_are_cleared_after_every_regression() {
     let mut s = sched(0.1, CheckEvery::EnvSteps(50));
     for avg in [1.0, 2.0, 3.0] {
@@ -149,6 +169,51 @@ fn a_flat_or_nan_trend_does_not_raise() {
     assert!(!s.on_update_tick(&tick(100)));
     assert_eq!(s.alpha_m(), 1.0);
     assert!(s.pending_averages().is_empty());
+}
+
+#[test]
+fn a_diverged_episode_raises_nothing_wherever_it_sits() {
+    // Falling but for the one average that is not a number: in the middle of an odd count (the
+    // centred slope gives it no weight, so the slope alone would read -1), or an infinity
+    // (which makes the slope -inf).
+    for diverged in [
+        vec![3.0, f64::NAN, 1.0],
+        vec![f64::INFINITY, 0.0],
+        vec![3.0, 2.0, f64::NEG_INFINITY],
+    ] {
+        assert!(moseac_sched::slope(&diverged).is_some());
+        let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+        for avg in &diverged {
+            s.on_episode_end(&episode(*avg));
+        }
+        assert!(!s.on_update_tick(&tick(50)), "{diverged:?}");
+        assert_eq!((s.checks(), s.raises(), s.alpha_m()), (1, 0, 1.0));
+        assert!(s.pending_averages().is_empty(), "the check regressed");
+    }
+    assert_eq!(moseac_sched::slope(&[3.0, f64::NAN, 1.0]), Some(-1.0));
+}
+
+#[test]
+fn a_diverged_episodes_average_survives_a_json_checkpoint() {
+    // serde_json writes a NaN or infinite f64 as null, which it cannot read back as a number.
+    let mut s = sched(0.1, CheckEvery::EnvSteps(50));
+    for avg in [f64::NAN, f64::INFINITY, 1.5, f64::NEG_INFINITY] {
+        s.on_episode_end(&episode(avg));
+    }
+    let json = serde_json::to_string(&s).unwrap();
+    assert!(
+        json.contains(r#""averages":["NaN","inf",1.5,"-inf"]"#),
+        "{json}"
+    );
+    let restored: MoseacScheduler = serde_json::from_str(&json).unwrap();
+    let pending = restored.pending_averages();
+    assert!(pending[0].is_nan());
+    assert_eq!(&pending[1..], &[f64::INFINITY, 1.5, f64::NEG_INFINITY]);
+    let bad = json.replace(r#""inf",1.5"#, r#""infinity",1.5"#);
+    let err = serde_json::from_str::<MoseacScheduler>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains(r#"got "infinity""#), "{err}");
 }
 
 #[test]
@@ -281,6 +346,30 @@ fn a_checkpoint_with_a_bad_state_is_refused() {
     );
     let unknown = format!("gain = 2.0\n{text}");
     assert!(toml::from_str::<MoseacScheduler>(&unknown).is_err());
+    let bad_eps = text.replace("alpha_eps = 0.1", "alpha_eps = 0.05");
+    assert_ne!(bad_eps, text);
+    let err = toml::from_str::<MoseacScheduler>(&bad_eps)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("alpha_eps must be Definition 3 of alpha_m = 1"),
+        "{err}"
+    );
+    let bad_raises = text.replace("raises = 0", "raises = 1");
+    assert_ne!(bad_raises, text);
+    let err = toml::from_str::<MoseacScheduler>(&bad_raises)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("raises must be at most checks = 0"), "{err}");
+    let bad_episodes = text.replace("episodes_at_check = 0", "episodes_at_check = 3");
+    assert_ne!(bad_episodes, text);
+    let err = toml::from_str::<MoseacScheduler>(&bad_episodes)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("episodes_at_check must be at most episodes = 0"),
+        "{err}"
+    );
 }
 
 // The published code's switches: each changes what it claims, and the paper's defaults stay.
@@ -395,6 +484,28 @@ fn gain_on_penalty_multiplies_the_penalty_by_alpha_m() {
         ..step
     };
     assert_eq!((def1.reward(&goal), code.reward(&goal)), (500.0, 500.0));
+    // Shaped, the goal's step is formed like any other, under each form.
+    let shaped = |form| {
+        MoseacScheduler::new(MoseacConfig {
+            form,
+            terminal: TerminalReward::Shaped,
+            ..cfg
+        })
+        .unwrap()
+    };
+    let (def1, code) = (
+        shaped(RewardForm::Definition1),
+        shaped(RewardForm::GainOnPenalty),
+    );
+    assert!((def1.reward(&goal) - (3.0 * 500.0 * r_tau - eps)).abs() < 1e-9);
+    assert!((code.reward(&goal) - 3.0 * (500.0 * r_tau - eps)).abs() < 1e-9);
+    let crash = RewardParts {
+        task_reward: -500.0,
+        ..goal
+    };
+    assert!((def1.reward(&crash) - (3.0 * -500.0 * r_tau - eps)).abs() < 1e-9);
+    // And a non-terminal step is the same whichever the terminal reward is.
+    assert_eq!(def1.reward(&step), 3.0 * 0.8 * r_tau - eps);
 }
 
 #[test]
@@ -409,6 +520,20 @@ fn the_switches_reject_what_cannot_work_and_round_trip_through_toml() {
             .to_string()
             .contains("slope.padded")
     );
+    // Every check allocates the slots: a size past the bound is refused, not an abort.
+    let huge = MoseacConfig {
+        slope: SlopeOver::Padded(MAX_PADDED_SLOTS + 1),
+        ..MoseacConfig::default()
+    };
+    assert_eq!(
+        huge.validate().unwrap_err().to_string(),
+        "slope.padded must be an integer from 2 (a slope needs two points) to 1000000, got 1000001"
+    );
+    let largest = MoseacConfig {
+        slope: SlopeOver::Padded(MAX_PADDED_SLOTS),
+        ..MoseacConfig::default()
+    };
+    largest.validate().unwrap();
     let bad = MoseacConfig {
         episode_average: EpisodeAverage::PerSlots(0),
         ..MoseacConfig::default()
@@ -434,5 +559,22 @@ fn the_switches_reject_what_cannot_work_and_round_trip_through_toml() {
             EpisodeAverage::PerAction,
             SlopeOver::Collected
         )
+    );
+    assert_eq!(
+        (default.terminal, default.short_check),
+        (TerminalReward::Unscaled, ShortCheck::Keep)
+    );
+    let cfg: MoseacConfig =
+        toml::from_str("terminal = \"shaped\"\nshort_check = \"discard\"").unwrap();
+    assert_eq!(
+        (cfg.terminal, cfg.short_check),
+        (TerminalReward::Shaped, ShortCheck::Discard)
+    );
+    let err = toml::from_str::<MoseacConfig>("terminal = \"scaled\"")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("unknown variant `scaled`, expected `unscaled` or `shaped`"),
+        "{err}"
     );
 }

@@ -211,9 +211,13 @@ impl Sac {
         self.device
     }
 
-    /// The current temperature alpha.
+    /// The current temperature alpha: the configured value itself under a fixed temperature,
+    /// `exp(log alpha)` of the learnt one under an automatic one.
     pub fn alpha(&self) -> f64 {
-        self.log_alpha.exp()
+        match self.config.entropy {
+            Entropy::Fixed { alpha } => alpha,
+            Entropy::Auto { .. } => self.log_alpha.exp(),
+        }
     }
 
     /// Gradient steps taken so far.
@@ -302,7 +306,9 @@ impl Sac {
 
     /// The deterministic policy's layers, copied to the host: the hidden layers (a ReLU after
     /// each), then the mean head, which is the actor's last layer without its log-std outputs.
-    /// `tanh` of the mean head's output is [`Sac::act`]'s deterministic action; a policy exported
+    /// `tanh` of the mean head's output (`relu6` of its first entry under
+    /// [`FirstSquash::Relu6`](crate::FirstSquash::Relu6)) is [`Sac::act`]'s deterministic
+    /// action; a policy exported
     /// from these layers (`vts export`) acts without this crate.
     pub fn deterministic_actor(&self) -> Vec<ActorLayer> {
         let params = to_host(&self.actor);

@@ -31,6 +31,8 @@ struct Header {
     obs_dim: usize,
     action_dim: usize,
     updates: u64,
+    /// -inf under a fixed temperature of 0, which JSON has no number for.
+    #[serde(with = "vts_core::nonfinite")]
     log_alpha: f64,
     alpha_opt: ScalarAdam,
     actor_opt_step: u64,

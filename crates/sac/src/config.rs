@@ -83,7 +83,10 @@ pub enum Entropy {
     },
 }
 
-/// Hyperparameters of Soft Actor-Critic, defaults from the paper's Appendix C.
+/// Hyperparameters of Soft Actor-Critic, defaults from the paper's Appendix C where it gives one,
+/// else from the published code (`tau`, the log-std clamps; each field says which) or
+/// PyTorch's Adam (`adam_beta1`, `adam_beta2`, `adam_eps`, which the published code leaves at
+/// their defaults).
 ///
 /// ```
 /// let cfg = sac::SacConfig::default();
@@ -112,13 +115,16 @@ pub struct SacConfig {
     /// Entropy temperature.
     pub entropy: Entropy,
     /// Polyak factor of the target critics per gradient step (dimensionless), in (0, 1]: 0 would
-    /// freeze the targets at their initial weights, 1 copies the critics.
+    /// freeze the targets at their initial weights, 1 copies the critics. 0.005: the paper gives
+    /// none; the published code's (`MOSEAC.py`, `self.tau = 0.005`, commit 9f0eab3).
     pub tau: f64,
     /// Replay capacity, in transitions, at least `batch_size`.
     pub buffer_capacity: usize,
-    /// Lower clamp of the policy's log standard deviation, finite and below `log_std_max`.
+    /// Lower clamp of the policy's log standard deviation, finite and below `log_std_max`. -20:
+    /// the paper gives none; the published code's (`MOSEAC.py`, `LOG_STD_MIN = -20`).
     pub log_std_min: f64,
-    /// Upper clamp of the policy's log standard deviation, finite.
+    /// Upper clamp of the policy's log standard deviation, finite. 2: the published code's
+    /// (`MOSEAC.py`, `LOG_STD_MAX = 2`).
     pub log_std_max: f64,
     /// How the first output is squashed: `tanh` (the default) or `relu6` (the published code's
     /// duration head). Every other output is `tanh`.

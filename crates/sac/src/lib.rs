@@ -2,7 +2,8 @@
 //! agents: the action's duration is one more dimension of the action.
 //!
 //! - [`Sac`]: a tanh-squashed Gaussian actor, twin critics with Polyak-averaged targets and a
-//!   learned temperature; [`Sac::update`] is one gradient step in CleanRL's order.
+//!   learned temperature; [`Sac::update`] is one gradient step in the published MOSEAC code's
+//!   order (`MOSEAC.py`, `train`).
 //! - [`ReplayBuffer`]: one preallocated contiguous `f32` array; [`Batch`] is a sample as tensors.
 //! - [`save_checkpoint`] / [`load_checkpoint`]: everything needed to resume a run bit for bit,
 //!   written atomically.

@@ -32,19 +32,14 @@ fn train(agent: &mut Sac, buffer: &mut ReplayBuffer, rng: &mut Pcg64, steps: usi
         .collect()
 }
 
-#[test]
-fn a_resumed_run_repeats_an_uninterrupted_one() {
-    let cfg = SacConfig {
-        hidden: vec![32, 32],
-        batch_size: 8,
-        buffer_capacity: 50,
-        ..SacConfig::default()
-    };
-    let dir = std::env::temp_dir().join(format!("sac-ckpt-{}", std::process::id()));
+/// Trains `cfg` for 10 updates, checkpoints, trains 10 more; then loads the checkpoint and
+/// trains the same 10 again: the losses, the action and the temperature must be the same bits.
+fn resumes_exactly(cfg: &SacConfig, name: &str) {
+    let dir = std::env::temp_dir().join(format!("sac-ckpt-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.ckpt");
 
-    let mut agent = Sac::new(3, 2, &cfg, 42).unwrap();
+    let mut agent = Sac::new(3, 2, cfg, 42).unwrap();
     let mut buffer = ReplayBuffer::new(3, 2, cfg.buffer_capacity);
     let mut rng = Pcg64::seed_from_u64(7);
     fill(&mut buffer, &mut agent, 60); // wraps the buffer of 50
@@ -60,16 +55,50 @@ fn a_resumed_run_repeats_an_uninterrupted_one() {
     let straight = train(&mut agent, &mut buffer, &mut rng, 10);
     let straight_act = agent.act(&[0.1, 0.2, 0.3], false);
 
-    let loaded = load_checkpoint(&path).unwrap();
+    let loaded = load_checkpoint(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
     let (mut agent2, mut buffer2) = (loaded.agent, loaded.buffer);
     let mut rng2: Pcg64 = serde_json::from_str(loaded.extra["rng"].as_str().unwrap()).unwrap();
     assert_eq!(agent2.updates(), 10);
     assert_eq!(buffer2.len(), 50);
     let resumed = train(&mut agent2, &mut buffer2, &mut rng2, 10);
-    assert_eq!(straight, resumed, "losses after resume differ");
-    assert_eq!(straight_act, agent2.act(&[0.1, 0.2, 0.3], false));
-    assert_eq!(agent.alpha(), agent2.alpha());
+    assert_eq!(straight, resumed, "{name}: losses after resume differ");
+    assert_eq!(straight_act, agent2.act(&[0.1, 0.2, 0.3], false), "{name}");
+    assert_eq!(agent.alpha().to_bits(), agent2.alpha().to_bits(), "{name}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+fn small() -> SacConfig {
+    SacConfig {
+        hidden: vec![32, 32],
+        batch_size: 8,
+        buffer_capacity: 50,
+        ..SacConfig::default()
+    }
+}
+
+#[test]
+fn a_resumed_run_repeats_an_uninterrupted_one() {
+    resumes_exactly(&small(), "auto");
+}
+
+#[test]
+fn a_resumed_run_repeats_under_a_fixed_temperature_and_the_relu6_head() {
+    // A fixed temperature of 0 has log alpha = -inf, which JSON has no number for: the
+    // checkpoint must still load.
+    for alpha in [0.0, 0.05] {
+        let cfg = SacConfig {
+            entropy: sac::Entropy::Fixed { alpha },
+            ..small()
+        };
+        resumes_exactly(&cfg, &format!("fixed-{alpha}"));
+        let agent = Sac::new(3, 2, &cfg, 1).unwrap();
+        assert_eq!(agent.alpha(), alpha, "the configured value itself");
+    }
+    let relu6 = SacConfig {
+        first_squash: sac::FirstSquash::Relu6,
+        ..small()
+    };
+    resumes_exactly(&relu6, "relu6");
 }
 
 #[test]

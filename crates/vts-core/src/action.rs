@@ -44,12 +44,30 @@ impl Action {
 /// assert!((r.to_unit(r.from_unit(0.3)) - 0.3).abs() < 1e-12);
 /// assert!(DurationRange::new(0.0, 1.0).is_err());
 /// ```
+///
+/// The bounds are private, so every range went through [`DurationRange::new`]'s check, and a
+/// deserialised one is checked the same way (`{ min = 0.5, max = 0.1 }` is refused).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Bounds")]
 pub struct DurationRange {
-    /// The shortest duration, in seconds (t_min).
-    pub min: f64,
-    /// The longest duration, in seconds (t_max).
-    pub max: f64,
+    min: f64,
+    max: f64,
+}
+
+/// The serialised form, checked by [`DurationRange::new`] before it becomes a range.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Bounds {
+    min: f64,
+    max: f64,
+}
+
+impl TryFrom<Bounds> for DurationRange {
+    type Error = RangeError;
+
+    fn try_from(b: Bounds) -> Result<Self, RangeError> {
+        Self::new(b.min, b.max)
+    }
 }
 
 /// Why a [`DurationRange`] could not be built.
@@ -72,6 +90,11 @@ pub enum RangeError {
 
 impl DurationRange {
     /// Builds the range, checking `0 < min <= max` and that both are finite.
+    ///
+    /// # Errors
+    ///
+    /// [`RangeError::BadMin`] for a `min` that is not finite and > 0, [`RangeError::BadMax`]
+    /// for a `max` that is not finite and >= `min`.
     pub fn new(min: f64, max: f64) -> Result<Self, RangeError> {
         if !(min.is_finite() && min > 0.0) {
             return Err(RangeError::BadMin(min));
@@ -82,8 +105,18 @@ impl DurationRange {
         Ok(Self { min, max })
     }
 
+    /// The shortest duration, in seconds (t_min).
+    pub fn min(&self) -> f64 {
+        self.min
+    }
+
+    /// The longest duration, in seconds (t_max).
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
     /// Maps `u` in `[-1, 1]` (a tanh-squashed policy output) linearly onto `[min, max]`; values
-    /// outside `[-1, 1]` are clamped first.
+    /// outside `[-1, 1]` are clamped first, and a NaN `u` gives NaN.
     pub fn from_unit(&self, u: f64) -> f64 {
         let u = u.clamp(-1.0, 1.0);
         self.min + (u + 1.0) * 0.5 * (self.max - self.min)
@@ -99,7 +132,7 @@ impl DurationRange {
         (2.0 * (duration.clamp(self.min, self.max) - self.min) / width - 1.0).clamp(-1.0, 1.0)
     }
 
-    /// Clamps a duration into the range.
+    /// Clamps a duration into the range (a NaN duration stays NaN).
     pub fn clamp(&self, duration: f64) -> f64 {
         duration.clamp(self.min, self.max)
     }

@@ -10,6 +10,7 @@
 //!   reward, SEAC's linear one, the plain task reward) turns them into the reward a learner sees.
 //! - [`Transition`]: one replay entry, borrowed, so that storing it copies into a buffer and
 //!   allocates nothing.
+//! - [`nonfinite`]: serde helpers that keep NaN and infinite floats through JSON.
 //!
 //! The one design decision a newcomer asks about: the environment knows nothing of reward schemes.
 //! Reward shaping is the algorithm's business, so the same environment serves MOSEAC, SEAC, CTCO and
@@ -30,6 +31,7 @@
 mod action;
 mod config;
 mod env;
+pub mod nonfinite;
 mod reward;
 mod transition;
 

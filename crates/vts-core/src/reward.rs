@@ -80,6 +80,12 @@ pub struct UpdateTick {
 /// Only [`reward`](RewardScheme::reward) must be written; the hooks a fixed scheme has no use for
 /// (learning from episodes and update points, gauges to log) do nothing by default.
 ///
+/// The order a training loop calls them in, on each environment step: `reward` for the step,
+/// then `on_episode_end` if the step ended an episode, then `on_update_tick` if the step is an
+/// update point. So an episode that ends on an update point's step counts in that update's
+/// check, as in the published MOSEAC code (`main.py`: the episode's average is collected before
+/// the `t % update_every` block) and in `vts train`.
+///
 /// ```
 /// use vts_core::{RewardParts, RewardScheme};
 ///

@@ -16,7 +16,8 @@ use crate::{from_kwargs, py_to_toml, toml_to_py};
 /// `MoseacScheduler(**config)` takes the keys of `MoseacConfig` as keyword arguments: `psi`,
 /// `alpha_m_init`, `alpha_max`, `t_min`, `check_every` (`{"env_steps": n}` or `{"episodes":
 /// n}`), `form` (`"definition1"` or `"gain_on_penalty"`), `episode_average` (`"per_action"` or
-/// `{"per_slots": n}`) and `slope` (`"collected"` or `{"padded": n}`); a key left out or None
+/// `{"per_slots": n}`), `slope` (`"collected"` or `{"padded": n}`), `terminal` (`"unscaled"` or
+/// `"shaped"`) and `short_check` (`"keep"` or `"discard"`); a key left out or None
 /// keeps the preset's value: the paper's (`preset="paper"`, the default) or the published
 /// code's (`preset="published"`). Most
 /// users want the Gymnasium wrapper `vts_env.wrappers.MoseacReward`, which drives this object.
@@ -71,7 +72,8 @@ impl NativeScheduler {
 
     /// The shaped reward of one step from its parts (Definition 1 with Definition 2's R_tau):
     /// `task_reward` R_t, the commanded `duration` and the `elapsed` time in seconds, and
-    /// whether the step was `terminal` (a terminal step's task reward passes unscaled).
+    /// whether the step was `terminal` (a terminal step's task reward passes unscaled, unless
+    /// the configuration's `terminal` is `"shaped"`).
     fn reward(&self, task_reward: f64, duration: f64, elapsed: f64, terminal: bool) -> f64 {
         self.sched.reward(&RewardParts {
             task_reward,

@@ -120,6 +120,41 @@ def test_definition_1_on_a_wrapped_environment():
     assert env.scheduler.config["t_min"] == 0.1
 
 
+class Goal(Ramp):
+    """Ramp, but the episode's last base step reaches a goal: reward 500 and terminated."""
+
+    def step(self, action):
+        obs, reward, _, truncated, info = super().step(action)
+        if truncated:
+            return obs, 500.0, True, False, info
+        return obs, reward, False, False, info
+
+
+def test_a_terminating_steps_reward_is_unscaled_or_shaped_as_asked():
+    # One base step of 0.1 s reaches the goal: R_t = 500, R_tau = 1.
+    for terminal, expected in [(None, 500.0), ("unscaled", 500.0), ("shaped", 1.0 * 500.0 * 1.0 - 0.1)]:
+        env = MoseacReward(VariableTimeStep(Goal(end=1), 0.1, 1.0), terminal=terminal)
+        env.reset(seed=0)
+        _, reward, terminated, _, info = env.step([0.1, 0.0])
+        assert terminated and info["task_reward"] == 500.0
+        assert reward == expected, terminal
+        assert env.scheduler.config["terminal"] == (terminal or "unscaled")
+
+
+def test_short_check_keeps_or_discards_a_lone_average():
+    # Episodes of two 0.1-s actions, a check at every step: the first episode's end meets a
+    # check with one average.
+    pending = {}
+    for short_check in ("keep", "discard"):
+        env = MoseacReward(VariableTimeStep(Ramp(end=2), 0.1, 1.0), check_every=1, short_check=short_check)
+        env.reset(seed=0)
+        env.step([0.1, 0.0])
+        _, _, _, truncated, info = env.step([0.1, 0.0])
+        assert truncated and info["moseac"]["checks"] == 2
+        pending[short_check] = info["moseac"]["pending_averages"]
+    assert len(pending["keep"]) == 1 and pending["discard"] == []
+
+
 def test_a_falling_trend_raises_alpha_m_at_the_check():
     # Episodes of 10, 5 and 2 one-step actions with shrinking averages; check every 3 episodes.
     env = MoseacReward(VariableTimeStep(Ramp(), 0.1, 1.0), psi=0.25, check_every={"episodes": 3})
@@ -208,6 +243,8 @@ def test_the_state_setter_checks_what_it_is_given():
         ({"preset": "code"}, 'preset must be "paper" or "published"'),
         ({"form": "other"}, "form"),
         ({"slope": {"padded": 1}}, "slope.padded"),
+        ({"terminal": "scaled"}, "terminal"),
+        ({"short_check": "drop"}, "short_check"),
         ({"t_min": 0.0}, "t_min"),
         ({"update_every": 0}, "update_every must be an integer >= 1"),
         ({"learning_starts": -1}, "learning_starts"),

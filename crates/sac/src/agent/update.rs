@@ -1,4 +1,6 @@
-//! One gradient step of SAC, [`Sac::update`], in CleanRL's order: the TD target under no_grad,
+//! One gradient step of SAC, [`Sac::update`], in the published MOSEAC code's order (`MOSEAC.py`,
+//! `train`, which the temperature step follows too: its loss reuses the actor step's
+//! log-probabilities, `-log_alpha * (log pi + eta)`): the TD target under no_grad,
 //! the critic step, the actor step, the temperature step and the Polyak update. The function
 //! reads top to bottom; the arithmetic of each step follows it in the same order, down to the
 //! gradients, which are written out (the networks' own passes are `crate::nn`'s).
@@ -35,7 +37,8 @@ pub struct UpdateStats {
 }
 
 impl Sac {
-    /// One gradient step of SAC on `batch`, in CleanRL's order: target under no_grad, twin-Q
+    /// One gradient step of SAC on `batch`, in the published MOSEAC code's order: target under
+    /// no_grad, twin-Q
     /// minimum, critic step, actor step, temperature step, Polyak update.
     ///
     /// The gradients are hand-written passes on preallocated buffers, checked against autograd

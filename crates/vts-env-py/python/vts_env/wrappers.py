@@ -167,7 +167,8 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     Each step's task reward R_t (the wrapped environment's reward) and its commanded duration t
     (``info["duration"]``, which ``VariableTimeStep`` and ``vts/Kinematics-v0`` report) become
     ``alpha_m * R_t * (t_min / t) - alpha_eps`` (Definitions 1 and 2); a terminating step's
-    reward passes unscaled, as in the published code. When an episode ends its average shaped
+    reward passes unscaled, as in the published code (``terminal="shaped"`` forms it like any
+    other, Definition 1 read literally). When an episode ends its average shaped
     reward is collected, and at every update point (every ``update_every`` environment steps once
     ``learning_starts`` have passed) the scheduler checks the trend if ``check_every`` steps (or
     episodes) have passed since the last check, raising alpha_m by ``psi`` when the averages fall
@@ -181,7 +182,9 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
     1e-4, alpha_m_init 1, no cap, Definition 1, the episode's mean reward per action, the slope
     over the averages collected) or ``"published"`` (the authors' code: psi 0.1,
     ``form="gain_on_penalty"``, ``episode_average={"per_slots": 500}``, ``slope={"padded":
-    50}``). ``check_every`` is 50 environment steps in both; an int counts environment steps,
+    50}``). Both keep a terminating step's reward unscaled (``terminal="unscaled"``) and keep a
+    check's averages when it finds fewer than two (``short_check="keep"``; ``"discard"`` empties
+    them, as Algorithm 1 does). ``check_every`` is 50 environment steps in both; an int counts environment steps,
     ``{"episodes": n}`` counts episodes. ``t_min`` defaults to the environment's shortest
     duration. ``docs/moseac-sched.md`` explains every switch.
 
@@ -206,6 +209,8 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
         form: str | None = None,
         episode_average: str | dict[str, int] | None = None,
         slope: str | dict[str, int] | None = None,
+        terminal: str | None = None,
+        short_check: str | None = None,
         learning_starts: int = 0,
         update_every: int = 1,
     ):
@@ -220,6 +225,8 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             form=form,
             episode_average=episode_average,
             slope=slope,
+            terminal=terminal,
+            short_check=short_check,
             learning_starts=learning_starts,
             update_every=update_every,
         )
@@ -239,6 +246,8 @@ class MoseacReward(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "form": form,
             "episode_average": episode_average,
             "slope": slope,
+            "terminal": terminal,
+            "short_check": short_check,
         }
         if check_every is not None:
             config["check_every"] = _check_every(check_every)
