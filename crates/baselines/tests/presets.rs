@@ -31,6 +31,52 @@ fn the_paper_preset_is_the_shipped_config() {
 }
 
 #[test]
+fn the_paper_preset_holds_the_papers_hyperparameter_table() {
+    // Appendix C, "Hyperparameter sheet of MOSEAC", value by value. The table is MOSEAC's; the
+    // other algorithms share its learner's values (docs/algorithms.md), a fixed rate its
+    // target entropy aside.
+    for algo in Algo::ALL {
+        let cfg = baselines::paper_config(algo);
+        assert_eq!(cfg.total_steps, 3_000_000, "{algo}: total steps 3e6");
+        assert_eq!(cfg.sac.gamma, 0.99, "{algo}: gamma");
+        assert_eq!(cfg.sac.hidden, vec![256, 256], "{algo}: net shape");
+        assert_eq!(cfg.sac.batch_size, 256, "{algo}: batch_size");
+        assert_eq!(
+            (cfg.sac.actor_lr, cfg.sac.critic_lr),
+            (3e-5, 3e-5),
+            "{algo}: a_lr, c_lr"
+        );
+        assert_eq!(cfg.env.max_steps, 500, "{algo}: max_steps");
+        assert_eq!(
+            (cfg.env.t_min, cfg.env.t_max),
+            (0.01, 1.0),
+            "{algo}: min_time, max_time"
+        );
+        assert_eq!(
+            cfg.sac.buffer_capacity, 1_000_000,
+            "{algo}: replay buffer size"
+        );
+        assert_eq!(
+            cfg.train.learning_starts,
+            5 * 500,
+            "{algo}: 5 max_steps before training"
+        );
+        let sac::Entropy::Auto { init, target, .. } = cfg.sac.entropy else {
+            panic!("{algo}: the temperature is learnt");
+        };
+        assert_eq!(init, 0.12, "{algo}: alpha");
+        if algo == Algo::Moseac {
+            assert_eq!(target, Some(-3.0), "eta");
+            let RewardConfig::Moseac(m) = cfg.reward else {
+                panic!("MOSEAC's reward");
+            };
+            assert_eq!((m.alpha_m_init, m.psi), (1.0, 1e-4), "alpha_m, psi");
+            assert_eq!(m.t_min, cfg.env.t_min);
+        }
+    }
+}
+
+#[test]
 fn published_changes_exactly_the_documented_switches() {
     for algo in Algo::ALL {
         let paper = baselines::paper_config(algo);
