@@ -410,9 +410,9 @@ const CASES: &[Case] = &[
     ),
     case(
         "reward.slope",
-        &["{ padded = 0 }", "{ padded = 1 }"],
+        &["{ padded = 0 }", "{ padded = 1 }", "{ padded = 1000001 }"],
         "reward.slope.padded",
-        "an integer >= 2",
+        "an integer from 2 (a slope needs two points) to 1000000",
     ),
     // A value of the wrong type inside a tagged section is reported at the section.
     case(
@@ -426,6 +426,18 @@ const CASES: &[Case] = &[
         &["\"definition2\""],
         "reward",
         "`definition1`",
+    ),
+    case(
+        "reward.terminal",
+        &["\"scaled\"", "\"Unscaled\""],
+        "reward",
+        "`unscaled`",
+    ),
+    case(
+        "reward.short_check",
+        &["\"drop\"", "\"Keep\""],
+        "reward",
+        "`keep`",
     ),
     // [reward], SEAC
     case(
