@@ -15,7 +15,11 @@
 //! "How fast" is read off the training evaluations (`metrics.csv`, a few episodes each), which
 //! are noisy: each curve is first smoothed by a moving mean over [`WINDOW`] evaluations, and an
 //! algorithm has *settled* at the first step from which the smoothed curve stays at the
-//! threshold to the run's end ([`settled_at`]). "How good" is the evaluation on the same 300
+//! threshold to the run's end ([`settled_at`]), provided it stays there for at least
+//! [`MIN_SETTLED`] evaluations: a curve that comes good only in its last few has shown nothing
+//! yet (one failed episode of five moves a smoothed energy curve past the threshold for
+//! [`WINDOW`] evaluations, so without this a decision could turn on where the last one fell).
+//! "How good" is the evaluation on the same 300
 //! tasks. With one seed per algorithm there is no spread to weigh a margin by; the rules say
 //! which way the numbers point, and the report says how many seeds stand behind them.
 
@@ -30,6 +34,12 @@ use crate::shipped::{display_name, thousands};
 
 /// Evaluations in the moving mean of a training curve.
 pub const WINDOW: usize = 10;
+
+/// Evaluations a smoothed curve must stay at its threshold, to the run's end, for its settling
+/// step to count: twice the window, so that at least one whole window of evaluations after the
+/// first one that came good is good too (100,000 steps at the `converge` profile's evaluation
+/// every 5,000).
+pub const MIN_SETTLED: usize = 2 * WINDOW;
 
 /// The training success rate (smoothed) at which an algorithm counts as converged.
 pub const CONVERGED_SUCCESS: f64 = 0.9;
@@ -141,19 +151,69 @@ fn algo_settled(
     Some(steps.and_then(|s| s.into_iter().max()))
 }
 
-/// A settling step in words: "2,955,000" or "never".
-fn step_words(s: Option<u64>) -> String {
-    match s {
-        Some(s) => thousands(s),
-        None => "never".to_owned(),
+/// Where an algorithm's curve settled, as the rules count it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Settled {
+    /// From this step on, for at least [`MIN_SETTLED`] evaluations in every run.
+    At(u64),
+    /// From this step on, but with fewer than [`MIN_SETTLED`] evaluations left in some run:
+    /// not counted, too late to tell from not settling.
+    TooLate(u64),
+    /// Not at the run's end.
+    Never,
+}
+
+impl Settled {
+    /// The step the rules count, if any.
+    fn counted(self) -> Option<u64> {
+        match self {
+            Settled::At(s) => Some(s),
+            Settled::TooLate(_) | Settled::Never => None,
+        }
     }
 }
 
-/// Whether and where a curve settles, as a predicate: "settles at 940,000" or "never settles".
-fn settles(s: Option<u64>) -> String {
+/// `step` (an algorithm's settling step over its seeds, `None` for never) as the rules count
+/// it: every run of `algo` must have at least [`MIN_SETTLED`] evaluations from it to its end.
+fn counted(groups: &[Group<'_>], algo: &str, step: Option<u64>) -> Settled {
+    let Some(step) = step else {
+        return Settled::Never;
+    };
+    let lasting = groups
+        .iter()
+        .filter(|(a, _)| a == algo)
+        .flat_map(|(_, runs)| runs)
+        .all(|r| r.metrics.iter().filter(|m| m.step >= step).count() >= MIN_SETTLED);
+    if lasting {
+        Settled::At(step)
+    } else {
+        Settled::TooLate(step)
+    }
+}
+
+/// A settling step in words: "2,955,000", "never", or "2,955,000, within its last 20
+/// evaluations (not counted)".
+fn step_words(s: Settled) -> String {
     match s {
-        Some(s) => format!("settles at {}", thousands(s)),
-        None => "never settles".to_owned(),
+        Settled::At(s) => thousands(s),
+        Settled::TooLate(s) => format!(
+            "only from {}, within its last {MIN_SETTLED} evaluations (not counted)",
+            thousands(s)
+        ),
+        Settled::Never => "never".to_owned(),
+    }
+}
+
+/// Whether and where a curve settles, as a predicate: "settles at 940,000", "never settles",
+/// or "settles only at 2,955,000, within its last 20 evaluations (not counted)".
+fn settles(s: Settled) -> String {
+    match s {
+        Settled::At(s) => format!("settles at {}", thousands(s)),
+        Settled::TooLate(s) => format!(
+            "settles only at {}, within its last {MIN_SETTLED} evaluations (not counted)",
+            thousands(s)
+        ),
+        Settled::Never => "never settles".to_owned(),
     }
 }
 
@@ -195,7 +255,7 @@ fn trains_faster(groups: &[Group<'_>]) -> Claim {
     let rule = format!(
         "the first step from which the energy curve, a moving mean over {WINDOW} evaluations, \
          stays at or below {SETTLED_ENERGY} actions per episode while the success curve stays \
-         at or above {:.0}%",
+         at or above {:.0}%, for at least {MIN_SETTLED} evaluations to the run's end",
         100.0 * CONVERGED_SUCCESS
     );
     let (decision, evidence) = match (m, s) {
@@ -204,8 +264,9 @@ fn trains_faster(groups: &[Group<'_>]) -> Claim {
             "MOSEAC or SEAC has no finished run".to_owned(),
         ),
         (Some(m), Some(s)) => {
+            let (m, s) = (counted(groups, "moseac", m), counted(groups, "seac", s));
             let said = format!("{rule}: MOSEAC {}, SEAC {}", step_words(m), step_words(s));
-            let d = match (m, s) {
+            let d = match (m.counted(), s.counted()) {
                 (Some(m), Some(s)) if m < s => Decision::Holds,
                 (Some(_), Some(_)) | (None, Some(_)) => Decision::DoesNotHold,
                 (Some(_), None) => Decision::Holds,
@@ -278,7 +339,8 @@ fn sac_late_and_worse(
             decided_by,
         };
     }
-    let at = |a: &str| settled(a).flatten();
+    let settled_words = |a: &str| counted(groups, a, settled(a).flatten());
+    let at = |a: &str| settled_words(a).counted();
     let success = |a: &str| rate(a).unwrap_or(f64::NAN);
     // Never settling counts as the latest; when neither settled, which is later cannot be told.
     let later = |x: Option<u64>, y: Option<u64>| match (x, y) {
@@ -304,7 +366,7 @@ fn sac_late_and_worse(
         parts.push(format!(
             "{} {} and solves {}",
             display_name(sac),
-            settles(at(sac)),
+            settles(settled_words(sac)),
             pct(success(sac))
         ));
     }
@@ -315,13 +377,14 @@ fn sac_late_and_worse(
     };
     let evidence = format!(
         "the first step from which the success curve, a moving mean over {WINDOW} evaluations, \
-         stays at or above {:.0}%, and the success on the evaluation tasks: MOSEAC {} and \
-         solves {}, SEAC {} and solves {}; {}. The claim holds if each SAC settles later than \
-         both (or never) and solves fewer tasks than both",
+         stays at or above {:.0}% for at least {MIN_SETTLED} evaluations to the run's end, and \
+         the success on the evaluation tasks: MOSEAC {} and solves {}, SEAC {} and solves {}; \
+         {}. The claim holds if each SAC settles later than both (or never) and solves fewer \
+         tasks than both",
         100.0 * CONVERGED_SUCCESS,
-        settles(at("moseac")),
+        settles(settled_words("moseac")),
         pct(success("moseac")),
-        settles(at("seac")),
+        settles(settled_words("seac")),
         pct(success("seac")),
         parts.join(", ")
     );
@@ -412,9 +475,9 @@ mod tests {
         r
     }
 
-    /// Good (1.0) from evaluation `k` on, of 40.
+    /// Good (1.0) from evaluation `k` on, of 60 (never, for `k` = 60).
     fn learns_at(k: usize) -> Vec<f64> {
-        (0..40).map(|i| if i < k { 0.0 } else { 1.0 }).collect()
+        (0..60).map(|i| if i < k { 0.0 } else { 1.0 }).collect()
     }
 
     fn decisions(runs: &[crate::runs::Run]) -> Vec<Decision> {
@@ -441,19 +504,21 @@ mod tests {
     #[test]
     fn claim_three_says_where_each_curve_settles_in_words() {
         let runs = [
-            run_of("moseac", &learns_at(40), 5),
+            run_of("moseac", &learns_at(60), 5),
             run_of("seac", &learns_at(8), 10),
             run_of("sac-20hz", &learns_at(20), 8),
-            run_of("sac-60hz", &learns_at(40), 9),
+            run_of("sac-60hz", &learns_at(45), 9),
         ];
         // One evaluation every 1,000 steps: nine successes of the last ten from the 17th
-        // (SEAC, learning at the 9th) and the 29th (SAC 20 Hz, learning at the 21st).
+        // (SEAC, learning at the 9th), the 29th (SAC 20 Hz, learning at the 21st) and the
+        // 54th (SAC 60 Hz, learning at the 46th: seven evaluations before the end, too few).
         let evidence = &claims(&runs)[2].evidence;
         for part in [
             "MOSEAC never settles and solves 50.0%",
             "SEAC settles at 17,000 and solves 100.0%",
             "SAC 20 Hz settles at 29,000 and solves 80.0%",
-            "SAC 60 Hz never settles and solves 90.0%",
+            "SAC 60 Hz settles only at 54,000, within its last 20 evaluations (not counted) and \
+             solves 90.0%",
         ] {
             assert!(evidence.contains(part), "{part:?} not in {evidence:?}");
         }
@@ -465,7 +530,7 @@ mod tests {
         let papers = [
             run_of("moseac", &learns_at(5), 10),
             run_of("seac", &learns_at(8), 10),
-            run_of("ctco", &learns_at(40), 2),
+            run_of("ctco", &learns_at(60), 2),
             run_of("sac-20hz", &learns_at(20), 8),
             run_of("sac-60hz", &learns_at(25), 7),
         ];
@@ -488,11 +553,11 @@ mod tests {
         // Never settling: when nothing settles, claim 1 cannot be told; SACs that solve more
         // than MOSEAC and SEAC are not worse, whatever settled.
         let never = [
-            run_of("moseac", &learns_at(40), 5),
-            run_of("seac", &learns_at(40), 5),
-            run_of("ctco", &learns_at(40), 1),
-            run_of("sac-20hz", &learns_at(40), 9),
-            run_of("sac-60hz", &learns_at(40), 9),
+            run_of("moseac", &learns_at(60), 5),
+            run_of("seac", &learns_at(60), 5),
+            run_of("ctco", &learns_at(60), 1),
+            run_of("sac-20hz", &learns_at(60), 9),
+            run_of("sac-60hz", &learns_at(60), 9),
         ];
         let d = decisions(&never);
         assert_eq!(
@@ -507,7 +572,7 @@ mod tests {
         );
         // A MOSEAC whose episodes end at once (low energy) without success has not settled,
         // so a SEAC that learns is first.
-        let mut fails_fast = run_of("moseac", &learns_at(40), 10);
+        let mut fails_fast = run_of("moseac", &learns_at(60), 10);
         for m in &mut fails_fast.metrics {
             m.success_rate = 0.0;
             m.avg_energy = 1.0;
@@ -524,6 +589,36 @@ mod tests {
             [Decision::CannotTell; 4],
             "a claim needs every algorithm it names"
         );
+    }
+
+    #[test]
+    fn a_curve_that_settles_only_in_its_last_evaluations_does_not_decide_claim_one() {
+        // Claim 1 under each combination: MOSEAC settled with 22 evaluations left (counted),
+        // with 7 left (too late), or never; SEAC never, or too late.
+        let claim_one = |moseac: usize, seac: usize| {
+            let c = &claims(&[
+                run_of("moseac", &learns_at(moseac), 10),
+                run_of("seac", &learns_at(seac), 10),
+            ])[0];
+            (c.decision, c.evidence.clone())
+        };
+        let (d, said) = claim_one(30, 60);
+        assert_eq!(d, Decision::Holds, "{said}");
+        assert!(said.contains("MOSEAC 39,000, SEAC never"), "{said}");
+        // Settling in the last seven evaluations is too late to tell from not settling: one
+        // failed episode there is what a smoothed energy curve shows for ten evaluations.
+        let (d, said) = claim_one(45, 60);
+        assert_eq!(d, Decision::CannotTell, "{said}");
+        assert!(
+            said.contains("MOSEAC only from 54,000, within its last 20 evaluations (not counted)"),
+            "{said}"
+        );
+        assert_eq!(claim_one(60, 45).0, Decision::CannotTell);
+        assert_eq!(claim_one(45, 30).0, Decision::DoesNotHold);
+        // Twenty evaluations left is enough; nineteen is not (learning at the 32nd settles at
+        // 41,000, with 20 evaluations from it; at the 33rd, 42,000 with 19).
+        assert_eq!(claim_one(32, 60).0, Decision::Holds);
+        assert_eq!(claim_one(33, 60).0, Decision::CannotTell);
     }
 
     #[test]
