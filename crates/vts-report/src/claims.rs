@@ -404,7 +404,7 @@ fn lower_energy_and_time(all: [&Comparison; 2], solved: [&Comparison; 2]) -> Cla
     let word = |o: Option<Outcome>| match o {
         Some(o) if o.supports() => "lower (significant)",
         Some(o) if o.lower => "lower, not significantly",
-        Some(o) if o.significant => "higher mean, though the signed ranks favour MOSEAC",
+        Some(o) if o.significant => "mean not lower, though the signed ranks favour MOSEAC",
         Some(_) => "not lower",
         None => "no statistics",
     };
@@ -619,6 +619,52 @@ mod tests {
         // 41,000, with 20 evaluations from it; at the 33rd, 42,000 with 19).
         assert_eq!(claim_one(32, 60).0, Decision::Holds);
         assert_eq!(claim_one(33, 60).0, Decision::CannotTell);
+    }
+
+    /// MOSEAC against SEAC on `n` tasks: MOSEAC `lead` lower on each (varying by task, so that
+    /// the differences are not all equal), or `-lead` higher.
+    fn comparison(n: usize, lead: f64) -> Comparison {
+        let b: Vec<f64> = (0..n).map(|i| 3.0 + (i % 7) as f64).collect();
+        let a: Vec<f64> = b
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x - lead * (1.0 + (i % 3) as f64))
+            .collect();
+        Comparison::Done {
+            tasks: n,
+            stats: crate::stats::paired(&a, &b).unwrap(),
+        }
+    }
+
+    #[test]
+    fn claim_four_needs_all_four_comparisons_lower_and_significant() {
+        let claim_four = |solved: [&Comparison; 2], all: [&Comparison; 2]| {
+            let c = lower_energy_and_time(all, solved);
+            (c.decision, c.evidence)
+        };
+        let (lower, higher) = (comparison(40, 0.5), comparison(40, -0.5));
+        let missing = Comparison::Missing {
+            missing: "not in this test".into(),
+        };
+        // Lower by the same margin on every task: the one-sided p is far below 0.05.
+        assert!(crate::paper::outcome(&lower).unwrap().supports());
+        let (d, said) = claim_four([&lower, &lower], [&lower, &lower]);
+        assert_eq!(d, Decision::Holds, "{said}");
+        assert!(
+            said.contains("over all tasks: energy lower (significant), time lower (significant)")
+        );
+        // Any one of the four higher: does not hold, whichever it is.
+        for k in 0..4 {
+            let mut four = [&lower, &lower, &lower, &lower];
+            four[k] = &higher;
+            let (d, said) = claim_four([four[0], four[1]], [four[2], four[3]]);
+            assert_eq!(d, Decision::DoesNotHold, "{k}: {said}");
+            assert!(said.contains("not lower"), "{k}: {said}");
+        }
+        // One without statistics: cannot tell, even beside a comparison that goes against it.
+        let (d, said) = claim_four([&missing, &higher], [&lower, &lower]);
+        assert_eq!(d, Decision::CannotTell, "{said}");
+        assert!(said.contains("no statistics"), "{said}");
     }
 
     #[test]

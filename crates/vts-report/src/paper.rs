@@ -150,11 +150,11 @@ pub fn claim_sentence_of(who: &str, quantity: &str, c: &Comparison) -> String {
                 // The mean and the signed ranks can disagree: a few long episodes (timeouts)
                 // raise a mean that most tasks' differences, ranked, do not.
                 (false, true) => format!(
-                    "On {quantity} {who} **does not support** the paper: MOSEAC's mean is \
-                     higher ({} against SEAC {} over {tasks} tasks), although on most tasks \
-                     MOSEAC's is the lower one (one-sided Wilcoxon signed-rank p = {}: the test \
-                     ranks each task's difference, so a few very long episodes weigh less in it \
-                     than in the mean).",
+                    "On {quantity} {who} **does not support** the paper: MOSEAC's mean is not \
+                     lower ({} against SEAC {} over {tasks} tasks), although the signed ranks of \
+                     the tasks' non-zero differences favour MOSEAC (one-sided Wilcoxon \
+                     signed-rank p = {}: the test ranks each task's difference, so a few very \
+                     long episodes weigh less in it than in the mean).",
                     f3(a),
                     f3(b),
                     pval(p)
