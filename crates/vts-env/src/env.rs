@@ -7,7 +7,7 @@ use vts_core::{Action, DurationRange, Event, RewardParts, Step, StepError, VtsEn
 
 use crate::config::{Collision, ConfigError, EnvConfig};
 use crate::path::{Path, clamp_each};
-use crate::task::Task;
+use crate::task::{Task, TaskError};
 
 /// The length of an observation.
 const OBS_DIM: usize = 11;
@@ -37,8 +37,12 @@ const CRASH_REWARD: f64 = -500.0;
 /// assert!(step.parts.task_reward > 0.0, "the agent got closer to the goal");
 /// assert_eq!(env.steps(), 1);
 /// ```
-/// It serialises (with serde) so that a training checkpoint can resume mid-episode.
+/// It serialises (with serde) so that a training checkpoint can resume mid-episode; a
+/// deserialised one is checked as [`KinematicsEnv::new`] and [`Task::validate`] check theirs,
+/// and its derived values (the duration range, the friction) must be those of its
+/// configuration.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "Stored")]
 pub struct KinematicsEnv {
     config: EnvConfig,
     range: DurationRange,
@@ -62,6 +66,95 @@ pub struct KinematicsEnv {
     steps: u32,
     elapsed: f64,
     done: bool,
+}
+
+/// The serialised form of a [`KinematicsEnv`], checked before it becomes one.
+#[derive(serde::Deserialize)]
+struct Stored {
+    config: EnvConfig,
+    range: DurationRange,
+    friction: f64,
+    task: Task,
+    #[serde(with = "xy")]
+    goal: DVec2,
+    #[serde(with = "xy")]
+    obstacle: DVec2,
+    #[serde(with = "xy")]
+    pos: DVec2,
+    #[serde(with = "xy")]
+    vel: DVec2,
+    last_duration: f64,
+    #[serde(with = "xy")]
+    last_force: DVec2,
+    origin_distance: f64,
+    steps: u32,
+    elapsed: f64,
+    done: bool,
+}
+
+impl TryFrom<Stored> for KinematicsEnv {
+    type Error = String;
+
+    fn try_from(s: Stored) -> Result<Self, String> {
+        s.config.validate().map_err(|e| e.to_string())?;
+        s.task.validate(&s.config).map_err(|e| e.to_string())?;
+        let range = DurationRange::new(s.config.t_min, s.config.t_max)
+            .expect("validate checked 0 < t_min <= t_max, both finite");
+        if s.range != range {
+            return Err(format!(
+                "the state's duration range [{}, {}] s is not its config's t_min and t_max [{}, {}]",
+                s.range.min(),
+                s.range.max(),
+                range.min(),
+                range.max()
+            ));
+        }
+        let friction = s.config.mu() * s.config.gravity;
+        if s.friction.to_bits() != friction.to_bits() {
+            return Err(format!(
+                "the state's friction {} m/s^2 is not mu * g of its config's surface and gravity, {friction}",
+                s.friction
+            ));
+        }
+        let e = s.config.world_half_extent;
+        let inside = |p: DVec2| p.is_finite() && p.x.abs() <= e && p.y.abs() <= e;
+        if !inside(s.pos) {
+            return Err(format!(
+                "the agent's position {:?} is not finite and inside the world [-{e}, {e}]^2",
+                s.pos.to_array()
+            ));
+        }
+        if s.goal.to_array() != s.task.goal || s.obstacle.to_array() != s.task.obstacle {
+            return Err("the goal and obstacle are not the task's".to_owned());
+        }
+        let finite = s.vel.is_finite()
+            && s.last_force.is_finite()
+            && s.last_duration.is_finite()
+            && s.origin_distance.is_finite()
+            && s.elapsed.is_finite();
+        if !finite {
+            return Err(
+                "the velocity, last action, origin distance and elapsed time must be finite"
+                    .to_owned(),
+            );
+        }
+        Ok(Self {
+            config: s.config,
+            range,
+            friction,
+            task: s.task,
+            goal: s.goal,
+            obstacle: s.obstacle,
+            pos: s.pos,
+            vel: s.vel,
+            last_duration: s.last_duration,
+            last_force: s.last_force,
+            origin_distance: s.origin_distance,
+            steps: s.steps,
+            elapsed: s.elapsed,
+            done: s.done,
+        })
+    }
 }
 
 impl KinematicsEnv {
@@ -101,12 +194,25 @@ impl KinematicsEnv {
     ///
     /// # Panics
     ///
-    /// If the task is not finite and inside the world; check a task from outside the program
-    /// with [`Task::validate`] first.
+    /// If the task is not finite and inside the world; [`KinematicsEnv::try_reset_to`] returns
+    /// the error instead, for a task from outside the program.
     pub fn reset_to(&mut self, task: Task) -> Vec<f64> {
-        if let Err(err) = task.validate(&self.config) {
-            panic!("reset_to: {err}");
-        }
+        self.try_reset_to(task)
+            .unwrap_or_else(|err| panic!("reset_to: {err}"))
+    }
+
+    /// [`KinematicsEnv::reset_to`], or the [`TaskError`] naming the point of `task` that is not
+    /// finite and inside the world (the environment is then left as it was).
+    ///
+    /// ```
+    /// use vts_env::{EnvConfig, KinematicsEnv, Task};
+    /// let mut env = KinematicsEnv::new(EnvConfig::default()).unwrap();
+    /// let outside = Task { agent: [0.0, 0.0], goal: [1.5, 0.0], obstacle: [0.0, 0.5] };
+    /// let err = env.try_reset_to(outside).unwrap_err();
+    /// assert_eq!(err.what, "goal");
+    /// ```
+    pub fn try_reset_to(&mut self, task: Task) -> Result<Vec<f64>, TaskError> {
+        task.validate(&self.config)?;
         self.task = task;
         self.goal = DVec2::from_array(task.goal);
         self.obstacle = DVec2::from_array(task.obstacle);
@@ -118,7 +224,7 @@ impl KinematicsEnv {
         self.steps = 0;
         self.elapsed = 0.0;
         self.done = false;
-        self.observation()
+        Ok(self.observation())
     }
 
     /// The configuration the environment was built with.
@@ -447,6 +553,65 @@ mod tests {
         let mut env = env_with(cfg, task);
         env.step(&act(0.5, 100.0, 100.0)).unwrap();
         assert!(env.velocity()[0] > 0.0);
+    }
+
+    #[test]
+    fn a_diagonal_wall_stop_is_where_the_path_crosses_not_the_clipped_end_point() {
+        // From (0.8, 0) pushing (100, 100) N for 1 s on ice: v_free = (5, 5) m/s, friction
+        // leaves 0.75 of it, each axis clamped to 2 m/s, so a = (2, 2) m/s^2 and the path is
+        // (0.8 + t^2, t^2). It reaches x = 1 at t = sqrt(0.2), where y = 0.2; clipping its end
+        // point (1.8, 1) instead, as the published code does, would give (1, 1).
+        let task = Task {
+            agent: [0.8, 0.0],
+            goal: [-0.9, 0.9],
+            obstacle: [-0.9, -0.9],
+        };
+        let mut env = env_with(EnvConfig::default(), task);
+        let s = env.step(&act(1.0, 100.0, 100.0)).unwrap();
+        assert_eq!(s.event, Event::Wall);
+        let [x, y] = env.position();
+        assert_eq!(x, 1.0);
+        assert!((y - 0.2).abs() < 1e-9, "stopped at y = {y}");
+        assert_eq!(env.velocity(), [0.0, 0.0]);
+        assert_eq!(s.parts.elapsed, 1.0);
+    }
+
+    #[test]
+    fn a_deserialised_environment_is_checked() {
+        let task = Task {
+            agent: [0.1, 0.2],
+            goal: [0.5, 0.5],
+            obstacle: [-0.5, 0.5],
+        };
+        let mut env = env_with(EnvConfig::default(), task);
+        env.step(&act(0.2, 50.0, 20.0)).unwrap();
+        let text = toml::to_string(&env).unwrap();
+        assert_eq!(toml::from_str::<KinematicsEnv>(&text).unwrap(), env);
+        let refused = |from: &str, to: &str| {
+            let bad = text.replacen(from, to, 1);
+            assert_ne!(bad, text, "{from:?} is in the state");
+            toml::from_str::<KinematicsEnv>(&bad)
+                .unwrap_err()
+                .to_string()
+        };
+        // An edited surface: the stored friction no longer follows from it.
+        let err = refused("surface = \"ice\"", "surface = \"sunny\"");
+        assert!(err.contains("friction"), "{err}");
+        let err = refused("t_max = 1.0", "t_max = 0.001");
+        assert!(err.contains("t_max"), "{err}");
+        let err = refused("goal = [0.5, 0.5]", "goal = [1.5, 0.5]");
+        assert!(err.contains("task goal"), "{err}");
+    }
+
+    #[test]
+    #[should_panic(expected = "Task::random: contact_radius")]
+    fn a_task_is_not_drawn_in_a_world_the_config_check_refuses() {
+        let cfg = EnvConfig {
+            contact_radius: 3.0,
+            ..EnvConfig::default()
+        };
+        let mut rng = Pcg64::seed_from_u64(1);
+        Task::random(&mut rng, &cfg);
     }
 
     #[test]

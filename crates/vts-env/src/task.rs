@@ -45,7 +45,15 @@ impl Task {
     ///
     /// Draws are in the order agent, goal (repeated), obstacle (repeated), each point x then y,
     /// so a seeded generator gives the same task on every platform.
+    ///
+    /// # Panics
+    ///
+    /// If `config` does not pass [`EnvConfig::validate`] (whose bounds on the world and the
+    /// contact radius are what make the re-draws end), with its message.
     pub fn random(rng: &mut impl Rng, config: &EnvConfig) -> Task {
+        if let Err(err) = config.validate() {
+            panic!("Task::random: {err}");
+        }
         let e = config.world_half_extent;
         let r = config.contact_radius;
         let mut point = || [rng.random_range(-e..=e), rng.random_range(-e..=e)];
@@ -68,7 +76,8 @@ impl Task {
     /// Checks that every point is finite and inside the world of `config`.
     ///
     /// A valid task may start the agent within `contact_radius` of the goal or the obstacle; its
-    /// first step then ends the episode at once (elapsed time 0).
+    /// first step then ends the episode at once (elapsed time 0) under `collision = "swept"`,
+    /// and at that step's end point, if it is still in contact, under `"endpoint"`.
     pub fn validate(&self, config: &EnvConfig) -> Result<(), TaskError> {
         let e = config.world_half_extent;
         for (what, p) in [
@@ -90,6 +99,10 @@ impl Task {
 
 /// The fixed evaluation set: `n` tasks drawn with [`Task::random`] from one `Pcg64` generator
 /// seeded with `seed`.
+///
+/// # Panics
+///
+/// As [`Task::random`], if `config` does not pass [`EnvConfig::validate`].
 ///
 /// Every algorithm is evaluated on the same tasks by passing the same seed; the result is the same
 /// on every call and platform, and the first `k` tasks of a longer set equal a set of `k`.

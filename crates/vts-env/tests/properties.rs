@@ -330,7 +330,66 @@ proptest! {
                     let p = path_at(x0, v0, v1, t, (te - 1e-9).max(0.0) * k as f64 / 256.0);
                     prop_assert!(dist(p, task.goal) > r - 1e-9 && dist(p, task.obstacle) > r - 1e-9);
                 }
+                // The position and velocity are the path's at the event time (spec, step 6).
+                let p = path_at(x0, v0, v1, t, te);
+                prop_assert!(dist(p, env.position()) <= 1e-9, "{p:?} against {:?}", env.position());
+                let v = env.velocity();
+                for i in 0..2 {
+                    let expected = v0[i] + (v1[i] - v0[i]) * te / t;
+                    prop_assert!((v[i] - expected).abs() <= 1e-9, "velocity {v:?}, the path's {expected} on axis {i}");
+                }
                 break;
+            }
+            if s.done() {
+                break;
+            }
+        }
+    }
+
+    /// Under `swept`, a wall stop (spec, step 6) leaves the agent on the wall at the point where
+    /// its path first leaves the world, at rest, after the whole step; no sampled point of the
+    /// path before the crossing is outside the world or in contact.
+    #[test]
+    fn a_wall_stop_is_at_the_crossing_point_of_the_path(
+        cfg in config(),
+        seed in any::<u64>(),
+        actions in prop::collection::vec(action(), 1..60),
+    ) {
+        let cfg = EnvConfig { collision: Collision::Swept, ..cfg };
+        let mut env = KinematicsEnv::new(cfg.clone()).unwrap();
+        env.reset(seed);
+        let task = *env.task();
+        let (e, r) = (cfg.world_half_extent, cfg.contact_radius);
+        for a in &actions {
+            let (x0, v0) = (env.position(), env.velocity());
+            let s = env.step(a).unwrap();
+            if s.event == Event::Wall {
+                let p = env.position();
+                prop_assert!(p[0].abs() == e || p[1].abs() == e, "not on the wall: {p:?}");
+                prop_assert_eq!(env.velocity(), [0.0, 0.0]);
+                prop_assert_eq!(s.parts.elapsed, s.parts.duration);
+                // The path's first sampled time strictly outside the world; the crossing lies
+                // in the grid step before it (a start on the wall pushed into it: at once).
+                let (t, f) = (s.parts.duration, [s.obs[9], s.obs[10]]);
+                let v1 = oracle_v1(&cfg, v0, t, f);
+                let h = t / 4096.0;
+                let out = |u: f64| {
+                    let q = path_at(x0, v0, v1, t, u);
+                    q[0].abs() > e + 1e-12 || q[1].abs() > e + 1e-12
+                };
+                let k = (0..=4096).find(|&k| out(k as f64 * h));
+                prop_assert!(k.is_some(), "a wall stop on a path that stays inside the world");
+                let before = (k.unwrap().max(1) - 1) as f64 * h;
+                let q = path_at(x0, v0, v1, t, before);
+                // Two grid steps at the fastest the path can go (2 m/s on each axis).
+                prop_assert!(dist(q, p) <= 1e-6 + 2.0 * 2.0 * std::f64::consts::SQRT_2 * h,
+                    "stopped at {p:?}, the path leaves after {q:?} (t = {before})");
+                // Before the crossing the path is inside the world and in contact with nothing.
+                for j in 0..256 {
+                    let q = path_at(x0, v0, v1, t, before * j as f64 / 256.0);
+                    prop_assert!(q[0].abs() <= e + 1e-6 && q[1].abs() <= e + 1e-6, "{q:?}");
+                    prop_assert!(dist(q, task.goal) > r - 1e-9 && dist(q, task.obstacle) > r - 1e-9);
+                }
             }
             if s.done() {
                 break;
