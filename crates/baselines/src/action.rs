@@ -22,7 +22,10 @@ pub enum ActionConfig {
     Ctco {
         /// Radial basis functions per force axis, at least 1.
         n_basis: usize,
-        /// The base step, in seconds (the env's t_min), within [env.t_min, env.t_max].
+        /// The base step, in seconds (the env's t_min), within [env.t_min, env.t_max]. An option
+        /// of duration d runs `floor(d / dt)` base steps, at least one ([`crate::base_steps`]):
+        /// so with dt above t_min an option shorter than dt still runs a whole dt. The
+        /// duration a step reports is the commanded d; its elapsed time is what ran.
         dt: f64,
         /// How the option's base-step rewards add up.
         #[serde(default)]

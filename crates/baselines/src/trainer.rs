@@ -72,9 +72,12 @@ pub struct Trainer {
 }
 
 /// What a run's numbers depend on besides its checkpoint and its configuration: the arithmetic
-/// this build chooses on this machine. A run resumes bit for bit where it is the same (and, as
-/// far as anyone can promise, on the same kind of CPU); where it differs, the resumed run is
-/// still a correct run, but not the bits an uninterrupted one would have given.
+/// this build chooses on this machine. A run on one thread resumes bit for bit where it is the
+/// same (and, as far as anyone can promise, on the same kind of CPU; on two threads or more no
+/// run repeats bit for bit, see `sac::SacConfig::threads`); where it differs, the resumed run is
+/// still a correct run, but not the bits an uninterrupted one would have given. A checkpoint
+/// records the arithmetic of the process that wrote it, so a run moved once and resumed again
+/// where it was moved to compares with the second machine's.
 ///
 /// ```
 /// let here = baselines::Arithmetic::here();
@@ -255,11 +258,12 @@ impl Trainer {
         let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval = Evaluator::new(config.clone())?;
-        // Absent from the checkpoints written before it was recorded.
-        let saved_arithmetic = match ckpt.extra.get("arithmetic") {
-            None => None,
-            Some(v) => Some(serde_json::from_value(v.clone()).map_err(bad)?),
-        };
+        // Absent from the checkpoints written before it was recorded; a record that does not
+        // read (edited by hand) is only information lost, not a reason to refuse the run.
+        let saved_arithmetic = ckpt
+            .extra
+            .get("arithmetic")
+            .and_then(|v| serde_json::from_value(v.clone()).ok());
         Ok(Self {
             config,
             agent: ckpt.agent,
@@ -287,7 +291,8 @@ impl Trainer {
     }
 
     /// The arithmetic of the checkpoint this trainer was loaded from ([`Trainer::load`]), where
-    /// it records one (checkpoints written before it was recorded do not); `None` for a new run.
+    /// it records one that reads (checkpoints written before it was recorded do not); `None` for
+    /// a new run.
     /// A resume compares it with [`Arithmetic::here`] to say whether it can be bit exact.
     pub fn saved_arithmetic(&self) -> Option<&Arithmetic> {
         self.saved_arithmetic.as_ref()

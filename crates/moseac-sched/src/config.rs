@@ -255,14 +255,14 @@ impl MoseacConfig {
         if let Some(max) = self.alpha_max
             && !(max.is_finite() && max >= self.alpha_m_init)
         {
-            return Err(ConfigError {
-                key: "alpha_max",
-                expected: format!(
+            return Err(ConfigError::new(
+                "alpha_max",
+                &format!(
                     "a finite number >= alpha_m_init ({}) or absent",
                     self.alpha_m_init
                 ),
-                got: max.to_string(),
-            });
+                max,
+            ));
         }
         if !(self.t_min.is_finite() && self.t_min > 0.0) {
             return Err(ConfigError::new(
@@ -281,13 +281,11 @@ impl MoseacConfig {
         if let SlopeOver::Padded(n) = self.slope
             && !(2..=MAX_PADDED_SLOTS).contains(&n)
         {
-            return Err(ConfigError {
-                key: "slope.padded",
-                expected: format!(
-                    "an integer from 2 (a slope needs two points) to {MAX_PADDED_SLOTS}"
-                ),
-                got: n.to_string(),
-            });
+            return Err(ConfigError::new(
+                "slope.padded",
+                &format!("an integer from 2 (a slope needs two points) to {MAX_PADDED_SLOTS}"),
+                n,
+            ));
         }
         match self.check_every {
             CheckEvery::EnvSteps(0) => Err(ConfigError::new(

@@ -76,23 +76,23 @@ impl TryFrom<State> for MoseacScheduler {
         s.config.validate()?;
         let cap = s.config.alpha_max.unwrap_or(f64::MAX);
         if !(s.alpha_m >= s.config.alpha_m_init && s.alpha_m <= cap) {
-            return Err(ConfigError {
-                key: "alpha_m",
-                expected: format!(
+            return Err(ConfigError::new(
+                "alpha_m",
+                &format!(
                     "between alpha_m_init ({}) and alpha_max ({cap})",
                     s.config.alpha_m_init
                 ),
-                got: s.alpha_m.to_string(),
-            });
+                s.alpha_m,
+            ));
         }
         if let SlopeOver::Padded(slots) = s.config.slope
             && s.averages.len() as u64 > slots
         {
-            return Err(ConfigError {
-                key: "averages",
-                expected: format!("at most slope.padded = {slots} pending averages"),
-                got: s.averages.len().to_string(),
-            });
+            return Err(ConfigError::new(
+                "averages",
+                &format!("at most slope.padded = {slots} pending averages"),
+                s.averages.len(),
+            ));
         }
         // Definition 3 of the stored alpha_m, to a relative 1e-9: another platform's `exp` may
         // round its last bit differently, nothing legitimate differs more.
@@ -100,28 +100,28 @@ impl TryFrom<State> for MoseacScheduler {
         // Written so that a NaN alpha_eps is refused too.
         let close = (s.alpha_eps - expected).abs() <= 1e-9 * expected;
         if !close {
-            return Err(ConfigError {
-                key: "alpha_eps",
-                expected: format!(
+            return Err(ConfigError::new(
+                "alpha_eps",
+                &format!(
                     "Definition 3 of alpha_m = {} (0.2 / (1 + exp(alpha_m - 1)) = {expected})",
                     s.alpha_m
                 ),
-                got: s.alpha_eps.to_string(),
-            });
+                s.alpha_eps,
+            ));
         }
         if s.raises > s.checks {
-            return Err(ConfigError {
-                key: "raises",
-                expected: format!("at most checks = {}", s.checks),
-                got: s.raises.to_string(),
-            });
+            return Err(ConfigError::new(
+                "raises",
+                &format!("at most checks = {}", s.checks),
+                s.raises,
+            ));
         }
         if s.episodes_at_check > s.episodes {
-            return Err(ConfigError {
-                key: "episodes_at_check",
-                expected: format!("at most episodes = {}", s.episodes),
-                got: s.episodes_at_check.to_string(),
-            });
+            return Err(ConfigError::new(
+                "episodes_at_check",
+                &format!("at most episodes = {}", s.episodes),
+                s.episodes_at_check,
+            ));
         }
         Ok(Self {
             config: s.config,

@@ -211,13 +211,11 @@ impl Sac {
         self.device
     }
 
-    /// The current temperature alpha: the configured value itself under a fixed temperature,
-    /// `exp(log alpha)` of the learnt one under an automatic one.
+    /// The current temperature alpha, `exp(log alpha)`: under a fixed temperature the
+    /// configured value to its last bit or one from it (`exp(ln 0.05)` is 0.05000000000000001),
+    /// and 0 exactly for 0.
     pub fn alpha(&self) -> f64 {
-        match self.config.entropy {
-            Entropy::Fixed { alpha } => alpha,
-            Entropy::Auto { .. } => self.log_alpha.exp(),
-        }
+        self.log_alpha.exp()
     }
 
     /// Gradient steps taken so far.

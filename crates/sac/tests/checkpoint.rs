@@ -84,7 +84,8 @@ fn a_resumed_run_repeats_an_uninterrupted_one() {
 #[test]
 fn a_resumed_run_repeats_under_a_fixed_temperature_and_the_relu6_head() {
     // A fixed temperature of 0 has log alpha = -inf, which JSON has no number for: the
-    // checkpoint must still load.
+    // checkpoint must still load (this case failed before vts_core::nonfinite; 0.05 and the
+    // relu6 head passed already, and are here for coverage).
     for alpha in [0.0, 0.05] {
         let cfg = SacConfig {
             entropy: sac::Entropy::Fixed { alpha },
@@ -92,7 +93,7 @@ fn a_resumed_run_repeats_under_a_fixed_temperature_and_the_relu6_head() {
         };
         resumes_exactly(&cfg, &format!("fixed-{alpha}"));
         let agent = Sac::new(3, 2, &cfg, 1).unwrap();
-        assert_eq!(agent.alpha(), alpha, "the configured value itself");
+        assert!((agent.alpha() - alpha).abs() <= 1e-15, "{}", agent.alpha());
     }
     let relu6 = SacConfig {
         first_squash: sac::FirstSquash::Relu6,

@@ -3,7 +3,9 @@
 //! holding one (a diverged episode's average, the log of a zero temperature) could be saved but
 //! never restored. With `#[serde(with = "vts_core::nonfinite")]` on an `f64` (or
 //! `vts_core::nonfinite::vec` on a `Vec<f64>`), a finite value is written as the number it is,
-//! unchanged, and the others as the strings `"NaN"`, `"inf"` and `"-inf"`.
+//! unchanged, and the others as the strings `"NaN"`, `"inf"` and `"-inf"`. Reading needs a
+//! self-describing format (JSON, TOML: anything that says whether a value is a number or a
+//! string), as serde's untagged enums do.
 //!
 //! ```
 //! #[derive(serde::Serialize, serde::Deserialize)]

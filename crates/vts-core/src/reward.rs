@@ -35,13 +35,17 @@ pub struct RewardParts {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeStats {
-    /// The sum of the shaped rewards the learner saw.
+    /// The sum of the shaped rewards the learner saw (serialised through [`crate::nonfinite`],
+    /// so that a diverged episode's NaN survives a JSON checkpoint taken mid-episode).
+    #[serde(with = "crate::nonfinite")]
     pub shaped_return: f64,
     /// The sum of the task rewards.
+    #[serde(with = "crate::nonfinite")]
     pub task_return: f64,
     /// The number of actions taken (the paper's energy).
     pub steps: u64,
     /// The time that passed, in seconds.
+    #[serde(with = "crate::nonfinite")]
     pub elapsed: f64,
 }
 

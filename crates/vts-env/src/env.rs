@@ -68,6 +68,15 @@ pub struct KinematicsEnv {
     done: bool,
 }
 
+/// What a validated `config` fixes for good: the duration range and the friction deceleration
+/// mu * g (spec, step 3), for [`KinematicsEnv::new`] and for the check of a deserialised one,
+/// which must find exactly these.
+fn derived(config: &EnvConfig) -> (DurationRange, f64) {
+    let range = DurationRange::new(config.t_min, config.t_max)
+        .expect("validate checked 0 < t_min <= t_max, both finite");
+    (range, config.mu() * config.gravity)
+}
+
 /// The serialised form of a [`KinematicsEnv`], checked before it becomes one.
 #[derive(serde::Deserialize)]
 struct Stored {
@@ -98,8 +107,7 @@ impl TryFrom<Stored> for KinematicsEnv {
     fn try_from(s: Stored) -> Result<Self, String> {
         s.config.validate().map_err(|e| e.to_string())?;
         s.task.validate(&s.config).map_err(|e| e.to_string())?;
-        let range = DurationRange::new(s.config.t_min, s.config.t_max)
-            .expect("validate checked 0 < t_min <= t_max, both finite");
+        let (range, friction) = derived(&s.config);
         if s.range != range {
             return Err(format!(
                 "the state's duration range [{}, {}] s is not its config's t_min and t_max [{}, {}]",
@@ -109,7 +117,6 @@ impl TryFrom<Stored> for KinematicsEnv {
                 range.max()
             ));
         }
-        let friction = s.config.mu() * s.config.gravity;
         if s.friction.to_bits() != friction.to_bits() {
             return Err(format!(
                 "the state's friction {} m/s^2 is not mu * g of its config's surface and gravity, {friction}",
@@ -161,9 +168,7 @@ impl KinematicsEnv {
     /// Builds the environment after checking `config` ([`EnvConfig::validate`]).
     pub fn new(config: EnvConfig) -> Result<Self, ConfigError> {
         config.validate()?;
-        let range = DurationRange::new(config.t_min, config.t_max)
-            .expect("validate checked 0 < t_min <= t_max, both finite");
-        let friction = config.mu() * config.gravity;
+        let (range, friction) = derived(&config);
         let task = Task {
             agent: [0.0; 2],
             goal: [0.0; 2],

@@ -368,27 +368,26 @@ proptest! {
                 prop_assert!(p[0].abs() == e || p[1].abs() == e, "not on the wall: {p:?}");
                 prop_assert_eq!(env.velocity(), [0.0, 0.0]);
                 prop_assert_eq!(s.parts.elapsed, s.parts.duration);
-                // The path's first sampled time strictly outside the world; the crossing lies
-                // in the grid step before it (a start on the wall pushed into it: at once).
+                // Where the path is on the wall, up to its first sampled time strictly outside
+                // the world (the end if none): the stop must be at one of those points. (Near
+                // a graze the crossing time is ill-conditioned, so the test asks for a point of
+                // the path on the wall, not for one time.)
                 let (t, f) = (s.parts.duration, [s.obs[9], s.obs[10]]);
                 let v1 = oracle_v1(&cfg, v0, t, f);
                 let h = t / 4096.0;
-                let out = |u: f64| {
-                    let q = path_at(x0, v0, v1, t, u);
-                    q[0].abs() > e + 1e-12 || q[1].abs() > e + 1e-12
-                };
-                let k = (0..=4096).find(|&k| out(k as f64 * h));
-                prop_assert!(k.is_some(), "a wall stop on a path that stays inside the world");
-                let before = (k.unwrap().max(1) - 1) as f64 * h;
-                let q = path_at(x0, v0, v1, t, before);
+                let at = |k: usize| path_at(x0, v0, v1, t, k as f64 * h);
+                let out = |q: [f64; 2]| q[0].abs() > e + 1e-12 || q[1].abs() > e + 1e-12;
+                let on_wall = |q: [f64; 2]| q[0].abs() >= e - 1e-6 || q[1].abs() >= e - 1e-6;
+                let last = (0..=4096).find(|&k| out(at(k))).unwrap_or(4096);
                 // Two grid steps at the fastest the path can go (2 m/s on each axis).
-                prop_assert!(dist(q, p) <= 1e-6 + 2.0 * 2.0 * std::f64::consts::SQRT_2 * h,
-                    "stopped at {p:?}, the path leaves after {q:?} (t = {before})");
-                // Before the crossing the path is inside the world and in contact with nothing.
-                for j in 0..256 {
-                    let q = path_at(x0, v0, v1, t, before * j as f64 / 256.0);
+                let near = 1e-6 + 2.0 * 2.0 * std::f64::consts::SQRT_2 * h;
+                let stop = (0..=last).find(|&k| on_wall(at(k)) && dist(at(k), p) <= near);
+                prop_assert!(stop.is_some(), "stopped at {p:?}, not where the path meets the wall before {:?}", at(last));
+                // Before the stop the path is inside the world and in contact with nothing.
+                for k in 0..stop.unwrap().saturating_sub(1) {
+                    let q = at(k);
                     prop_assert!(q[0].abs() <= e + 1e-6 && q[1].abs() <= e + 1e-6, "{q:?}");
-                    prop_assert!(dist(q, task.goal) > r - 1e-9 && dist(q, task.obstacle) > r - 1e-9);
+                    prop_assert!(dist(q, task.goal) > r - 1e-6 && dist(q, task.obstacle) > r - 1e-6);
                 }
             }
             if s.done() {

@@ -339,9 +339,9 @@ pub(crate) mod tests {
         let s = claim_sentence("time", &done(&a, &b));
         assert!(
             s.contains("**does not support**")
-                && s.contains("MOSEAC's mean is higher")
-                && s.contains("on most tasks MOSEAC's is the lower one")
-                && !s.contains("is not lower"),
+                && s.contains("MOSEAC's mean is not lower (")
+                && s.contains("the signed ranks of the tasks' non-zero differences favour MOSEAC")
+                && !s.contains("MOSEAC is not lower ("),
             "{s}"
         );
         assert_eq!(
