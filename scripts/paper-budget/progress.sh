@@ -5,8 +5,22 @@
 # docs/results/paper-budget/progress/<run>.metrics.csv (its training evaluations so far, one row
 # every 5,000 steps) and prints the run's row of the README's state table (the step of its last
 # evaluation, when it was copied). A machine lost between milestones then loses the compute but
-# not the curves. No checkpoint is copied.
+# not the curves. No checkpoint is copied. A curve that would replace a longer one already in the
+# repository (a run started again from zero on a new machine) is left alone, with a warning,
+# unless REPLACE_SHORTER=1: the longer one stays citable at its commit either way.
 set -eu
+# copy_curve SRC DEST: SRC over DEST, unless DEST reaches further and REPLACE_SHORTER is not 1.
+copy_curve() {
+    new=$(tail -n 1 "$1" | cut -d, -f1)
+    old=$(tail -n 1 "$2" 2>/dev/null | cut -d, -f1 || true)
+    case "$new" in step) new=0 ;; esac
+    case "$old" in ''|step) old=0 ;; esac
+    if [ "$new" -lt "$old" ] && [ "${REPLACE_SHORTER:-0}" != 1 ]; then
+        echo "progress.sh: $2 reaches $old steps, $1 only $new: left as it is (REPLACE_SHORTER=1 replaces it)" >&2
+        return
+    fi
+    cp "$1" "$2"
+}
 DIR=${1:-/work/paper-budget}
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 RUNS="$DIR/results/runs"
@@ -18,7 +32,7 @@ for run in "$RUNS"/*/; do
     run=${run%/}
     name=$(basename "$run")
     [ -s "$run/metrics.csv" ] || continue
-    cp "$run/metrics.csv" "$OUT/$name.metrics.csv"
+    copy_curve "$run/metrics.csv" "$OUT/$name.metrics.csv"
     step=$(tail -n 1 "$run/metrics.csv" | cut -d, -f1)
     case "$step" in
         step) step=0 ;;
@@ -31,7 +45,7 @@ done
 # The run beside the matrix (README, "Beside CTCO"): its curve so far, beside its config.
 EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
 if [ -s "$EXTRA/metrics.csv" ]; then
-    cp "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"
+    copy_curve "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"
     echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"
 fi
 echo "written: $OUT" >&2

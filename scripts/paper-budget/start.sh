@@ -28,6 +28,8 @@ if [ ! -x "$DIR/bin/vts" ]; then
         git -C "$REPO" worktree prune
         git -C "$REPO" worktree add --detach "$SRC" "$PIN"
     fi
+    # A worktree left from an earlier pin is moved to this one (bin/COMMIT records what built).
+    git -C "$SRC" checkout --quiet --detach "$PIN"
     # The worktree's builds read libtorch from its own .libtorch (.cargo/config.toml).
     [ -e "$SRC/.libtorch" ] || ln -s "$(readlink -f "$REPO/.libtorch")" "$SRC/.libtorch"
     echo "building vts and xtask of $PIN in $SRC" >&2
@@ -55,7 +57,9 @@ mkdir -p "$DIR/extra"
     cp "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/config.toml" "$DIR/extra/config.toml"
 if [ "$(cat "$EXTRA/status" 2>/dev/null || true)" != finished ] &&
     ! pgrep -f "vts train .*$EXTRA" > /dev/null; then
-    if [ -f "$EXTRA/checkpoint.ckpt" ]; then
+    # Either checkpoint resumes it (vts train falls back to the previous one when the newest is
+    # missing or damaged); a folder with neither starts afresh.
+    if [ -f "$EXTRA/checkpoint.ckpt" ] || [ -f "$EXTRA/checkpoint.prev.ckpt" ]; then
         set -- train --resume "$EXTRA" --threads 1
     else
         set -- train --algo sac-20hz --config "$DIR/extra/config.toml" --seed 0 --threads 1 --run-dir "$EXTRA"

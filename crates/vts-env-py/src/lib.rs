@@ -244,7 +244,8 @@ impl NativePolicy {
 
     /// The deterministic action for an observation of the environment (its 11 numbers as
     /// `reset` and `step` give them), in physical units: `[duration in s, fx in N, fy in N]`, the
-    /// action `vts/Kinematics-v0` takes.
+    /// action `vts/Kinematics-v0` takes (a CTCO policy gives its option instead: the duration
+    /// and `2 * n_basis` basis weights in N, which the environment does not take).
     fn act<'py>(
         &mut self,
         py: Python<'py>,

@@ -92,7 +92,9 @@ pub enum PolicyError {
         want: String,
     },
     /// A weight, bias or observation scale that is NaN or infinite (or a zero scale).
-    #[error("the tensor `{name}` has the invalid value {value} at index {index}")]
+    #[error(
+        "the tensor `{name}` has the invalid value {value} at index {index} (every value must be a finite number, and an observation divisor not 0)"
+    )]
     BadValue {
         /// The tensor's name.
         name: String,

@@ -959,5 +959,20 @@ mod tests {
             ),
             "{e}"
         );
+        // A crafted CTCO mapping whose action length would overflow is refused, not a panic.
+        let mut f = sample();
+        f.mapping = ActionMapping::Ctco {
+            t_min: 0.01,
+            t_max: 1.0,
+            max_force: 100.0,
+            n_basis: usize::MAX / 2 + 1,
+            dt: 0.01,
+        };
+        let e = f.to_bytes().unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("n_basis must be an integer from 1 to 1024"),
+            "{e}"
+        );
     }
 }

@@ -77,6 +77,11 @@ pub enum ActionMapping {
     },
 }
 
+/// The most radial-basis weights per axis a CTCO mapping may have (the paper's runs use 3): far
+/// beyond any trained network's output, and small enough that the action's length cannot
+/// overflow.
+pub const MAX_BASIS: usize = 1024;
+
 impl ActionMapping {
     /// Whether the first output is `relu6` of the mean, in `[0, 6]`, rather than `tanh`.
     pub fn relu6_first(&self) -> bool {
@@ -88,7 +93,9 @@ impl ActionMapping {
         match *self {
             ActionMapping::Variable { .. } | ActionMapping::VariableRelu6 { .. } => 3,
             ActionMapping::Fixed { .. } => 2,
-            ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+            // Saturating, so that a crafted file's n_basis cannot overflow before `validate`
+            // refuses it.
+            ActionMapping::Ctco { n_basis, .. } => n_basis.saturating_mul(2).saturating_add(1),
         }
     }
 
@@ -99,12 +106,12 @@ impl ActionMapping {
             ActionMapping::Variable { .. }
             | ActionMapping::VariableRelu6 { .. }
             | ActionMapping::Fixed { .. } => 3,
-            ActionMapping::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+            ActionMapping::Ctco { n_basis, .. } => n_basis.saturating_mul(2).saturating_add(1),
         }
     }
 
-    /// Checks the values: finite, `0 < t_min <= t_max`, a positive force, `n_basis >= 1` and a
-    /// positive `dt`. The error says which.
+    /// Checks the values: finite, `0 < t_min <= t_max`, a positive force, `n_basis` from 1 to
+    /// [`MAX_BASIS`] and a positive `dt`. The error says which.
     pub(crate) fn validate(&self) -> Result<(), String> {
         let positive = |name: &str, x: f64| {
             if x.is_finite() && x > 0.0 {
@@ -153,8 +160,10 @@ impl ActionMapping {
                 range(t_min, t_max)?;
                 positive("max_force", max_force)?;
                 positive("dt", dt)?;
-                if n_basis == 0 {
-                    return Err("n_basis must be >= 1, got 0".into());
+                if !(1..=MAX_BASIS).contains(&n_basis) {
+                    return Err(format!(
+                        "n_basis must be an integer from 1 to {MAX_BASIS}, got {n_basis}"
+                    ));
                 }
                 Ok(())
             }

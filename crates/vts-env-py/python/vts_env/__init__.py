@@ -20,7 +20,9 @@ values outside are clamped. The reward is the task reward R_t; ``info`` holds th
 ``elapsed``, ``terminal``) that SEAC's and MOSEAC's rewards are computed from.
 
 A trained policy runs with no torch: ``vts export --run RUN`` writes ``RUN/policy.safetensors``,
-and ``Policy.load(path).act(obs)`` gives its deterministic action in the environment's units::
+and ``Policy.load(path).act(obs)`` gives its deterministic action in the environment's units
+(for MOSEAC, SEAC and the fixed-rate SACs; a CTCO policy gives an option, its duration and
+``2 * n_basis`` basis weights in newtons, which the environment does not take as one action)::
 
     policy = vts_env.Policy.load("runs/moseac/policy.safetensors")
     obs, task = env.reset(seed=0)
