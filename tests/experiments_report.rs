@@ -605,4 +605,7 @@ fn bad_choices_name_the_valid_ones() {
     }
     let out = xtask(&["experiments", "--seeds", "0"]);
     assert!(!out.status.success());
+    // Refused by its argument, before anything runs.
+    let err = text(&out.stderr);
+    assert!(err.contains("--seeds") && err.contains("not in 1.."), "{err}");
 }

@@ -124,12 +124,13 @@ impl Args {
     }
 }
 
-/// Warns about finished runs whose configured budget is not this profile's (an `--out` folder
-/// reused across profiles): they are kept, and the report shows their own budget.
+/// Warns about finished or interrupted runs whose configured budget is not this profile's (an
+/// `--out` folder reused across profiles): a finished one is kept and an interrupted one resumes
+/// to its own budget, and the report shows each run's own.
 fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
     for r in runs
         .iter()
-        .filter(|r| matches!(r.start, Start::Done | Start::EvalOnly))
+        .filter(|r| matches!(r.start, Start::Done | Start::EvalOnly | Start::Resume))
     {
         let steps = std::fs::read_to_string(r.dir.join(files::CONFIG))
             .ok()
@@ -138,8 +139,13 @@ fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
         if let Some(steps) = steps
             && steps != budget.steps as i64
         {
+            let what = if r.start == Start::Resume {
+                "resumes to its own"
+            } else {
+                "finished with"
+            };
             eprintln!(
-                "warning: {} finished with total_steps = {steps}, not this profile's {}; it is \
+                "warning: {} {what} total_steps = {steps}, not this profile's {}; it is \
                  kept (delete {} to retrain it)",
                 r.name(),
                 budget.steps,
@@ -147,6 +153,15 @@ fn warn_on_budget_mismatch(runs: &[PlannedRun], budget: &Budget) {
             );
         }
     }
+}
+
+/// Whether `out` holds a run folder: in `out/runs/`, or in a sweep point's
+/// `out/sweep/<point>/runs/`.
+fn holds_runs(out: &Path) -> bool {
+    let nonempty = |d: &Path| std::fs::read_dir(d).is_ok_and(|mut r| r.next().is_some());
+    nonempty(&out.join("runs"))
+        || std::fs::read_dir(out.join("sweep"))
+            .is_ok_and(|points| points.flatten().any(|p| nonempty(&p.path().join("runs"))))
 }
 
 /// Runs `cargo xtask experiments`.
@@ -175,7 +190,7 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     // two under one report.
     if let Some(old) = Manifest::load(&out)?
         && old.preset != args.preset
-        && std::fs::read_dir(out.join("runs"))?.next().is_some()
+        && holds_runs(&out)
     {
         bail!(
             "{} holds runs of --preset {}, not {}: use another --out, or the same preset to \
@@ -373,6 +388,21 @@ pub fn build_vts(root: &Path) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn runs_are_found_in_the_matrix_folder_and_in_each_sweep_point() {
+        let out = std::env::temp_dir().join(format!("xtask-holds-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(out.join("runs")).unwrap();
+        std::fs::create_dir_all(out.join("sweep/reward.psi=1e-3/runs")).unwrap();
+        assert!(!holds_runs(&out), "empty runs folders");
+        std::fs::create_dir_all(out.join("sweep/reward.psi=1e-3/runs/moseac__seed0")).unwrap();
+        assert!(holds_runs(&out), "a sweep point's run");
+        std::fs::remove_dir_all(out.join("sweep")).unwrap();
+        std::fs::create_dir_all(out.join("runs/seac__seed0")).unwrap();
+        assert!(holds_runs(&out), "the matrix's run");
+        std::fs::remove_dir_all(&out).ok();
+    }
 
     /// `cargo xtask experiments ARGS`, parsed and validated as the command does.
     fn parse(args: &[&str]) -> Result<Args, String> {

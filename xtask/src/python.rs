@@ -83,6 +83,19 @@ pub fn run(root: &Path) -> Result<PathBuf> {
 /// `tomllib` (3.11). The package itself (crates/vts-env-py) serves 3.10 and later.
 const OLDEST: (u32, u32) = (3, 11);
 
+/// Refuses, before anything is downloaded, a Python the tests cannot run on: the project's
+/// `.venv` interpreter where it exists, else the `python3` that would create it. (Otherwise a
+/// Python 3.10 fetches the 4 GB torch wheel into `.venv` before pip finds no numpy 2.4 for it.)
+pub fn check_first(root: &Path) -> Result<()> {
+    let venv = root.join(PYTHON);
+    let python = if venv.exists() {
+        venv
+    } else {
+        PathBuf::from("python3")
+    };
+    too_old(&python)
+}
+
 /// Fails, naming the version found and the one needed, where `python` is older than [`OLDEST`]
 /// (pip would otherwise say only that no numpy 2.4.6 exists for it).
 fn too_old(python: &Path) -> Result<()> {
@@ -96,7 +109,7 @@ fn too_old(python: &Path) -> Result<()> {
     if found < OLDEST {
         bail!(
             "{} is Python {}.{}; the tests need Python {}.{} or later (numpy 2.4, tomllib): \
-             remove .venv and run again with a newer python3 first on PATH",
+             put a newer python3 first on PATH (and remove .venv if it was made with this one)",
             python.display(),
             found.0,
             found.1,

@@ -11,6 +11,7 @@ use crate::{cargo, py, python, repeat, setup};
 
 /// Runs `cargo xtask test [--repeat N]`.
 pub fn run(root: &Path, repeat: u32) -> Result<()> {
+    python::check_first(root)?;
     setup::run(root)?;
     python::run(root)?;
     if repeat == 1 {
@@ -38,6 +39,7 @@ pub fn run(root: &Path, repeat: u32) -> Result<()> {
 /// Runs `cargo xtask test --cpu-levels LEVELS`: set up, then the arithmetic crates' tests once
 /// per level ([`cpu_levels`]).
 pub fn run_levels(root: &Path, levels: &[Level]) -> Result<()> {
+    python::check_first(root)?;
     setup::run(root)?;
     python::run(root)?;
     cpu_levels::run(root, levels)

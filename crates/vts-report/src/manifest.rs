@@ -107,15 +107,22 @@ impl Manifest {
         }
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let m = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a manifest", path.display()))?;
+        let m = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{} is not a manifest (it only describes the matrix: move it aside and run \
+                 again; the runs in {} keep their own config.toml and checkpoints)",
+                path.display(),
+                dir.join("runs").display()
+            )
+        })?;
         Ok(Some(m))
     }
 
-    /// Writes `<dir>/experiments.json`.
+    /// Writes `<dir>/experiments.json`, through a temporary file renamed into place
+    /// ([`vts_run::write_atomically`]), so that a crash leaves the old manifest or the new one.
     pub fn save(&self, dir: &Path) -> Result<()> {
         let path = dir.join(MANIFEST);
-        std::fs::write(&path, serde_json::to_string_pretty(self)? + "\n")
+        vts_run::write_atomically(&path, &(serde_json::to_string_pretty(self)? + "\n"))
             .with_context(|| format!("cannot write {}", path.display()))
     }
 }

@@ -122,6 +122,24 @@ pub(super) fn run_all(
         .collect()
 }
 
+/// The pid written in `dir`'s lock file ("unknown" if none) when a process holds the lock, as
+/// `vts train` does for as long as it trains; `None` when nobody holds it (or there is none).
+fn writer(dir: &Path) -> Option<String> {
+    let path = dir.join(files::LOCK);
+    let file = std::fs::File::open(&path).ok()?;
+    match file.try_lock_shared() {
+        Ok(()) => None, // released when `file` drops
+        Err(std::fs::TryLockError::WouldBlock) => Some(
+            std::fs::read_to_string(&path)
+                .ok()
+                .map(|t| t.trim().to_owned())
+                .filter(|t| !t.is_empty())
+                .unwrap_or_else(|| "unknown".to_owned()),
+        ),
+        Err(std::fs::TryLockError::Error(_)) => None,
+    }
+}
+
 /// Trains (unless training finished) and evaluates one run.
 fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -> Result<()> {
     let log_path = run.dir.join(files::STDOUT_LOG);
@@ -129,7 +147,16 @@ fn execute(vts: &Path, run: &PlannedRun, budget: &Budget, set: &dyn Fn(Phase)) -
         Start::Done | Start::EvalOnly => {}
         Start::Fresh | Start::Resume => {
             if run.start == Start::Fresh && run.dir.exists() {
-                // Nothing to resume (no checkpoint): start from an empty folder.
+                // Nothing to resume (no checkpoint): start from an empty folder, unless a
+                // `vts train` still writes it (one left running by an xtask that was killed):
+                // deleting the folder would unlink its lock, and the two would write one folder.
+                if let Some(pid) = writer(&run.dir) {
+                    bail!(
+                        "{} is being written by a running vts train (pid {pid}, from its lock \
+                         file): stop it, or let it finish, and run again",
+                        run.dir.display()
+                    );
+                }
                 std::fs::remove_dir_all(&run.dir)
                     .with_context(|| format!("cannot clear {}", run.dir.display()))?;
             }
@@ -326,5 +353,22 @@ mod tests {
         assert_eq!(hms(Duration::from_secs(12)), "12s");
         assert_eq!(hms(Duration::from_secs(185)), "3m05s");
         assert_eq!(hms(Duration::from_secs(3720)), "1h02m");
+    }
+
+    #[test]
+    fn a_run_folder_held_by_a_writer_is_told_apart_from_one_nobody_holds() {
+        let dir = std::env::temp_dir().join(format!("xtask-writer-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(writer(&dir), None, "no lock file");
+        let path = dir.join(files::LOCK);
+        std::fs::write(&path, "4242\n").unwrap();
+        assert_eq!(writer(&dir), None, "a lock file nobody holds");
+        // Held as `vts train` holds it: exclusively, on another open file.
+        let held = std::fs::File::open(&path).unwrap();
+        held.try_lock().unwrap();
+        assert_eq!(writer(&dir).as_deref(), Some("4242"));
+        drop(held);
+        assert_eq!(writer(&dir), None, "released when the writer ends");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }
