@@ -607,5 +607,8 @@ fn bad_choices_name_the_valid_ones() {
     assert!(!out.status.success());
     // Refused by its argument, before anything runs.
     let err = text(&out.stderr);
-    assert!(err.contains("--seeds") && err.contains("not in 1.."), "{err}");
+    assert!(
+        err.contains("--seeds") && err.contains("not in 1.."),
+        "{err}"
+    );
 }

@@ -68,7 +68,18 @@ fn reference(f: &PolicyFile, obs: &[f64]) -> Vec<f64> {
     for l in &f.hidden {
         h = apply(l, &h).into_iter().map(|x| x.max(0.0)).collect();
     }
-    apply(&f.mean, &h).into_iter().map(f64::tanh).collect()
+    // relu6 of the first output under the published duration head, tanh of every other.
+    apply(&f.mean, &h)
+        .into_iter()
+        .enumerate()
+        .map(|(j, x)| {
+            if j == 0 && f.mapping.relu6_first() {
+                x.clamp(0.0, 6.0)
+            } else {
+                x.tanh()
+            }
+        })
+        .collect()
 }
 
 fn observation(g: &mut Gen) -> Vec<f64> {
@@ -87,6 +98,11 @@ fn observation(g: &mut Gen) -> Vec<f64> {
 fn the_action_is_the_networks_to_f32_rounding_for_every_mapping() {
     let mappings = [
         ActionMapping::Variable {
+            t_min: 0.01,
+            t_max: 1.0,
+            max_force: 6.0,
+        },
+        ActionMapping::VariableRelu6 {
             t_min: 0.01,
             t_max: 1.0,
             max_force: 6.0,
