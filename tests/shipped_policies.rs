@@ -94,6 +94,10 @@ fn every_shipped_policy_acts_as_libtorch_computes_its_network() {
         let cfg = RunConfig::from_toml(&policy.info().config_toml)
             .unwrap_or_else(|e| panic!("{name}: the run's configuration: {e}"));
         assert_eq!(policy.obs_dim(), cfg.env_obs_dim(), "{name}");
+        // Its mapping, divisor and reward state fit its own configuration, as `vts eval
+        // --policy` requires (the libtorch reference below reads them from the file itself).
+        baselines::policy_run(policy.file())
+            .unwrap_or_else(|e| panic!("{name}: does not fit its run's configuration: {e}"));
 
         // The states it visits: rollouts of its own actions on the first evaluation tasks.
         let mut env = KinematicsEnv::new(cfg.env.clone()).unwrap();
