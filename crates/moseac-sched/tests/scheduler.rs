@@ -326,50 +326,43 @@ fn a_checkpoint_resumes_the_schedule_exactly() {
 fn a_checkpoint_with_a_bad_state_is_refused() {
     let s = MoseacScheduler::new(MoseacConfig::default()).unwrap();
     let text = toml::to_string(&s).unwrap();
-    let bad_psi = text.replace("psi = 0.0001", "psi = -1.0");
-    assert_ne!(bad_psi, text);
-    let err = toml::from_str::<MoseacScheduler>(&bad_psi)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("psi must be a finite number >= 0, got -1"),
-        "{err}"
+    // The state with `from` replaced by `to` (which must be in it), refused with a message
+    // that says `says`.
+    let refused = |from: &str, to: &str, says: &str| {
+        let bad = text.replace(from, to);
+        assert_ne!(bad, text, "{from:?} is in the state");
+        let err = toml::from_str::<MoseacScheduler>(&bad)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(says), "{err}");
+    };
+    refused(
+        "psi = 0.0001",
+        "psi = -1.0",
+        "psi must be a finite number >= 0, got -1",
     );
-    let bad_alpha = text.replace("alpha_m = 1.0", "alpha_m = 0.5");
-    assert_ne!(bad_alpha, text);
-    let err = toml::from_str::<MoseacScheduler>(&bad_alpha)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("alpha_m must be between alpha_m_init (1)"),
-        "{err}"
+    refused(
+        "alpha_m = 1.0",
+        "alpha_m = 0.5",
+        "alpha_m must be between alpha_m_init (1)",
+    );
+    refused(
+        "alpha_eps = 0.1",
+        "alpha_eps = 0.05",
+        "alpha_eps must be Definition 3 of alpha_m = 1",
+    );
+    refused(
+        "raises = 0",
+        "raises = 1",
+        "raises must be at most checks = 0",
+    );
+    refused(
+        "episodes_at_check = 0",
+        "episodes_at_check = 3",
+        "episodes_at_check must be at most episodes = 0",
     );
     let unknown = format!("gain = 2.0\n{text}");
     assert!(toml::from_str::<MoseacScheduler>(&unknown).is_err());
-    let bad_eps = text.replace("alpha_eps = 0.1", "alpha_eps = 0.05");
-    assert_ne!(bad_eps, text);
-    let err = toml::from_str::<MoseacScheduler>(&bad_eps)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("alpha_eps must be Definition 3 of alpha_m = 1"),
-        "{err}"
-    );
-    let bad_raises = text.replace("raises = 0", "raises = 1");
-    assert_ne!(bad_raises, text);
-    let err = toml::from_str::<MoseacScheduler>(&bad_raises)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("raises must be at most checks = 0"), "{err}");
-    let bad_episodes = text.replace("episodes_at_check = 0", "episodes_at_check = 3");
-    assert_ne!(bad_episodes, text);
-    let err = toml::from_str::<MoseacScheduler>(&bad_episodes)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("episodes_at_check must be at most episodes = 0"),
-        "{err}"
-    );
 }
 
 // The published code's switches: each changes what it claims, and the paper's defaults stay.
