@@ -9,15 +9,20 @@
 # repository (a run started again from zero on a new machine) is left alone, with a warning,
 # unless REPLACE_SHORTER=1: the longer one stays citable at its commit either way.
 set -eu
-# copy_curve SRC DEST: SRC over DEST, unless DEST reaches further and REPLACE_SHORTER is not 1.
+# copy_curve SRC DEST: SRC over DEST, unless DEST reaches further and REPLACE_SHORTER is not 1,
+# or SRC's last step is not a number; returns 1 (and says why) when it leaves DEST alone.
 copy_curve() {
     new=$(tail -n 1 "$1" | cut -d, -f1)
     old=$(tail -n 1 "$2" 2>/dev/null | cut -d, -f1 || true)
     case "$new" in step) new=0 ;; esac
     case "$old" in ''|step) old=0 ;; esac
+    case "$new$old" in *[!0-9]*)
+        echo "progress.sh: the last steps of $1 ($new) and $2 ($old) are not both numbers: $2 left as it is" >&2
+        return 1 ;;
+    esac
     if [ "$new" -lt "$old" ] && [ "${REPLACE_SHORTER:-0}" != 1 ]; then
         echo "progress.sh: $2 reaches $old steps, $1 only $new: left as it is (REPLACE_SHORTER=1 replaces it)" >&2
-        return
+        return 1
     fi
     cp "$1" "$2"
 }
@@ -32,7 +37,7 @@ for run in "$RUNS"/*/; do
     run=${run%/}
     name=$(basename "$run")
     [ -s "$run/metrics.csv" ] || continue
-    copy_curve "$run/metrics.csv" "$OUT/$name.metrics.csv"
+    copy_curve "$run/metrics.csv" "$OUT/$name.metrics.csv" || continue
     step=$(tail -n 1 "$run/metrics.csv" | cut -d, -f1)
     case "$step" in
         step) step=0 ;;
@@ -45,7 +50,8 @@ done
 # The run beside the matrix (README, "Beside CTCO"): its curve so far, beside its config.
 EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
 if [ -s "$EXTRA/metrics.csv" ]; then
-    copy_curve "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"
-    echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"
+    if copy_curve "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"; then
+        echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"
+    fi
 fi
 echo "written: $OUT" >&2

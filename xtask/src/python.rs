@@ -102,7 +102,14 @@ fn too_old(python: &Path) -> Result<()> {
     let out = Command::new(python)
         .args(["-c", "import sys; print(*sys.version_info[:2])"])
         .output()
-        .with_context(|| format!("running {}", python.display()))?;
+        .with_context(|| {
+            format!(
+                "running {}: the tests need Python {}.{} or later",
+                python.display(),
+                OLDEST.0,
+                OLDEST.1
+            )
+        })?;
     let text = String::from_utf8_lossy(&out.stdout);
     let found = parse_version(&text)
         .with_context(|| format!("{} printed {text:?} for its version", python.display()))?;

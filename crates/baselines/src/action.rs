@@ -78,8 +78,15 @@ impl ActionConfig {
                 option_penalty,
                 ..
             } => {
-                if n_basis == 0 {
-                    return Err(vts_core::ConfigError::new("n_basis", "an integer >= 1", 0));
+                if !(1..=vts_policy::MAX_BASIS).contains(&n_basis) {
+                    return Err(vts_core::ConfigError::new(
+                        "n_basis",
+                        &format!(
+                            "an integer from 1 to {} (what a policy file can hold)",
+                            vts_policy::MAX_BASIS
+                        ),
+                        n_basis,
+                    ));
                 }
                 if !(option_penalty.is_finite() && option_penalty >= 0.0) {
                     return Err(vts_core::ConfigError::new(

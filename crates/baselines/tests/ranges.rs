@@ -485,9 +485,9 @@ const CASES: &[Case] = &[
     ),
     case(
         "action.n_basis",
-        &["0"],
+        &["0", "1025"],
         "action.n_basis",
-        "an integer >= 1",
+        "an integer from 1 to 1024 (what a policy file can hold)",
     ),
     case(
         "action.dt",

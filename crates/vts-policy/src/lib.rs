@@ -59,7 +59,7 @@ mod policy;
 
 pub use error::PolicyError;
 pub use format::{Dense, FORMAT_VERSION, PolicyFile, PolicyInfo, keys};
-pub use mapping::ActionMapping;
+pub use mapping::{ActionMapping, MAX_BASIS};
 pub use policy::Policy;
 
 /// The README's example, compiled (not run: it reads a file) so it cannot drift from the API.

@@ -110,9 +110,9 @@ impl Manifest {
         let m = serde_json::from_str(&text).with_context(|| {
             format!(
                 "{} is not a manifest (it only describes the matrix: move it aside and run \
-                 again; the runs in {} keep their own config.toml and checkpoints)",
+                 again; the run folders under {} keep their own config.toml and checkpoints)",
                 path.display(),
-                dir.join("runs").display()
+                dir.display()
             )
         })?;
         Ok(Some(m))
@@ -122,8 +122,11 @@ impl Manifest {
     /// ([`vts_run::write_atomically`]), so that a crash leaves the old manifest or the new one.
     pub fn save(&self, dir: &Path) -> Result<()> {
         let path = dir.join(MANIFEST);
-        vts_run::write_atomically(&path, &(serde_json::to_string_pretty(self)? + "\n"))
-            .with_context(|| format!("cannot write {}", path.display()))
+        // The error names the path.
+        Ok(vts_run::write_atomically(
+            &path,
+            &(serde_json::to_string_pretty(self)? + "\n"),
+        )?)
     }
 }
 

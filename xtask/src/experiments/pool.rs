@@ -123,7 +123,8 @@ pub(super) fn run_all(
 }
 
 /// The pid written in `dir`'s lock file ("unknown" if none) when a process holds the lock, as
-/// `vts train` does for as long as it trains; `None` when nobody holds it (or there is none).
+/// `vts train` does for as long as it trains; `None` when nobody holds it, there is none, or
+/// the file system has no locks (as `vts train` itself then runs unlocked).
 fn writer(dir: &Path) -> Option<String> {
     let path = dir.join(files::LOCK);
     let file = std::fs::File::open(&path).ok()?;
@@ -358,6 +359,7 @@ mod tests {
     #[test]
     fn a_run_folder_held_by_a_writer_is_told_apart_from_one_nobody_holds() {
         let dir = std::env::temp_dir().join(format!("xtask-writer-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         assert_eq!(writer(&dir), None, "no lock file");
         let path = dir.join(files::LOCK);
