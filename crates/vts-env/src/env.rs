@@ -387,7 +387,8 @@ impl VtsEnv for KinematicsEnv {
     /// an episode on it.
     fn reset(&mut self, seed: u64) -> (Vec<f64>, Task) {
         let mut rng = Pcg64::seed_from_u64(seed);
-        let task = Task::random(&mut rng, &self.config);
+        // The config was validated when the environment was built (or deserialised).
+        let task = Task::draw(&mut rng, &self.config);
         (self.reset_to(task), task)
     }
 

@@ -54,6 +54,12 @@ impl Task {
         if let Err(err) = config.validate() {
             panic!("Task::random: {err}");
         }
+        Self::draw(rng, config)
+    }
+
+    /// [`Task::random`] for a `config` already validated (an environment's own, at every
+    /// reset; an evaluation set's, once for all its tasks).
+    pub(crate) fn draw(rng: &mut impl Rng, config: &EnvConfig) -> Task {
         let e = config.world_half_extent;
         let r = config.contact_radius;
         let mut point = || [rng.random_range(-e..=e), rng.random_range(-e..=e)];
@@ -116,8 +122,11 @@ impl Task {
 /// assert_ne!(a, evaluation_tasks(8, 20, &cfg));
 /// ```
 pub fn evaluation_tasks(seed: u64, n: usize, config: &EnvConfig) -> Vec<Task> {
+    if let Err(err) = config.validate() {
+        panic!("evaluation_tasks: {err}");
+    }
     let mut rng = Pcg64::seed_from_u64(seed);
-    (0..n).map(|_| Task::random(&mut rng, config)).collect()
+    (0..n).map(|_| Task::draw(&mut rng, config)).collect()
 }
 
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
