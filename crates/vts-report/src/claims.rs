@@ -20,17 +20,23 @@
 //! yet (one failed episode of five moves a smoothed energy curve past the threshold for
 //! [`WINDOW`] evaluations, so without this a decision could turn on where the last one fell).
 //! "How good" is the evaluation on the same 300
-//! tasks. With one seed per algorithm there is no spread to weigh a margin by; the rules say
-//! which way the numbers point, and the report says how many seeds stand behind them.
+//! tasks: an algorithm solves fewer than another when its success is lower and the one-sided
+//! exact sign test on the two's per-task success (McNemar's test with one seed: the tasks one
+//! solves and the other does not) gives p below [`ALPHA`] ([`solves_fewer`]); lower but not
+//! significantly is not told apart from as many. With one seed per algorithm there is no spread
+//! over seeds to weigh the training curves' steps by; those rules say which way the numbers
+//! point, and the report says how many seeds stand behind them.
 
 use serde::Serialize;
 use vts_run::MetricsRow;
 
 use crate::comparison::Comparison;
-use crate::evaluation::EvalSummary;
-use crate::paper::{Outcome, outcome};
+use crate::evaluation::{EvalSummary, per_task_means};
+use crate::markdown::pval;
+use crate::paper::{ALPHA, Outcome, outcome};
 use crate::runs::Group;
 use crate::shipped::{display_name, thousands};
+use crate::stats::{SignTest, sign_test};
 
 /// Evaluations in the moving mean of a training curve.
 pub const WINDOW: usize = 10;
@@ -227,7 +233,7 @@ pub fn decide(
 ) -> Vec<Claim> {
     vec![
         trains_faster(groups),
-        ctco_worse(evaluation),
+        ctco_worse(groups, evaluation),
         sac_late_and_worse(groups, evaluation),
         lower_energy_and_time(all, solved),
     ]
@@ -283,24 +289,34 @@ fn trains_faster(groups: &[Group<'_>]) -> Claim {
     }
 }
 
-/// Claim 2: CTCO's success on the evaluation tasks is below both fixed-rate SACs'.
-fn ctco_worse(evaluation: &std::collections::BTreeMap<String, EvalSummary>) -> Claim {
+/// Claim 2: CTCO solves fewer of the evaluation tasks than each fixed-rate SAC
+/// ([`solves_fewer`]).
+fn ctco_worse(
+    groups: &[Group<'_>],
+    evaluation: &std::collections::BTreeMap<String, EvalSummary>,
+) -> Claim {
     let claim = "CTCO performs worse than both fixed-rate SACs";
-    let decided_by = "the evaluation table (success on the same tasks)";
+    let decided_by = "the evaluation table (success on the same tasks) and a sign test on it";
     let rate = |a: &str| evaluation.get(a).map(|e| e.success_rate);
-    let (decision, evidence) = match (rate("ctco"), rate("sac-20hz"), rate("sac-60hz")) {
-        (Some(c), Some(s20), Some(s60)) => (
-            if c < s20.min(s60) {
-                Decision::Holds
-            } else {
-                Decision::DoesNotHold
-            },
+    let fewer = |sac: &str| solves_fewer(groups, "ctco", sac);
+    let (decision, evidence) = match (
+        rate("ctco"),
+        rate("sac-20hz"),
+        rate("sac-60hz"),
+        fewer("sac-20hz"),
+        fewer("sac-60hz"),
+    ) {
+        (Some(c), Some(s20), Some(s60), Some(f20), Some(f60)) => (
+            all_of(&[f20.fewer, f60.fewer]),
             format!(
-                "success on the evaluation tasks: CTCO {}, SAC 20 Hz {}, SAC 60 Hz {}; the claim \
-                 holds if CTCO's is below both",
+                "success on the evaluation tasks: CTCO {}, SAC 20 Hz {}, SAC 60 Hz {}; against \
+                 SAC 20 Hz {}; against SAC 60 Hz {}. The claim holds if CTCO solves \
+                 significantly fewer tasks than each",
                 pct(c),
                 pct(s20),
-                pct(s60)
+                pct(s60),
+                f20.words(),
+                f60.words()
             ),
         ),
         _ => (
@@ -316,20 +332,101 @@ fn ctco_worse(evaluation: &std::collections::BTreeMap<String, EvalSummary>) -> C
     }
 }
 
+/// Three-valued "and": does not hold as soon as one part is known false, holds when every part
+/// is known true, cannot tell otherwise.
+fn all_of(parts: &[Option<bool>]) -> Decision {
+    if parts.contains(&Some(false)) {
+        Decision::DoesNotHold
+    } else if parts.contains(&None) {
+        Decision::CannotTell
+    } else {
+        Decision::Holds
+    }
+}
+
+/// Whether one algorithm solves fewer of the evaluation tasks than another, and the test that
+/// says it.
+#[derive(Debug, Clone, Copy)]
+struct Fewer {
+    /// `Some(false)` when its success over the tasks both evaluated is not lower, `Some(true)`
+    /// when it is and the sign test's p is below [`ALPHA`], `None` when it is lower but not
+    /// significantly.
+    fewer: Option<bool>,
+    /// The sign test of the other's per-task success minus this one's: `positive` counts the
+    /// tasks the other does better on.
+    test: SignTest,
+}
+
+impl Fewer {
+    /// "worse on 4 tasks, better on none (one-sided exact sign test p = 0.062)".
+    fn words(&self) -> String {
+        let tasks = |n: u64| match n {
+            0 => "none".to_owned(),
+            1 => "1 task".to_owned(),
+            n => format!("{n} tasks"),
+        };
+        format!(
+            "worse on {}, better on {} (one-sided exact sign test p = {})",
+            tasks(self.test.positive),
+            tasks(self.test.negative),
+            pval(self.test.p_greater)
+        )
+    }
+}
+
+/// Whether `algo` solves fewer of the evaluation tasks than `than`: its per-task success (the
+/// share of its seeds that reached the goal; 0 or 1 with one seed) against `than`'s on the
+/// tasks both evaluated, by the mean and a one-sided exact sign test ([`crate::stats::sign_test`];
+/// McNemar's exact test with one seed each). `None` when either has no finished, evaluated run
+/// or they share no task.
+fn solves_fewer(groups: &[Group<'_>], algo: &str, than: &str) -> Option<Fewer> {
+    let success = |a: &str| {
+        let (_, runs) = groups.iter().find(|(g, _)| g == a)?;
+        let means = per_task_means(runs, |r| f64::from(u8::from(r.success)));
+        (!means.is_empty()).then_some(means)
+    };
+    let (mine, theirs) = (success(algo)?, success(than)?);
+    let differences: Vec<f64> = mine
+        .iter()
+        .filter_map(|(task, m)| theirs.get(task).map(|t| t - m))
+        .collect();
+    if differences.is_empty() {
+        return None;
+    }
+    let test = sign_test(differences.iter().copied());
+    let fewer = if differences.iter().sum::<f64>() <= 0.0 {
+        Some(false)
+    } else if test.p_greater < ALPHA {
+        Some(true)
+    } else {
+        None
+    };
+    Some(Fewer { fewer, test })
+}
+
 /// Claim 3: each fixed-rate SAC's success curve settles at [`CONVERGED_SUCCESS`] later than
-/// both MOSEAC's and SEAC's (or never), and its evaluation success is below both of theirs.
+/// both MOSEAC's and SEAC's (or never), and it solves fewer of the evaluation tasks than each of
+/// them ([`solves_fewer`]).
 fn sac_late_and_worse(
     groups: &[Group<'_>],
     evaluation: &std::collections::BTreeMap<String, EvalSummary>,
 ) -> Claim {
     let claim = "SAC at 20 Hz and 60 Hz converge late and worse than MOSEAC and SEAC";
-    let decided_by = "figures/training_success.svg and the evaluation table";
+    let decided_by = "figures/training_success.svg, the evaluation table and a sign test on it";
     let settled = |a: &str| algo_settled(groups, a, |r| r.success_rate, converged);
     let rate = |a: &str| evaluation.get(a).map(|e| e.success_rate);
     let needed = ["moseac", "seac", "sac-20hz", "sac-60hz"];
+    let fewer = |sac: &str| {
+        Some([
+            solves_fewer(groups, sac, "moseac")?,
+            solves_fewer(groups, sac, "seac")?,
+        ])
+    };
     if needed
         .iter()
         .any(|a| settled(a).is_none() || rate(a).is_none())
+        || fewer("sac-20hz").is_none()
+        || fewer("sac-60hz").is_none()
     {
         return Claim {
             claim,
@@ -352,45 +449,38 @@ fn sac_late_and_worse(
     let mut parts = Vec::new();
     let mut verdicts = Vec::new();
     for sac in ["sac-20hz", "sac-60hz"] {
-        // Three-valued: false as soon as one part is known to be false.
-        let late = [later(at(sac), at("moseac")), later(at(sac), at("seac"))];
-        let late = if late.contains(&Some(false)) {
-            Some(false)
-        } else if late.contains(&None) {
-            None
-        } else {
-            Some(true)
-        };
-        let worse = success(sac) < success("moseac").min(success("seac"));
-        verdicts.push(if worse { late } else { Some(false) });
+        let [than_moseac, than_seac] = fewer(sac).expect("checked above");
+        verdicts.extend([
+            later(at(sac), at("moseac")),
+            later(at(sac), at("seac")),
+            than_moseac.fewer,
+            than_seac.fewer,
+        ]);
         parts.push(format!(
-            "{} {} and solves {}",
+            "{} {} and solves {}, against MOSEAC {}, against SEAC {}",
             display_name(sac),
             settles(settled_words(sac)),
-            pct(success(sac))
+            pct(success(sac)),
+            than_moseac.words(),
+            than_seac.words()
         ));
     }
-    let decision = match verdicts.as_slice() {
-        [Some(true), Some(true)] => Decision::Holds,
-        v if v.contains(&Some(false)) => Decision::DoesNotHold,
-        _ => Decision::CannotTell,
-    };
     let evidence = format!(
         "the first step from which the success curve, a moving mean over {WINDOW} evaluations, \
          stays at or above {:.0}% for at least {MIN_SETTLED} evaluations to the run's end, and \
          the success on the evaluation tasks: MOSEAC {} and solves {}, SEAC {} and solves {}; \
-         {}. The claim holds if each SAC settles later than both (or never) and solves fewer \
-         tasks than both",
+         {}. The claim holds if each SAC settles later than both (or never) and solves \
+         significantly fewer tasks than each",
         100.0 * CONVERGED_SUCCESS,
         settles(settled_words("moseac")),
         pct(success("moseac")),
         settles(settled_words("seac")),
         pct(success("seac")),
-        parts.join(", ")
+        parts.join("; ")
     );
     Claim {
         claim,
-        decision,
+        decision: all_of(&verdicts),
         evidence,
         decided_by,
     }
@@ -464,9 +554,10 @@ mod tests {
     }
 
     /// A finished run of `algo` whose training evaluations have `success` (and energy
-    /// `20 * (1 - success)`) in turn, evaluated on 10 tasks of which it solves `solved`.
+    /// `20 * (1 - success)`) in turn, evaluated on 100 tasks of which it solves the first
+    /// `solved`.
     fn run_of(algo: &str, success: &[f64], solved: u64) -> crate::runs::Run {
-        let eval: Vec<_> = (0..10).map(|t| (t, t < solved, 3.0, 1.0)).collect();
+        let eval: Vec<_> = (0..100).map(|t| (t, t < solved, 3.0, 1.0)).collect();
         let mut r = crate::runs::tests::run(algo, 0, 1000 * success.len() as i64, &eval);
         r.metrics = rows(success);
         for m in &mut r.metrics {
@@ -504,10 +595,10 @@ mod tests {
     #[test]
     fn claim_three_says_where_each_curve_settles_in_words() {
         let runs = [
-            run_of("moseac", &learns_at(60), 5),
-            run_of("seac", &learns_at(8), 10),
-            run_of("sac-20hz", &learns_at(20), 8),
-            run_of("sac-60hz", &learns_at(45), 9),
+            run_of("moseac", &learns_at(60), 50),
+            run_of("seac", &learns_at(8), 100),
+            run_of("sac-20hz", &learns_at(20), 80),
+            run_of("sac-60hz", &learns_at(45), 90),
         ];
         // One evaluation every 1,000 steps: nine successes of the last ten from the 17th
         // (SEAC, learning at the 9th), the 29th (SAC 20 Hz, learning at the 21st) and the
@@ -519,20 +610,68 @@ mod tests {
             "SAC 20 Hz settles at 29,000 and solves 80.0%",
             "SAC 60 Hz settles only at 54,000, within its last 20 evaluations (not counted) and \
              solves 90.0%",
+            // The first 80 tasks against MOSEAC's first 50 and SEAC's 100.
+            "SAC 20 Hz settles at 29,000 and solves 80.0%, against MOSEAC worse on none, better \
+             on 30 tasks (one-sided exact sign test p = 1.000), against SEAC worse on 20 tasks, \
+             better on none (one-sided exact sign test p = 9.54e-7)",
         ] {
             assert!(evidence.contains(part), "{part:?} not in {evidence:?}");
         }
     }
 
     #[test]
+    fn a_few_tasks_fewer_is_not_told_from_as_many() {
+        // MOSEAC and SEAC solve all 100 tasks and settle first; the SACs settle later. Three
+        // tasks fewer, all of them discordant pairs one way, is a one-sided exact sign test
+        // p of 1/8: not told from as many (cannot tell); six is 1/64: fewer (holds). CTCO
+        // against the SACs alike.
+        let with = |sac_solved: u64, ctco_solved: u64| {
+            claims(&[
+                run_of("moseac", &learns_at(5), 100),
+                run_of("seac", &learns_at(8), 100),
+                run_of("ctco", &learns_at(60), ctco_solved),
+                run_of("sac-20hz", &learns_at(20), sac_solved),
+                run_of("sac-60hz", &learns_at(25), sac_solved),
+            ])
+        };
+        let c = with(97, 91);
+        assert_eq!(c[2].decision, Decision::CannotTell, "{}", c[2].evidence);
+        assert!(
+            c[2].evidence.contains(
+                "against MOSEAC worse on 3 tasks, better on none (one-sided exact sign test p = \
+                 0.125)"
+            ),
+            "{}",
+            c[2].evidence
+        );
+        assert_eq!(c[1].decision, Decision::Holds, "{}", c[1].evidence);
+        let c = with(94, 91);
+        assert_eq!(c[2].decision, Decision::Holds, "{}", c[2].evidence);
+        assert_eq!(c[1].decision, Decision::CannotTell, "{}", c[1].evidence);
+        assert!(
+            c[1].evidence.contains(
+                "against SAC 20 Hz worse on 3 tasks, better on none (one-sided exact sign test \
+                 p = 0.125)"
+            ),
+            "{}",
+            c[1].evidence
+        );
+        // As many is not fewer, whatever the test: the claims do not hold.
+        let c = with(100, 94);
+        assert_eq!(c[2].decision, Decision::DoesNotHold, "{}", c[2].evidence);
+        let c = with(94, 94);
+        assert_eq!(c[1].decision, Decision::DoesNotHold, "{}", c[1].evidence);
+    }
+
+    #[test]
     fn the_papers_ordering_holds_and_the_reverse_does_not() {
         // MOSEAC settles first, SEAC next, the SACs late and solving fewer, CTCO the fewest.
         let papers = [
-            run_of("moseac", &learns_at(5), 10),
-            run_of("seac", &learns_at(8), 10),
-            run_of("ctco", &learns_at(60), 2),
-            run_of("sac-20hz", &learns_at(20), 8),
-            run_of("sac-60hz", &learns_at(25), 7),
+            run_of("moseac", &learns_at(5), 100),
+            run_of("seac", &learns_at(8), 100),
+            run_of("ctco", &learns_at(60), 20),
+            run_of("sac-20hz", &learns_at(20), 80),
+            run_of("sac-60hz", &learns_at(25), 70),
         ];
         let d = decisions(&papers);
         assert_eq!(&d[..3], [Decision::Holds; 3]);
@@ -543,21 +682,21 @@ mod tests {
         );
         // SEAC first, CTCO beside a SAC, a SAC as good as MOSEAC.
         let reverse = [
-            run_of("moseac", &learns_at(8), 10),
-            run_of("seac", &learns_at(5), 10),
-            run_of("ctco", &learns_at(20), 8),
-            run_of("sac-20hz", &learns_at(20), 8),
-            run_of("sac-60hz", &learns_at(3), 10),
+            run_of("moseac", &learns_at(8), 100),
+            run_of("seac", &learns_at(5), 100),
+            run_of("ctco", &learns_at(20), 80),
+            run_of("sac-20hz", &learns_at(20), 80),
+            run_of("sac-60hz", &learns_at(3), 100),
         ];
         assert_eq!(&decisions(&reverse)[..3], [Decision::DoesNotHold; 3]);
         // Never settling: when nothing settles, claim 1 cannot be told; SACs that solve more
         // than MOSEAC and SEAC are not worse, whatever settled.
         let never = [
-            run_of("moseac", &learns_at(60), 5),
-            run_of("seac", &learns_at(60), 5),
-            run_of("ctco", &learns_at(60), 1),
-            run_of("sac-20hz", &learns_at(60), 9),
-            run_of("sac-60hz", &learns_at(60), 9),
+            run_of("moseac", &learns_at(60), 50),
+            run_of("seac", &learns_at(60), 50),
+            run_of("ctco", &learns_at(60), 10),
+            run_of("sac-20hz", &learns_at(60), 90),
+            run_of("sac-60hz", &learns_at(60), 90),
         ];
         let d = decisions(&never);
         assert_eq!(
@@ -572,12 +711,12 @@ mod tests {
         );
         // A MOSEAC whose episodes end at once (low energy) without success has not settled,
         // so a SEAC that learns is first.
-        let mut fails_fast = run_of("moseac", &learns_at(60), 10);
+        let mut fails_fast = run_of("moseac", &learns_at(60), 100);
         for m in &mut fails_fast.metrics {
             m.success_rate = 0.0;
             m.avg_energy = 1.0;
         }
-        let with_seac = [fails_fast, run_of("seac", &learns_at(8), 10)];
+        let with_seac = [fails_fast, run_of("seac", &learns_at(8), 100)];
         assert_eq!(
             decisions(&with_seac)[0],
             Decision::DoesNotHold,
@@ -597,8 +736,8 @@ mod tests {
         // with 7 left (too late), or never; SEAC never, or too late.
         let claim_one = |moseac: usize, seac: usize| {
             let c = &claims(&[
-                run_of("moseac", &learns_at(moseac), 10),
-                run_of("seac", &learns_at(seac), 10),
+                run_of("moseac", &learns_at(moseac), 100),
+                run_of("seac", &learns_at(seac), 100),
             ])[0];
             (c.decision, c.evidence.clone())
         };

@@ -4,8 +4,10 @@
 //! module computes the Wilcoxon signed-rank test of `d = a - b` ([`Wilcoxon`]), the
 //! Shapiro-Wilk test of `d` ([`ShapiroWilk`]) and the descriptives of each column
 //! ([`Descriptives`], computed in [`describe`], the one place a mean and an SD are), bundled as
-//! [`PairedStats`] and rendered as markdown by [`paired_markdown`]. [`columns_report`] runs them
-//! on two columns of a CSV file (`cargo xtask stats`).
+//! [`PairedStats`] and rendered as markdown by [`paired_markdown`]. [`columns_report`] runs
+//! them on two columns of a CSV file (`cargo xtask stats`). Beside them, the exact sign test
+//! ([`sign_test`]; McNemar's on one seed's per-task success), by which the claims weigh
+//! "solves fewer tasks".
 //!
 //! Every number follows SciPy's conventions (`scipy.stats.wilcoxon` with
 //! `zero_method="wilcox"`, `correction=False`, `method="auto"`; `scipy.stats.shapiro`), and
@@ -16,12 +18,14 @@ mod columns;
 mod describe;
 mod paired;
 mod shapiro;
+mod sign;
 mod wilcoxon;
 
 pub use columns::{columns_report, read_columns};
 pub use describe::{Descriptives, descriptives, mean, mean_sd, mean_var};
 pub use paired::{DescriptivesPair, MIN_PAIRS, PairedStats, paired, paired_markdown};
 pub use shapiro::{ShapiroWilk, shapiro_wilk};
+pub use sign::{SignTest, sign_test};
 pub use wilcoxon::{Method, Wilcoxon, wilcoxon};
 
 #[cfg(test)]
