@@ -25,13 +25,15 @@ pub struct DescriptivesPair {
 
 /// Everything `cargo xtask stats` reports for one pair of columns.
 ///
-/// Serialises to `{"wilcoxon": {...}, "shapiro": {"w", "p"}, "descriptives": {"a", "b"}}`.
+/// Serialises to `{"wilcoxon": {...}, "shapiro": {"w", "p"} or null, "descriptives": {"a", "b"}}`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PairedStats {
     /// The Wilcoxon signed-rank test of `a - b`.
     pub wilcoxon: Wilcoxon,
-    /// The Shapiro-Wilk test of `a - b` (zero differences included).
-    pub shapiro: ShapiroWilk,
+    /// The Shapiro-Wilk test of `a - b` (zero differences included); `None` when every
+    /// difference is the same, where it is undefined (zero range) and the Wilcoxon test is not
+    /// (every task one way: MOSEAC one action fewer on each, say).
+    pub shapiro: Option<ShapiroWilk>,
     /// The descriptives of each column.
     pub descriptives: DescriptivesPair,
 }
@@ -40,8 +42,9 @@ pub struct PairedStats {
 ///
 /// Fails, rather than report a partial table, when the columns differ in length, hold a
 /// value that is not finite, have fewer than [`MIN_PAIRS`] pairs (Shapiro-Wilk is undefined,
-/// and a Wilcoxon test of two pairs cannot reach p < 0.5), have only zero differences, or
-/// have differences that are all equal (Shapiro-Wilk is undefined for zero range).
+/// and a Wilcoxon test of two pairs cannot reach p < 0.5) or have only zero differences.
+/// Differences that are all equal (and not zero) have no Shapiro-Wilk test (zero range) and
+/// the rest.
 pub fn paired(a: &[f64], b: &[f64]) -> Result<PairedStats> {
     ensure!(
         a.len() == b.len(),
@@ -66,7 +69,11 @@ pub fn paired(a: &[f64], b: &[f64]) -> Result<PairedStats> {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
     Ok(PairedStats {
         wilcoxon: wilcoxon(&d).context("Wilcoxon signed-rank test of a - b")?,
-        shapiro: shapiro_wilk(&d).context("Shapiro-Wilk test of a - b")?,
+        shapiro: if d.iter().all(|x| *x == d[0]) {
+            None
+        } else {
+            Some(shapiro_wilk(&d).context("Shapiro-Wilk test of a - b")?)
+        },
         descriptives: DescriptivesPair {
             a: descriptives(a)?,
             b: descriptives(b)?,
@@ -112,9 +119,20 @@ pub fn paired_markdown(stats: &PairedStats, name_a: &str, name_b: &str) -> Strin
         w.n_nonzero
     );
     let _ = writeln!(out, "### Shapiro-Wilk test of {name_a} - {name_b}\n");
-    let _ = writeln!(out, "| W | p |");
-    let _ = writeln!(out, "| ---: | ---: |");
-    let _ = writeln!(out, "| {} | {} |\n", num(s.w), num(s.p));
+    match s {
+        Some(s) => {
+            let _ = writeln!(out, "| W | p |");
+            let _ = writeln!(out, "| ---: | ---: |");
+            let _ = writeln!(out, "| {} | {} |\n", num(s.w), num(s.p));
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "Undefined: every difference is {}, and the test needs a range.\n",
+                num(stats.descriptives.a.mean - stats.descriptives.b.mean)
+            );
+        }
+    }
     let _ = writeln!(out, "### Descriptive statistics\n");
     let _ = writeln!(out, "| Column | N | Mean | SD | SE | CV |");
     let _ = writeln!(out, "| --- | ---: | ---: | ---: | ---: | ---: |");
@@ -172,8 +190,19 @@ mod tests {
     }
 
     #[test]
-    fn constant_differences_are_an_error_for_shapiro() {
-        let err = paired(&[2.0, 3.0, 4.0, 5.0], &[1.0, 2.0, 3.0, 4.0]).unwrap_err();
+    fn constant_differences_have_no_shapiro_but_a_wilcoxon() {
+        // a one lower on each of four pairs: every sign one way, the exact p 1/16.
+        let stats = paired(&[1.0, 2.0, 3.0, 4.0], &[2.0, 3.0, 4.0, 5.0]).unwrap();
+        assert!(stats.shapiro.is_none());
+        assert_eq!(stats.wilcoxon.p_less, 0.0625);
+        assert_eq!(stats.wilcoxon.n_zero, 0);
+        let md = paired_markdown(&stats, "MOSEAC", "SEAC");
+        assert!(
+            md.contains("Undefined: every difference is -1.0000"),
+            "{md}"
+        );
+        assert!(serde_json::to_value(&stats).unwrap()["shapiro"].is_null());
+        let err = shapiro_wilk(&[1.0, 1.0, 1.0, 1.0]).unwrap_err();
         assert!(format!("{err:#}").contains("zero range"), "{err:#}");
     }
 
@@ -198,6 +227,9 @@ mod tests {
         assert_eq!(
             keys(&v["wilcoxon"]),
             [
+                "method",
+                "n_nonzero",
+                "n_zero",
                 "p_less",
                 "p_two_sided",
                 "statistic_less",
@@ -205,6 +237,8 @@ mod tests {
                 "z"
             ]
         );
+        assert_eq!(v["wilcoxon"]["method"], "permutation");
+        assert_eq!(v["wilcoxon"]["n_zero"], 1);
         assert_eq!(keys(&v["shapiro"]), ["p", "w"]);
         assert_eq!(keys(&v["descriptives"]), ["a", "b"]);
         assert_eq!(

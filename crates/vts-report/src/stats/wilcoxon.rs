@@ -45,7 +45,8 @@ impl Method {
 
 /// The Wilcoxon signed-rank test of paired differences `d = a - b`, two-sided and one-sided.
 ///
-/// Serialises to the five fields of the `--json` output; the bookkeeping fields are skipped.
+/// Serialises to the fields of the `--json` output, the method as its label ("exact",
+/// "permutation" or "normal approximation").
 #[derive(Debug, Clone, Serialize)]
 pub struct Wilcoxon {
     /// The two-sided statistic `min(R+, R-)`, as SciPy reports it.
@@ -63,14 +64,16 @@ pub struct Wilcoxon {
     /// The one-sided p-value for `alternative="less"`: `a - b` tends to be negative.
     pub p_less: f64,
     /// The null distribution that gave the p-values.
-    #[serde(skip)]
+    #[serde(serialize_with = "method_label")]
     pub method: Method,
     /// The number of non-zero differences, the `n` of the ranks.
-    #[serde(skip)]
     pub n_nonzero: usize,
     /// The number of zero differences, dropped before ranking (`zero_method="wilcox"`).
-    #[serde(skip)]
     pub n_zero: usize,
+}
+
+fn method_label<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(m.label())
 }
 
 /// Runs the Wilcoxon signed-rank test on the paired differences `d`.
