@@ -228,8 +228,8 @@ fn report_of_synthetic_runs_has_the_statistics_and_figures() {
         "Shapiro-Wilk test of MOSEAC - SEAC",
         "Descriptive statistics",
         "per-task means over seeds",
-        "| energy (actions per task) | paper | 3.120 (0.424) | 3.193 (0.451) | -1.823 | 0.020 |",
-        "| time (s per task) | paper | 0.905 (0.125) | 0.935 (0.127) | -2.669 | 0.004 |",
+        "| energy (actions per task) | paper | 3.120 (0.424) | 3.193 (0.451) | | -1.823 | 0.020 |",
+        "| time (s per task) | paper | 0.905 (0.125) | 0.935 (0.127) | | -2.669 | 0.004 |",
         "This run supports both of the paper's claims",
         // Every task solved by both: the small budget is a plain note, not a warning.
         "> **Budget.**",

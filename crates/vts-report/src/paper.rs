@@ -25,7 +25,8 @@ pub struct PaperRow {
     pub moseac: (f64, f64),
     /// SEAC's mean and SD.
     pub seac: (f64, f64),
-    /// The Wilcoxon z.
+    /// The Wilcoxon z, which the paper computes with the variance that ignores ties
+    /// ([`crate::stats::Wilcoxon::z_untied`]).
     pub z: f64,
     /// The one-sided p, as published.
     pub p: f64,
@@ -203,12 +204,12 @@ pub fn table_beside_paper(
     use std::fmt::Write as _;
     let _ = writeln!(
         w,
-        "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: |"
+        "| Quantity | | MOSEAC mean (SD) | SEAC mean (SD) | Wilcoxon z | z, ties ignored | one-sided p |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |"
     );
     for (row, (solved, all)) in PAPER.iter().zip(rows) {
         let _ = writeln!(
             w,
-            "| {} | paper | {} ({}) | {} ({}) | {} | {} |",
+            "| {} | paper | {} ({}) | {} ({}) | | {} | {} |",
             row.quantity,
             f3(row.moseac.0),
             f3(row.moseac.1),
@@ -223,17 +224,18 @@ pub fn table_beside_paper(
                     let (a, b) = (&s.descriptives.a, &s.descriptives.b);
                     let _ = writeln!(
                         w,
-                        "| | {label} | {} ({}) | {} ({}) | {} | {} |",
+                        "| | {label} | {} ({}) | {} ({}) | {} | {} | {} |",
                         f3(a.mean),
                         f3(a.sd),
                         f3(b.mean),
                         f3(b.sd),
                         f3(s.wilcoxon.z),
+                        f3(s.wilcoxon.z_untied),
                         pval(s.wilcoxon.p_less)
                     );
                 }
                 Comparison::Missing { .. } => {
-                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a |");
+                    let _ = writeln!(w, "| | {label} | n/a | n/a | n/a | n/a | n/a |");
                 }
             }
         }

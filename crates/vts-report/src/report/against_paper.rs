@@ -17,9 +17,13 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         "\nThe paper's means are over the tasks its policies solved (3.12 actions with SD 0.42 \
          cannot include a single 500-action timeout), so the row to hold beside them is this \
          run's tasks both solved; the all-task row counts every failure at its full cost, and the \
-         verdict below rests on it. The paper's p-values are one-sided, quoted as published (for \
-         energy, the normal approximation of its z = -1.823 would give 0.034); ours are the \
-         one-sided p of the Wilcoxon test above, SciPy's method.\n"
+         verdict below rests on it. The paper's z is the normal approximation with the variance \
+         that ignores ties (its energy W = 2080.5 and z = -1.823 fit 102 non-zero differences \
+         only so, its time W = 18561 and z = -2.669 fit 300), so the column to hold it against \
+         is this run's z with ties ignored; ours, tie-corrected, is SciPy's. The paper's \
+         p-values are one-sided, quoted as published (for energy, the normal tail of its z = \
+         -1.823 would give 0.034); ours are the one-sided p of the Wilcoxon test above, SciPy's \
+         method.\n"
     );
     verdict(r, w);
 }
@@ -82,10 +86,13 @@ mod tests {
         let (runs, m) = (runs(12_000), manifest());
         let md = section(&report(&runs, &m));
         for line in [
-            "| energy (actions per task) | paper | 3.120 (0.424) | 3.193 (0.451) | -1.823 | 0.020 |\n\
-             | | this run, the 7 tasks both solved | 3.857 (0.900) | 5.286 (1.113) |",
+            // The paper's z stands in the column with ties ignored, as it was computed.
+            "| energy (actions per task) | paper | 3.120 (0.424) | 3.193 (0.451) | | -1.823 | \
+             0.020 |\n\
+             | | this run, the 7 tasks both solved | 3.857 (0.900) | 5.286 (1.113) | -2.428 | \
+             -2.366 | 0.008 |",
             "| | this run, all 8 tasks | 3.875 (0.835) | 67.125 (",
-            "| time (s per task) | paper | 0.905 (0.125) | 0.935 (0.127) | -2.669 | 0.004 |",
+            "| time (s per task) | paper | 0.905 (0.125) | 0.935 (0.127) | | -2.669 | 0.004 |",
             "**This run supports both of the paper's claims: MOSEAC uses significantly less energy \
              and time than SEAC. The verdict rests on the comparison over all 8 tasks",
             "- On energy this run **supports** the paper: MOSEAC is significantly lower (MOSEAC \

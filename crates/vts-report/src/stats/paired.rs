@@ -108,7 +108,7 @@ pub fn paired_markdown(stats: &PairedStats, name_a: &str, name_b: &str) -> Strin
         out,
         "\n{} pairs, {} zero differences dropped; W is min(R+, R-) two-sided and R+ one-sided; \
          p from the {}; z = (R+ - n(n+1)/4) / sd with the tie-corrected sd, n = {} non-zero \
-         differences.\n",
+         differences ({} with the sd that ignores ties, as the paper computes its z).\n",
         w.n_nonzero + w.n_zero,
         w.n_zero,
         match w.method {
@@ -116,7 +116,8 @@ pub fn paired_markdown(stats: &PairedStats, name_a: &str, name_b: &str) -> Strin
                 "normal approximation (tie-corrected, no continuity correction)".to_string(),
             m => format!("{} distribution", m.label()),
         },
-        w.n_nonzero
+        w.n_nonzero,
+        num(w.z_untied)
     );
     let _ = writeln!(out, "### Shapiro-Wilk test of {name_a} - {name_b}\n");
     match s {
@@ -234,10 +235,12 @@ mod tests {
                 "p_two_sided",
                 "statistic_less",
                 "statistic_two_sided",
-                "z"
+                "z",
+                "z_untied"
             ]
         );
         assert_eq!(v["wilcoxon"]["method"], "permutation");
+        assert!(v["wilcoxon"]["z_untied"].is_f64());
         assert_eq!(v["wilcoxon"]["n_zero"], 1);
         assert_eq!(keys(&v["shapiro"]), ["p", "w"]);
         assert_eq!(keys(&v["descriptives"]), ["a", "b"]);

@@ -57,6 +57,11 @@ pub struct Wilcoxon {
     /// `alternative="less"` with `method="asymptotic"`; SciPy's two-sided `zstatistic` is
     /// `-|z|`. It is computed whichever null distribution gave the p-values.
     pub z: f64,
+    /// The same z with the variance `n(n+1)(2n+1)/24` that ignores ties, as the paper's z is
+    /// computed: its W = 2080.5 and z = -1.823 on energy fit n = 102 non-zero differences only
+    /// so (integer action counts tie often), and its time's W = 18561 and z = -2.669 fit
+    /// n = 300. Equal to `z` when no two |d| are equal; nearer 0 otherwise.
+    pub z_untied: f64,
     /// The two-sided p-value.
     pub p_two_sided: f64,
     /// The statistic of the one-sided test, `R+` (SciPy's statistic for `alternative="less"`).
@@ -111,6 +116,7 @@ pub fn wilcoxon(d: &[f64]) -> Result<Wilcoxon> {
     let mean = count * (count + 1.0) * 0.25;
     let sd = ((count * (count + 1.0) * (2.0 * count + 1.0) - ranks.tie_term / 2.0) / 24.0).sqrt();
     let z = (r_plus - mean) / sd;
+    let z_untied = (r_plus - mean) / (count * (count + 1.0) * (2.0 * count + 1.0) / 24.0).sqrt();
 
     let method = if d.len() > EXACT_MAX_N {
         Method::Asymptotic
@@ -134,6 +140,7 @@ pub fn wilcoxon(d: &[f64]) -> Result<Wilcoxon> {
     Ok(Wilcoxon {
         statistic_two_sided: r_plus.min(r_minus),
         z,
+        z_untied,
         p_two_sided,
         statistic_less: r_plus,
         p_less,
@@ -228,4 +235,25 @@ fn permutation_p(nonzero: &[f64], doubled: &[u64], r_plus2: u64) -> (f64, f64) {
     let p_less = less_or_equal as f64 / total;
     let p_greater = greater_or_equal as f64 / total;
     (p_less, (2.0 * p_less.min(p_greater)).min(1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_untied_z_ignores_ties_and_equals_z_without_them() {
+        // |d| = 1, 1, 1, 2: ranks 2, 2, 2, 4, so R+ = 8 of n = 4 with a mean of 5; the untied
+        // variance is 4 * 5 * 9 / 24 = 7.5, the tie-corrected one (180 - 24 / 2) / 24 = 7.
+        let w = wilcoxon(&[1.0, 1.0, -1.0, 2.0]).unwrap();
+        assert_eq!(w.statistic_less, 8.0);
+        assert!(
+            (w.z_untied - 3.0 / 7.5f64.sqrt()).abs() < 1e-15,
+            "{}",
+            w.z_untied
+        );
+        assert!((w.z - 3.0 / 7.0f64.sqrt()).abs() < 1e-15, "{}", w.z);
+        let w = wilcoxon(&[1.0, -2.0, 3.5, 4.0, -0.5]).unwrap();
+        assert_eq!(w.z_untied, w.z);
+    }
 }
