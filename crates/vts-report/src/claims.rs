@@ -1,5 +1,5 @@
-//! The paper's claims about its five algorithms, each held against the runs with a rule stated
-//! in advance: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold or cannot
+//! The paper's claims about its five algorithms, each held against the runs with a fixed rule,
+//! the same for every run: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold or cannot
 //! tell, with the numbers and the figure that decide it.
 //!
 //! The claims (Section 5 and its Figure 1, the training curves of all five, and the published
@@ -358,7 +358,7 @@ struct Fewer {
 }
 
 impl Fewer {
-    /// "worse on 4 tasks, better on none (one-sided exact sign test p = 0.062)".
+    /// "worse on 4 tasks, better on none (one-sided exact sign test p = 0.063)".
     fn words(&self) -> String {
         let tasks = |n: u64| match n {
             0 => "none".to_owned(),
@@ -394,7 +394,9 @@ fn solves_fewer(groups: &[Group<'_>], algo: &str, than: &str) -> Option<Fewer> {
         return None;
     }
     let test = sign_test(differences.iter().copied());
-    let fewer = if differences.iter().sum::<f64>() <= 0.0 {
+    // Per-task rates of several seeds (thirds, say) need not sum exactly: a total within
+    // rounding of 0 is as many.
+    let fewer = if differences.iter().sum::<f64>() <= 1e-9 {
         Some(false)
     } else if test.p_greater < ALPHA {
         Some(true)

@@ -8,7 +8,7 @@
 //! [`columns_report`] does it for two columns of a CSV file (`cargo xtask stats`).
 //!
 //! Inside, one module per concern, each depending only on those before it: `manifest` (what a matrix ran), `markdown` (how numbers are written), `stats` (descriptives, Wilcoxon,
-//! Shapiro-Wilk), `figures` (curves, rainclouds, coefficient schedule, trajectory), `runs` and
+//! Shapiro-Wilk, the sign test), `figures` (curves, rainclouds, coefficient schedule, trajectory), `runs` and
 //! `evaluation` (the runs as loaded and pooled over seeds), `comparison` (MOSEAC against SEAC on
 //! a basis of tasks), `sensitivity` (a sweep's points against its values; the grid and its folders are
 //! `vts_run::sweep`), `paper` (the paper's

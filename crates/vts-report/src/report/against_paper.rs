@@ -111,11 +111,11 @@ mod tests {
         let m = manifest();
         let md = section(&report(&runs, &m));
         assert!(
-            md.contains("| | this run, the tasks both solved | n/a | n/a | n/a | n/a |"),
+            md.contains("| | this run, the tasks both solved | n/a | n/a | n/a | n/a | n/a |"),
             "{md}"
         );
         assert!(
-            md.contains("| | this run, all tasks | n/a | n/a | n/a | n/a |"),
+            md.contains("| | this run, all tasks | n/a | n/a | n/a | n/a | n/a |"),
             "{md}"
         );
         assert!(

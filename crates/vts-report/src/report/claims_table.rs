@@ -18,12 +18,14 @@ pub fn write(r: &Report<'_>, w: &mut String) {
         .unwrap_or(0);
     let _ = writeln!(
         w,
-        "Each claim is decided by a rule fixed before the runs (`crates/vts-report/src/claims.rs`). \
-         Training curves are smoothed by a moving mean over {} evaluations before a step is read \
-         off them. {}\n",
+        "Each claim is decided by a fixed rule, the same for every run \
+         (`crates/vts-report/src/claims.rs`). Training curves are smoothed by a moving mean over \
+         {} evaluations before a step is read off them; \"worse\" is solving significantly \
+         fewer of the evaluation tasks, by a one-sided exact sign test over the tasks. {}\n",
         crate::claims::WINDOW,
         if seeds <= 1 {
-            "With one seed per algorithm there is no spread to weigh a margin by: a decision says \
+            "With one seed per algorithm there is no spread over seeds to weigh a training \
+             curve's step by, and the sign test weighs the tasks, not the seeds: a decision says \
              which way this run points, not that another seed would point the same way."
         } else {
             "With several seeds, an algorithm settles when its last seed does."

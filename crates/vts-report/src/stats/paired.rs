@@ -43,8 +43,8 @@ pub struct PairedStats {
 /// Fails, rather than report a partial table, when the columns differ in length, hold a
 /// value that is not finite, have fewer than [`MIN_PAIRS`] pairs (Shapiro-Wilk is undefined,
 /// and a Wilcoxon test of two pairs cannot reach p < 0.5) or have only zero differences.
-/// Differences that are all equal (and not zero) have no Shapiro-Wilk test (zero range) and
-/// the rest.
+/// Differences that are all equal (and not zero) have no Shapiro-Wilk test (zero range) but
+/// still the Wilcoxon test and the descriptives.
 pub fn paired(a: &[f64], b: &[f64]) -> Result<PairedStats> {
     ensure!(
         a.len() == b.len(),
@@ -108,7 +108,7 @@ pub fn paired_markdown(stats: &PairedStats, name_a: &str, name_b: &str) -> Strin
         out,
         "\n{} pairs, {} zero differences dropped; W is min(R+, R-) two-sided and R+ one-sided; \
          p from the {}; z = (R+ - n(n+1)/4) / sd with the tie-corrected sd, n = {} non-zero \
-         differences ({} with the sd that ignores ties, as the paper computes its z).\n",
+         differences (z = {} with the sd that ignores ties, as the paper computes its z).\n",
         w.n_nonzero + w.n_zero,
         w.n_zero,
         match w.method {

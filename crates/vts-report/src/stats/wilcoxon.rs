@@ -45,8 +45,8 @@ impl Method {
 
 /// The Wilcoxon signed-rank test of paired differences `d = a - b`, two-sided and one-sided.
 ///
-/// Serialises to the fields of the `--json` output, the method as its label ("exact",
-/// "permutation" or "normal approximation").
+/// Serialises to the fields of the `--json` output, the method by SciPy's name ("exact",
+/// "permutation" or "asymptotic").
 #[derive(Debug, Clone, Serialize)]
 pub struct Wilcoxon {
     /// The two-sided statistic `min(R+, R-)`, as SciPy reports it.
@@ -69,16 +69,11 @@ pub struct Wilcoxon {
     /// The one-sided p-value for `alternative="less"`: `a - b` tends to be negative.
     pub p_less: f64,
     /// The null distribution that gave the p-values.
-    #[serde(serialize_with = "method_label")]
     pub method: Method,
     /// The number of non-zero differences, the `n` of the ranks.
     pub n_nonzero: usize,
     /// The number of zero differences, dropped before ranking (`zero_method="wilcox"`).
     pub n_zero: usize,
-}
-
-fn method_label<S: serde::Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(m.label())
 }
 
 /// Runs the Wilcoxon signed-rank test on the paired differences `d`.
