@@ -7,7 +7,8 @@
 #     repository alters a run halfway, and a start on a new machine trains what the last did;
 #   - runs `xtask experiments --profile converge` on those copies at nice 10 (finished runs are
 #     skipped, interrupted ones resume bit for bit from their checkpoints), for the one run
-#     still owed: CTCO. MOSEAC, SEAC and the two SACs finished first; their 3e6 results are
+#     that was owed last: CTCO, unless its 3e6 results are committed (at-3m/runs/ctco__seed0:
+#     it finished on 2026-12-24), when the matrix is done and only the run beside it starts. MOSEAC, SEAC and the two SACs finished first; their 3e6 results are
 #     committed in docs/results/paper-budget/ and their run folders went with the third
 #     machine (2026-12-21) and the fourth (after 2026-12-22 03:53 UTC), so the whole matrix
 #     here would train them again. The report over all five is milestone.sh's, over each
@@ -37,13 +38,15 @@ if [ ! -x "$DIR/bin/vts" ]; then
     cp "$SRC/target/release/vts" "$SRC/target/release/xtask" "$DIR/bin/"
     git -C "$SRC" rev-parse HEAD > "$DIR/bin/COMMIT"
 fi
-if pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
+if [ -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ]; then
+    echo "the matrix is finished (all five at 3e6 in docs/results/paper-budget/at-3m/): only the run beside it starts" >&2
+elif pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
     echo "the matrix already runs in $DIR" >&2
 else
     nohup nice -n 10 "$DIR/bin/xtask" experiments --profile converge --vts "$DIR/bin/vts" \
         --out "$DIR/results" --jobs 1 --algos ctco >> "$DIR/run.log" 2>&1 &
 fi
-if ! pgrep -f "watch.py $DIR" > /dev/null; then
+if [ ! -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ] && ! pgrep -f "watch.py $DIR" > /dev/null; then
     cp "$REPO/scripts/paper-budget/watch.py" "$DIR/watch.py"
     nohup python3 "$DIR/watch.py" "$DIR" > /dev/null 2>&1 &
 fi
