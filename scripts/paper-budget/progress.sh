@@ -29,12 +29,16 @@ copy_curve() {
 DIR=${1:-/work/paper-budget}
 REPO=$(cd "$(dirname "$0")/../.." && pwd)
 RUNS="$DIR/results/runs"
-[ -d "$RUNS" ] || { echo "progress.sh: $RUNS does not exist (the matrix has not started)" >&2; exit 2; }
+EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
+# Once the matrix is finished (start.sh starts no matrix on a new machine) only the run beside
+# it may be there.
+[ -d "$RUNS" ] || [ -d "$EXTRA" ] || { echo "progress.sh: neither $RUNS nor $EXTRA exists (nothing has started)" >&2; exit 2; }
 OUT="$REPO/docs/results/paper-budget/progress"
 mkdir -p "$OUT"
 NOW=$(date -u '+%Y-%m-%d %H:%M UTC')
 for run in "$RUNS"/*/; do
     run=${run%/}
+    [ -d "$run" ] || continue
     name=$(basename "$run")
     [ -s "$run/metrics.csv" ] || continue
     copy_curve "$run/metrics.csv" "$OUT/$name.metrics.csv" || continue
@@ -48,7 +52,6 @@ for run in "$RUNS"/*/; do
         "$(printf '%s' "$step" | sed ':a;s/\B[0-9]\{3\}\>/,&/;ta')" "$NOW" "$state"
 done
 # The run beside the matrix (README, "Beside CTCO"): its curve so far, beside its config.
-EXTRA="$DIR/extra/runs/sac-20hz-moseac-reward__seed0"
 if [ -s "$EXTRA/metrics.csv" ]; then
     if copy_curve "$EXTRA/metrics.csv" "$REPO/docs/results/paper-budget/sac-20hz-moseac-reward/progress.metrics.csv"; then
         echo "sac-20hz-moseac-reward__seed0: $(tail -n 1 "$EXTRA/metrics.csv" | cut -d, -f1) steps ($NOW)"

@@ -1,5 +1,6 @@
 #!/bin/sh
-# Starts, or resumes, the paper-budget matrix (docs/results/paper-budget/README.md) in DIR
+# Starts, or resumes, the paper-budget matrix (docs/results/paper-budget/README.md; finished on
+# 2026-12-24, so now only the run beside it, below) in DIR
 # (default /work/paper-budget), outside the repository, in the background:
 #   - the first time, builds `vts` and `xtask` of the commit named in binaries.commit beside this
 #     script (CTCO's training code since the fourth start) in a git worktree, DIR/src, copies them
@@ -12,7 +13,7 @@
 #     committed in docs/results/paper-budget/ and their run folders went with the third
 #     machine (2026-12-21) and the fourth (after 2026-12-22 03:53 UTC), so the whole matrix
 #     here would train them again. The report over all five is milestone.sh's, over each
-#     milestone's folder, which holds the four beside CTCO;
+#     milestone's folder, which holds all five;
 #   - runs watch.py, which keeps each run's checkpoint at 1e6, 2e6 and 3e6 steps in
 #     DIR/milestones/<step>/runs/<run>/.
 # Run it from the repository, with libtorch provisioned (`cargo xtask setup`); the first time it
@@ -76,4 +77,8 @@ if ! pgrep -f "watch.py \.$" > /dev/null; then
     [ -e "$DIR/extra/results" ] || ln -s . "$DIR/extra/results"
     (cd "$DIR/extra" && nohup python3 ./watch.py . > /dev/null 2>&1 &)
 fi
-echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/run.log; milestones $DIR/milestones/watch.log"
+if [ -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ]; then
+    echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/extra/run.log; milestones $DIR/extra/milestones/watch.log"
+else
+    echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/run.log; milestones $DIR/milestones/watch.log"
+fi
