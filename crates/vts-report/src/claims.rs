@@ -1,6 +1,6 @@
 //! The paper's claims about its five algorithms, each held against the runs with a fixed rule,
-//! the same for every run: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold or cannot
-//! tell, with the numbers and the figure that decide it.
+//! the same for every run: [`decide`] gives one [`Claim`] per claim, marked holds, does not hold
+//! or cannot tell, with the numbers and the figure that decide it.
 //!
 //! The claims (Section 5 and its Figure 1, the training curves of all five, and the published
 //! code's own curves):
