@@ -39,7 +39,10 @@ if [ ! -x "$DIR/bin/vts" ]; then
     cp "$SRC/target/release/vts" "$SRC/target/release/xtask" "$DIR/bin/"
     git -C "$SRC" rev-parse HEAD > "$DIR/bin/COMMIT"
 fi
-if [ -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ]; then
+# The matrix is finished once CTCO's 3e6 results are committed.
+MATRIX_DONE=false
+[ -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ] && MATRIX_DONE=true
+if $MATRIX_DONE; then
     echo "the matrix is finished (all five at 3e6 in docs/results/paper-budget/at-3m/): only the run beside it starts" >&2
 elif pgrep -f "xtask experiments .*--out $DIR/results" > /dev/null; then
     echo "the matrix already runs in $DIR" >&2
@@ -47,7 +50,7 @@ else
     nohup nice -n 10 "$DIR/bin/xtask" experiments --profile converge --vts "$DIR/bin/vts" \
         --out "$DIR/results" --jobs 1 --algos ctco >> "$DIR/run.log" 2>&1 &
 fi
-if [ ! -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ] && ! pgrep -f "watch.py $DIR" > /dev/null; then
+if ! $MATRIX_DONE && ! pgrep -f "watch.py $DIR" > /dev/null; then
     cp "$REPO/scripts/paper-budget/watch.py" "$DIR/watch.py"
     nohup python3 "$DIR/watch.py" "$DIR" > /dev/null 2>&1 &
 fi
@@ -77,7 +80,7 @@ if ! pgrep -f "watch.py \.$" > /dev/null; then
     [ -e "$DIR/extra/results" ] || ln -s . "$DIR/extra/results"
     (cd "$DIR/extra" && nohup python3 ./watch.py . > /dev/null 2>&1 &)
 fi
-if [ -d "$REPO/docs/results/paper-budget/at-3m/runs/ctco__seed0" ]; then
+if $MATRIX_DONE; then
     echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/extra/run.log; milestones $DIR/extra/milestones/watch.log"
 else
     echo "binaries of $(cat "$DIR/bin/COMMIT"); log $DIR/run.log; milestones $DIR/milestones/watch.log"

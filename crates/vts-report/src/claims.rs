@@ -424,12 +424,13 @@ fn sac_late_and_worse(
             solves_fewer(groups, sac, "seac")?,
         ])
     };
-    if needed
-        .iter()
-        .any(|a| settled(a).is_none() || rate(a).is_none())
-        || fewer("sac-20hz").is_none()
-        || fewer("sac-60hz").is_none()
-    {
+    let sacs = ["sac-20hz", "sac-60hz"];
+    let tests = fewer(sacs[0]).zip(fewer(sacs[1]));
+    let Some((tests_20, tests_60)) = tests.filter(|_| {
+        needed
+            .iter()
+            .all(|a| settled(a).is_some() && rate(a).is_some())
+    }) else {
         return Claim {
             claim,
             decision: Decision::CannotTell,
@@ -437,7 +438,7 @@ fn sac_late_and_worse(
                 .to_owned(),
             decided_by,
         };
-    }
+    };
     let settled_words = |a: &str| counted(groups, a, settled(a).flatten());
     let at = |a: &str| settled_words(a).counted();
     let success = |a: &str| rate(a).unwrap_or(f64::NAN);
@@ -450,8 +451,7 @@ fn sac_late_and_worse(
     };
     let mut parts = Vec::new();
     let mut verdicts = Vec::new();
-    for sac in ["sac-20hz", "sac-60hz"] {
-        let [than_moseac, than_seac] = fewer(sac).expect("checked above");
+    for (sac, [than_moseac, than_seac]) in sacs.into_iter().zip([tests_20, tests_60]) {
         verdicts.extend([
             later(at(sac), at("moseac")),
             later(at(sac), at("seac")),

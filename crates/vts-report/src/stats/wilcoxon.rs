@@ -109,9 +109,10 @@ pub fn wilcoxon(d: &[f64]) -> Result<Wilcoxon> {
     // variance (n(n+1)(2n+1) - sum(t^3 - t)/2) / 24.
     let count = m as f64;
     let mean = count * (count + 1.0) * 0.25;
-    let sd = ((count * (count + 1.0) * (2.0 * count + 1.0) - ranks.tie_term / 2.0) / 24.0).sqrt();
+    let untied = count * (count + 1.0) * (2.0 * count + 1.0);
+    let sd = ((untied - ranks.tie_term / 2.0) / 24.0).sqrt();
     let z = (r_plus - mean) / sd;
-    let z_untied = (r_plus - mean) / (count * (count + 1.0) * (2.0 * count + 1.0) / 24.0).sqrt();
+    let z_untied = (r_plus - mean) / (untied / 24.0).sqrt();
 
     let method = if d.len() > EXACT_MAX_N {
         Method::Asymptotic
