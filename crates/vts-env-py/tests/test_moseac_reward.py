@@ -54,7 +54,7 @@ def wrapped_like(config):
     env = gym.make(vts_env.ENV_ID, **config["env"])
     return MoseacReward(
         env,
-        learning_starts=config["train"]["learning_starts"],
+        updates_from=config["train"]["learning_starts"],
         update_every=config["train"]["update_every"],
         **reward,
     )
@@ -303,12 +303,103 @@ def test_the_state_setter_checks_what_it_is_given():
         ({"short_check": "drop"}, "short_check"),
         ({"t_min": 0.0}, "t_min"),
         ({"update_every": 0}, "update_every must be an integer >= 1"),
-        ({"learning_starts": -1}, "learning_starts"),
+        ({"updates_from": -1}, "updates_from must be an integer >= 0"),
+        ({"updates_from": True}, "updates_from"),
+        ({"psi": True}, "psi must be a number"),
     ],
 )
 def test_bad_arguments_raise_naming_the_argument(kwargs, says):
     with pytest.raises(ValueError, match=says):
         MoseacReward(gym.make(vts_env.ENV_ID), **kwargs)
+
+
+def test_the_wrapping_order_is_checked_and_the_error_says_what_to_do():
+    # A fixed-period environment: no t_min to be found (Pendulum's action low bound, -2 N m, is
+    # not one), so the message says to wrap it in VariableTimeStep first.
+    wrap_first = r"Pendulum.* declares no t_min\): wrap it in VariableTimeStep first, MoseacReward\(VariableTimeStep\(env, t_min, t_max\)\)"
+    with pytest.raises(ValueError, match=wrap_first):
+        MoseacReward(gym.make("Pendulum-v1"))
+    # VariableTimeStep around MoseacReward: the reverse order.
+    moseac = MoseacReward(VariableTimeStep(gym.make("Pendulum-v1"), 0.05, 0.5))
+    with pytest.raises(ValueError, match=r"VariableTimeStep goes inside MoseacReward.*MoseacReward\(VariableTimeStep\(env, t_min, t_max\)\)"):
+        VariableTimeStep(moseac, 0.05, 0.5)
+    with pytest.raises(ValueError, match="already has MOSEAC's reward"):
+        MoseacReward(moseac)
+    # vts/Kinematics-v0 takes its duration itself.
+    with pytest.raises(ValueError, match="KinematicsEnv already takes a duration"):
+        VariableTimeStep(gym.make(vts_env.ENV_ID), 0.05, 0.5)
+    # The right order, and the environment that is variable-time-step itself, pass.
+    assert moseac.scheduler.config["t_min"] == 0.05
+    assert MoseacReward(gym.make(vts_env.ENV_ID)).scheduler.config["t_min"] == 0.01
+
+
+def test_learning_starts_is_updates_from_with_a_deprecation_warning():
+    with pytest.warns(DeprecationWarning, match=r"updates_from=<its learning_starts> \+ 1"):
+        old = MoseacReward(gym.make(vts_env.ENV_ID), learning_starts=7)
+    assert old.updates_from == 7
+    with pytest.raises(ValueError, match="pass updates_from alone"):
+        MoseacReward(gym.make(vts_env.ENV_ID), learning_starts=7, updates_from=8)
+
+
+def test_the_reward_is_formed_from_the_duration_held():
+    # dt 0.1 s: 0.34 s runs three base steps (0.3 s) of reward 1, so R_t = 3 and R_tau = 0.1 /
+    # 0.3, not 0.1 / 0.34: the shaped reward is 3 * (1/3) - 0.1 = 0.9.
+    env = MoseacReward(VariableTimeStep(Ramp(), t_min=0.1, t_max=1.0))
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step([0.34, 0.0])
+    assert info["duration"] == pytest.approx(0.3) and info["requested_duration"] == 0.34
+    assert reward == pytest.approx(0.9, rel=1e-14)
+
+
+def test_info_holds_each_steps_rewards_and_gains_and_each_episodes_task_return():
+    # Random durations on episodes of 7 base steps, psi 0.05 and a check every 4 steps: the
+    # rewards, gains and returns in info are recomputed here from Definition 1 and the sums.
+    env = MoseacReward(VariableTimeStep(Ramp(end=7), 0.1, 0.5), psi=0.05, check_every=4)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    alpha_m, alpha_eps = 1.0, 0.1
+    task, shaped, steps, seconds, episodes = 0.0, 0.0, 0, 0.0, 0
+    for _ in range(120):
+        duration = float(rng.uniform(0.1, 0.5))
+        _, reward, terminated, truncated, info = env.step([duration, 0.0])
+        m = info["moseac"]
+        k = round(duration / 0.1)
+        assert m["task_reward"] == info["task_reward"] == info["base_steps"] <= k
+        assert m["shaped_reward"] == reward
+        assert reward == pytest.approx(alpha_m * m["task_reward"] * 0.1 / (k * 0.1) - alpha_eps, rel=1e-12)
+        assert (m["alpha_m"], m["alpha_eps"]) == (env.alpha_m, env.alpha_eps)
+        alpha_m, alpha_eps = m["alpha_m"], m["alpha_eps"]
+        task, shaped, steps, seconds = task + m["task_reward"], shaped + reward, steps + 1, seconds + info["elapsed"]
+        if terminated or truncated:
+            episodes += 1
+            assert m["episode"]["task_return"] == task == 7.0
+            assert m["episode"]["shaped_return"] == pytest.approx(shaped, rel=1e-12)
+            assert m["episode"]["steps"] == steps
+            assert m["episode"]["elapsed"] == pytest.approx(seconds) and seconds == pytest.approx(0.7)
+            task, shaped, steps, seconds = 0.0, 0.0, 0, 0.0
+            env.reset()
+        else:
+            assert "episode" not in m
+    assert episodes >= 20 and env.scheduler.raises >= 1, "the gains moved while info was read"
+
+
+def test_vectorised_environments_have_one_scheduler_each():
+    # Two sub-environments of SB3's DummyVecEnv, episodes of two base steps, a check every two
+    # episodes. Sub-environment 0 acts 0.1 s throughout: its averages are flat. Sub-environment
+    # 1's second episode is one 1.0-s action (R_t 2, R_tau 0.1): its averages fall, and only
+    # its alpha_m rises.
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    venv = vec_env.DummyVecEnv(
+        [lambda: MoseacReward(VariableTimeStep(Ramp(end=2), 0.1, 1.0), psi=0.25, check_every={"episodes": 2})] * 2
+    )
+    venv.seed(0)
+    venv.reset()
+    for second in (0.1, 0.1, 1.0, 0.1):
+        venv.step(np.array([[0.1, 0.0], [second, 0.0]]))
+    assert venv.get_attr("alpha_m") == [1.0, 1.25]
+    assert venv.get_attr("episodes") == [2, 2] and venv.get_attr("env_steps") == [4, 4]
+    first, other = venv.envs
+    assert first.scheduler is not other.scheduler
 
 
 def test_an_environment_without_durations_is_refused_at_its_first_step():

@@ -13,11 +13,12 @@ import torch
 from stable_baselines3 import SAC
 
 import vts_env
+from vts_env.sb3 import MoseacLogger
 from vts_env.wrappers import MoseacReward, VariableTimeStep
 
 STEPS = 2000
 # SB3's SAC updates once `num_timesteps > learning_starts`: MoseacReward's update points (from
-# `learning_starts` on) match it given one more.
+# `updates_from` on) match it given one more.
 SB3_STARTS = 200
 
 
@@ -52,23 +53,26 @@ def test_sb3_sac_trains_for_a_few_thousand_steps():
 
 
 class Recorded(gym.Wrapper):
-    """Keeps every reward the wrapped environment gives, to compare with SB3's replay buffer."""
+    """Keeps every reward and info the wrapped environment gives, to compare with what SB3
+    stored and logged."""
 
     def __init__(self, env):
         super().__init__(env)
         self.rewards = []
+        self.infos = []
 
     def step(self, action):
         out = self.env.step(action)
         self.rewards.append(out[1])
+        self.infos.append(out[4])
         return out
 
 
 def learn_and_check(env, steps):
-    """SB3's SAC learns `steps` decisions on `env` (a MoseacReward made with `learning_starts=
+    """SB3's SAC learns `steps` decisions on `env` (a MoseacReward made with `updates_from=
     SB3_STARTS + 1`, inside a recorder): the rewards it stored are MOSEAC's, the wrapper's update
     points are SB3's updates, one for one, and the scheduler's trend checks ran at them."""
-    assert env.learning_starts == SB3_STARTS + 1
+    assert env.updates_from == SB3_STARTS + 1
     torch.set_num_threads(1)
     recorded = Recorded(env)
     model = SAC(
@@ -94,7 +98,7 @@ def learn_and_check(env, steps):
 
 def test_sb3_sac_trains_on_pendulum_with_learned_durations_and_moseacs_reward():
     env = MoseacReward(
-        VariableTimeStep(gym.make("Pendulum-v1"), 0.05, 0.5), psi=0.1, learning_starts=SB3_STARTS + 1
+        VariableTimeStep(gym.make("Pendulum-v1"), 0.05, 0.5), psi=0.1, updates_from=SB3_STARTS + 1
     )
     model = learn_and_check(env, STEPS)
     # Pendulum's reward is never positive, so Definition 1's averages fall as often as not.
@@ -106,9 +110,66 @@ def test_sb3_sac_trains_on_pendulum_with_learned_durations_and_moseacs_reward():
 
 
 def test_sb3_sac_trains_on_kinematics_with_moseacs_reward():
-    env = MoseacReward(gym.make(vts_env.ENV_ID, max_steps=50), psi=0.1, learning_starts=SB3_STARTS + 1)
+    env = MoseacReward(gym.make(vts_env.ENV_ID, max_steps=50), psi=0.1, updates_from=SB3_STARTS + 1)
     learn_and_check(env, STEPS)
     assert env.episodes >= STEPS // 50
+
+
+class Ramp(gym.Env):
+    """dt 0.1 s; episodes of 6 base steps, no termination; each base step's reward is the
+    number of resets so far, so the n-th episode's task return is 6 n whatever the durations."""
+
+    dt = 0.1
+    observation_space = gym.spaces.Box(-np.inf, np.inf, (1,), np.float64)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    resets = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.n = 0
+        self.resets += 1
+        return np.array([0.0]), {}
+
+    def step(self, action):
+        self.n += 1
+        return np.array([float(self.n)]), float(self.resets), False, self.n >= 6, {}
+
+
+def test_the_logger_puts_the_task_return_beside_sb3s_shaped_one_in_tensorboard(tmp_path):
+    # No gradient step (learning_starts past the run), so 300 steps take a few seconds; psi
+    # 0.05 and a check every 5 steps move alpha_m. SB3 dumps its logs after every episode
+    # (log_interval=1); at each dump the logged means must be those of the last 100 episodes
+    # (SB3's window) that the recorder saw end by then, and alpha_m the wrapper's after that
+    # step.
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    env = MoseacReward(VariableTimeStep(Ramp(), 0.1, 0.5), psi=0.05, check_every=5)
+    recorded = Recorded(env)
+    model = SAC("MlpPolicy", recorded, learning_starts=10_000, seed=0, device="cpu", tensorboard_log=str(tmp_path))
+    model.learn(300, callback=MoseacLogger(), log_interval=1)
+    events = EventAccumulator(str(next(tmp_path.iterdir()))).Reload()
+    scalars = {tag: {e.step: e.value for e in events.Scalars(tag)} for tag in events.Tags()["scalars"]}
+    want_task, want_shaped, want_alpha = {}, {}, {}
+    task_returns, shaped_returns = [], []
+    for step, info in enumerate(recorded.infos, start=1):
+        if "episode" in info["moseac"]:
+            task_returns.append(info["moseac"]["episode"]["task_return"])
+            shaped_returns.append(info["moseac"]["episode"]["shaped_return"])
+            want_task[step] = np.mean(task_returns[-100:])
+            want_shaped[step] = np.mean(shaped_returns[-100:])
+            want_alpha[step] = info["moseac"]["alpha_m"]
+    assert len(want_task) > 100 and env.scheduler.raises >= 1
+    assert task_returns == [6.0 * n for n in range(1, len(task_returns) + 1)]
+    assert scalars["rollout/ep_task_rew_mean"] == pytest.approx(want_task, rel=1e-6)
+    assert scalars["rollout/ep_rew_mean"] == pytest.approx(want_shaped, rel=1e-5)
+    assert scalars["train/alpha_m"] == pytest.approx(want_alpha, rel=1e-6)
+    assert scalars["rollout/ep_rew_mean"] != pytest.approx(scalars["rollout/ep_task_rew_mean"], rel=1e-3)
+
+
+def test_the_logger_refuses_an_environment_without_moseacs_reward():
+    model = SAC("MlpPolicy", VariableTimeStep(Ramp(), 0.1, 0.5), learning_starts=10_000, device="cpu")
+    with pytest.raises(ValueError, match="wrap it in MoseacReward"):
+        model.learn(5, callback=MoseacLogger())
 
 
 def test_the_example_trains_and_prints_energy_and_time():

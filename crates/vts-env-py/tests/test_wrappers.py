@@ -36,17 +36,18 @@ class Counter(gym.Env):
 
 
 def test_the_duration_is_held_for_its_rounded_number_of_base_steps():
-    env = VariableTimeStep(Counter(), t_min=0.05, t_max=1.0)
+    env = VariableTimeStep(Counter(), t_min=0.1, t_max=1.0)
     assert env.dt == 0.1
     assert env.action_space.shape == (3,)
-    assert env.action_space.low[0] == np.float32(0.05) and env.action_space.high[0] == 1.0
+    assert env.action_space.low[0] == np.float32(0.1) and env.action_space.high[0] == 1.0
     env.reset(seed=0)
-    # 0.34 s is 3.4 base steps: 3; 0.05 s is half a step: at least one.
+    # 0.34 s is 3.4 base steps: 3, held 0.3 s; 0.14 s is 1.4: one.
     obs, reward, terminated, truncated, info = env.step([0.34, 0.5, -0.5])
     assert (reward, info["base_steps"], info["n"]) == (3.0, 3, 3)
-    assert info["elapsed"] == pytest.approx(0.3) and info["duration"] == pytest.approx(0.34)
+    assert info["elapsed"] == pytest.approx(0.3) and info["duration"] == pytest.approx(0.3)
+    assert info["requested_duration"] == pytest.approx(0.34)
     assert all(np.array_equal(a, np.float32([0.5, -0.5])) for a in env.unwrapped.actions)
-    _, reward, *_ , info = env.step([0.05, 0.0, 0.0])
+    _, reward, *_ , info = env.step([0.14, 0.0, 0.0])
     assert (reward, info["base_steps"]) == (1.0, 1)
     assert [env.base_steps(d) for d in (0.04, 0.14, 0.16, 0.26, 1.0)] == [1, 1, 2, 3, 10]
 
@@ -58,7 +59,8 @@ def test_a_termination_inside_the_held_steps_ends_the_step_there():
     assert (reward, terminated, info["base_steps"]) == (3.0, False, 3)
     _, reward, terminated, _, info = env.step([1.0, 0.0, 0.0])
     assert (reward, terminated, info["base_steps"], info["n"]) == (1.0, True, 1, 4)
-    assert info["elapsed"] == pytest.approx(0.1)
+    # The duration held is the one commanded; the time that passed is the one step that ran.
+    assert info["elapsed"] == pytest.approx(0.1) and info["duration"] == pytest.approx(1.0)
 
 
 def test_a_truncation_inside_the_held_steps_ends_the_step_there():
@@ -105,6 +107,9 @@ def test_gymnasiums_checker_passes_on_wrapped_environments():
         ({"t_min": 0.5, "t_max": 0.1}, "t_max must be >= t_min"),
         ({"t_min": 0.1, "t_max": 1.0, "dt": -1}, "dt"),
         ({"t_min": "soon", "t_max": 1.0}, "t_min"),
+        ({"t_min": True, "t_max": 1.0}, "t_min must be a number of seconds > 0, got True"),
+        ({"t_min": 0.1, "t_max": np.True_}, "t_max"),
+        ({"t_min": 0.1, "t_max": 1.0, "dt": True}, "dt"),
     ],
 )
 def test_bad_arguments_raise_naming_the_argument(kwargs, says):
@@ -131,10 +136,41 @@ def test_bad_durations_raise_and_step_nothing():
         ([2.0, 0.0, 0.0], r"\[0.1, 1.0\]"),
         ([0.01, 0.0, 0.0], "duration"),
         ([0.5, 0.0], "3 values"),
+        ([0.5, float("nan"), 0.0], r"wrapped action \(action\[1:\]\) must be finite numbers, got \[nan, 0.0\]"),
+        ([0.5, 0.0, float("-inf")], "wrapped action"),
     ]:
         with pytest.raises(ValueError, match=says):
             env.step(action)
     assert env.unwrapped.n == 0
+
+
+@pytest.mark.parametrize(
+    "t_min, t_max, says",
+    [
+        # Below one base period: the environment cannot run it.
+        (0.01, 1.0, r"t_min must be a whole number >= 1 of the base period dt = 0.1 s .* got 0.01; the nearest: 0.1$"),
+        (0.05, 1.0, "the nearest: 0.1$"),
+        # Between two multiples of dt.
+        (0.15, 1.0, r"t_min .* got 0.15; the nearest: 0.1 or 0.2$"),
+        (0.1, 0.95, r"t_max .* got 0.95; the nearest: 0.9 or 1$"),
+    ],
+)
+def test_bounds_the_environment_cannot_run_are_refused(t_min, t_max, says):
+    with pytest.raises(ValueError, match=says):
+        VariableTimeStep(Counter(), t_min=t_min, t_max=t_max)
+
+
+def test_bounds_on_the_grid_pass_despite_float_quotients():
+    # 0.15 / 0.05 is 2.9999999999999996 and 0.7 / 0.1 is 6.999999999999999 in floats.
+    env = VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.15, t_max=0.7)
+    assert env.base_steps(0.15) == 3 and env.base_steps(0.7) == 14
+    # Within the bounds a duration rounds to its nearest whole step, never past them.
+    assert [env.base_steps(d) for d in (0.15, 0.17, 0.18, 0.7)] == [3, 3, 4, 14]
+
+
+def test_the_wrapped_environment_must_not_take_a_duration_already():
+    with pytest.raises(ValueError, match="already takes a duration"):
+        VariableTimeStep(VariableTimeStep(Counter(), 0.1, 1.0), 0.1, 1.0)
 
 
 def test_sb3_sac_trains_on_a_wrapped_pendulum():
