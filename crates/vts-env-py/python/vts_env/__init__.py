@@ -29,8 +29,9 @@ and ``Policy.load(path).act(obs)`` gives its deterministic action in the environ
     obs, reward, terminated, truncated, info = env.step(policy.act(obs))
 
 MOSEAC on any fixed-period environment: ``wrappers.VariableTimeStep`` adds the duration to its
-action, ``wrappers.MoseacReward`` replaces its reward with MOSEAC's, computed by the Rust
-moseac-sched (``MoseacScheduler``)::
+action, ``wrappers.MoseacReward`` around it replaces its reward with MOSEAC's, computed by the
+Rust moseac-sched (``MoseacScheduler``), and ``sb3.MoseacLogger`` (which needs
+stable-baselines3) logs the task return beside Stable-Baselines3's shaped one::
 
     from vts_env.wrappers import MoseacReward, VariableTimeStep
     env = MoseacReward(VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.05, t_max=0.5))
