@@ -45,3 +45,23 @@ impl ConfigError {
         format!("{section}.{self}")
     }
 }
+
+/// A number as an error message shows it: as Rust writes it (`0.05`, `1000000`) between 1e-5 and
+/// 1e16, and in scientific notation outside (`9e307`, `1e-300`), so that a huge value is not
+/// three hundred digits. Either form reads back as the same `f64`.
+///
+/// ```
+/// assert_eq!(vts_core::number(0.05), "0.05");
+/// assert_eq!(vts_core::number(1e6), "1000000");
+/// assert_eq!(vts_core::number(9e307), "9e307");
+/// assert_eq!(vts_core::number(-1e-300), "-1e-300");
+/// assert_eq!(vts_core::number(f64::NAN), "NaN");
+/// ```
+pub fn number(x: f64) -> String {
+    let a = x.abs();
+    if !x.is_finite() || a == 0.0 || (1e-5..1e16).contains(&a) {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}

@@ -6,6 +6,7 @@ use std::str::FromStr;
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 pub use vts_core::ConfigError;
+use vts_core::number as num;
 
 /// The surface the agent drives on, which sets the friction coefficient mu.
 ///
@@ -65,7 +66,7 @@ impl Surface {
         if mu.is_finite() && mu >= 0.0 {
             Ok(Surface::Mu(mu))
         } else {
-            Err(ParseError::new("surface", mu.to_string(), SURFACE_EXPECTED))
+            Err(ParseError::new("surface", num(mu), SURFACE_EXPECTED))
         }
     }
 }
@@ -78,7 +79,7 @@ impl fmt::Display for Surface {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.name() {
             Some(name) => f.write_str(name),
-            None => write!(f, "{}", self.mu()),
+            None => f.write_str(&num(self.mu())),
         }
     }
 }
@@ -275,6 +276,36 @@ impl Default for EnvConfig {
     }
 }
 
+/// The largest values [`EnvConfig::validate`] accepts, and the smallest where `> 0` is not
+/// enough. They are far beyond any robot this environment models (the defaults are a 20 kg agent
+/// in a 2 m square), and they keep every number a step computes finite: positions within
+/// 1e6 m, speeds within 1e6 m/s, an acceleration of at most 1e9 N / 1e-6 kg over at most 1e6 s,
+/// and the contact test's squares of distances (about 1e13 m^2 at most) far from `f64::MAX`.
+/// Without them a world of 9e307 m overflows the uniform draw of a task, and a mass of 1e-300 kg
+/// turns a zero force into NaN (0 * inf). `tests/properties.rs` checks that every observation
+/// and reward stays finite over the whole range.
+pub mod limits {
+    /// The largest `world_half_extent`, in metres.
+    pub const MAX_WORLD_HALF_EXTENT: f64 = 1e6;
+    /// The largest `max_speed`, in m/s.
+    pub const MAX_SPEED: f64 = 1e6;
+    /// The largest `max_force`, in newtons.
+    pub const MAX_FORCE: f64 = 1e9;
+    /// The smallest `mass`, in kilograms.
+    pub const MIN_MASS: f64 = 1e-6;
+    /// The largest `mass`, in kilograms.
+    pub const MAX_MASS: f64 = 1e9;
+    /// The largest `gravity`, in m/s^2.
+    pub const MAX_GRAVITY: f64 = 1e4;
+    /// The largest friction coefficient mu of `surface` (dimensionless).
+    pub const MAX_MU: f64 = 1e3;
+    /// The smallest `t_min`, in seconds: a thousand times the time within which the step counts
+    /// two events as simultaneous (1e-9 s), and small enough that 1 / t_min stays finite.
+    pub const MIN_T_MIN: f64 = 1e-6;
+    /// The largest `t_max`, in seconds.
+    pub const MAX_T_MAX: f64 = 1e6;
+}
+
 impl EnvConfig {
     /// The friction coefficient mu of the configured surface (dimensionless).
     pub fn mu(&self) -> f64 {
@@ -300,9 +331,11 @@ impl EnvConfig {
                 })
             }
         }
+        use limits::*;
         let finite_pos = |v: f64| v.is_finite() && v > 0.0;
         let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
-
+        // Each value is first checked for what the physics needs (finite, positive), then
+        // against its limit, so that the common mistake keeps its short message.
         let mu = self.mu();
         check(
             finite_nonneg(mu),
@@ -311,50 +344,94 @@ impl EnvConfig {
             self.surface,
         )?;
         check(
+            mu <= MAX_MU,
+            "surface",
+            format!("a friction coefficient <= {MAX_MU}, or one of sunny, rain, snow, ice"),
+            self.surface,
+        )?;
+        check(
             finite_pos(self.mass),
             "mass",
             "> 0 kilograms (finite)".into(),
-            self.mass,
+            num(self.mass),
+        )?;
+        check(
+            (MIN_MASS..=MAX_MASS).contains(&self.mass),
+            "mass",
+            format!("in [{}, {}] kilograms", num(MIN_MASS), num(MAX_MASS)),
+            num(self.mass),
         )?;
         check(
             finite_nonneg(self.gravity),
             "gravity",
             ">= 0 m/s^2 (finite)".into(),
-            self.gravity,
+            num(self.gravity),
+        )?;
+        check(
+            self.gravity <= MAX_GRAVITY,
+            "gravity",
+            format!(">= 0 m/s^2 and <= {}", num(MAX_GRAVITY)),
+            num(self.gravity),
         )?;
         // Each bound on its own first, so that a non-finite t_max is named as such; a pair out
         // of order is reported at t_min, with t_max's value in the message.
-        let t_min_range = format!("> 0 seconds and <= t_max ({})", self.t_max);
+        let t_min_range = format!("> 0 seconds and <= t_max ({})", num(self.t_max));
         check(
             finite_pos(self.t_min),
             "t_min",
             t_min_range.clone(),
-            self.t_min,
+            num(self.t_min),
         )?;
+        check(
+            self.t_min >= MIN_T_MIN,
+            "t_min",
+            format!(
+                ">= {} seconds and <= t_max ({})",
+                num(MIN_T_MIN),
+                num(self.t_max)
+            ),
+            num(self.t_min),
+        )?;
+        let t_max_range = format!(
+            ">= t_min ({}) seconds and <= {}",
+            num(self.t_min),
+            num(MAX_T_MAX)
+        );
         check(
             self.t_max.is_finite(),
             "t_max",
-            format!(">= t_min ({}) seconds (finite)", self.t_min),
-            self.t_max,
+            t_max_range.clone(),
+            num(self.t_max),
         )?;
-        check(self.t_min <= self.t_max, "t_min", t_min_range, self.t_min)?;
         check(
-            finite_pos(self.max_force),
+            self.t_max <= MAX_T_MAX,
+            "t_max",
+            t_max_range,
+            num(self.t_max),
+        )?;
+        check(
+            self.t_min <= self.t_max,
+            "t_min",
+            t_min_range,
+            num(self.t_min),
+        )?;
+        check(
+            finite_pos(self.max_force) && self.max_force <= MAX_FORCE,
             "max_force",
-            "> 0 newtons (finite)".into(),
-            self.max_force,
+            format!("> 0 newtons and <= {}", num(MAX_FORCE)),
+            num(self.max_force),
         )?;
         check(
-            finite_pos(self.max_speed),
+            finite_pos(self.max_speed) && self.max_speed <= MAX_SPEED,
             "max_speed",
-            "> 0 m/s (finite)".into(),
-            self.max_speed,
+            format!("> 0 m/s and <= {}", num(MAX_SPEED)),
+            num(self.max_speed),
         )?;
         check(
-            finite_pos(self.world_half_extent),
+            finite_pos(self.world_half_extent) && self.world_half_extent <= MAX_WORLD_HALF_EXTENT,
             "world_half_extent",
-            "> 0 metres (finite)".into(),
-            self.world_half_extent,
+            format!("> 0 metres and <= {}", num(MAX_WORLD_HALF_EXTENT)),
+            num(self.world_half_extent),
         )?;
         // Resets re-draw the goal and obstacle until they are clear of the agent: with
         // r <= half the half-extent, two contact discs cover under 40% of the world, so that
@@ -364,9 +441,9 @@ impl EnvConfig {
             "contact_radius",
             format!(
                 "> 0 metres and <= world_half_extent / 2 ({})",
-                0.5 * self.world_half_extent
+                num(0.5 * self.world_half_extent)
             ),
-            self.contact_radius,
+            num(self.contact_radius),
         )?;
         check(
             self.max_steps >= 1,
@@ -550,6 +627,104 @@ mod tests {
                 "message should show the value: {msg}"
             );
         }
+    }
+
+    #[test]
+    fn each_limit_is_refused_past_it_with_key_value_and_limit() {
+        use limits::*;
+        let d = EnvConfig::default;
+        let cases: Vec<(EnvConfig, &str)> = vec![
+            (
+                EnvConfig {
+                    world_half_extent: 9e307,
+                    ..d()
+                },
+                "world_half_extent must be > 0 metres and <= 1000000, got 9e307",
+            ),
+            (
+                EnvConfig {
+                    world_half_extent: 1_000_001.0,
+                    ..d()
+                },
+                "world_half_extent must be > 0 metres and <= 1000000, got 1000001",
+            ),
+            (
+                EnvConfig {
+                    t_max: 1e308,
+                    ..d()
+                },
+                "t_max must be >= t_min (0.01) seconds and <= 1000000, got 1e308",
+            ),
+            (
+                EnvConfig {
+                    t_min: 1e-300,
+                    ..d()
+                },
+                "t_min must be >= 1e-6 seconds and <= t_max (1), got 1e-300",
+            ),
+            (
+                EnvConfig {
+                    mass: 1e-300,
+                    ..d()
+                },
+                "mass must be in [1e-6, 1000000000] kilograms, got 1e-300",
+            ),
+            (
+                EnvConfig { mass: 1e10, ..d() },
+                "mass must be in [1e-6, 1000000000] kilograms, got 10000000000",
+            ),
+            (
+                EnvConfig {
+                    gravity: 1e5,
+                    ..d()
+                },
+                "gravity must be >= 0 m/s^2 and <= 10000, got 100000",
+            ),
+            (
+                EnvConfig {
+                    max_force: 1e300,
+                    ..d()
+                },
+                "max_force must be > 0 newtons and <= 1000000000, got 1e300",
+            ),
+            (
+                EnvConfig {
+                    max_speed: 2e6,
+                    ..d()
+                },
+                "max_speed must be > 0 m/s and <= 1000000, got 2000000",
+            ),
+            (
+                EnvConfig {
+                    surface: Surface::Mu(1e300),
+                    ..d()
+                },
+                "surface must be a friction coefficient <= 1000, or one of sunny, rain, snow, ice, got 1e300",
+            ),
+        ];
+        for (cfg, message) in cases {
+            assert_eq!(err_of(cfg).to_string(), message);
+        }
+        // Each limit itself is accepted.
+        EnvConfig {
+            world_half_extent: MAX_WORLD_HALF_EXTENT,
+            t_min: MIN_T_MIN,
+            t_max: MAX_T_MAX,
+            mass: MIN_MASS,
+            gravity: MAX_GRAVITY,
+            max_force: MAX_FORCE,
+            max_speed: MAX_SPEED,
+            surface: Surface::Mu(MAX_MU),
+            ..d()
+        }
+        .validate()
+        .unwrap();
+        EnvConfig {
+            mass: MAX_MASS,
+            ..d()
+        }
+        .validate()
+        .unwrap();
     }
 
     #[test]

@@ -41,6 +41,6 @@ mod env;
 mod path;
 mod task;
 
-pub use config::{Collision, ConfigError, EnvConfig, ParseError, Surface};
+pub use config::{Collision, ConfigError, EnvConfig, ParseError, Surface, limits};
 pub use env::KinematicsEnv;
 pub use task::{Task, TaskError, evaluation_tasks};

@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use vts_core::{Action, Event, StepError, VtsEnv};
-use vts_env::{Collision, EnvConfig, KinematicsEnv, Surface, Task, evaluation_tasks};
+use vts_env::{Collision, EnvConfig, KinematicsEnv, Surface, Task, evaluation_tasks, limits};
 
 /// Any finite `f64`, from subnormal to `f64::MAX`, both signs.
 fn finite() -> impl Strategy<Value = f64> {
@@ -43,6 +43,52 @@ fn config() -> impl Strategy<Value = EnvConfig> {
         collision,
         ..EnvConfig::default()
     })
+}
+
+/// A value log-uniform in `[lo, hi]` (both > 0), with each end itself drawn now and then.
+fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![
+        8 => (lo.ln()..=hi.ln()).prop_map(move |l| l.exp().clamp(lo, hi)),
+        1 => Just(lo),
+        1 => Just(hi),
+    ]
+}
+
+/// Any configuration [`EnvConfig::validate`] accepts, each value anywhere in its allowed range
+/// (log-uniform from its smallest to its largest), the limits included.
+fn any_valid_config() -> impl Strategy<Value = EnvConfig> {
+    use limits::*;
+    (
+        (
+            log_uniform(1e-3, MAX_WORLD_HALF_EXTENT),
+            log_uniform(1e-9, 0.5),
+            log_uniform(MIN_T_MIN, MAX_T_MAX),
+            log_uniform(MIN_T_MIN, MAX_T_MAX),
+        ),
+        (
+            log_uniform(MIN_MASS, MAX_MASS),
+            prop_oneof![Just(0.0), log_uniform(1e-9, MAX_GRAVITY)],
+            prop_oneof![Just(0.0), log_uniform(1e-9, MAX_MU)],
+            log_uniform(1e-9, MAX_FORCE),
+            log_uniform(1e-9, MAX_SPEED),
+        ),
+        collision(),
+    )
+        .prop_map(
+            |((e, r, t1, t2), (mass, gravity, mu, max_force, max_speed), collision)| EnvConfig {
+                world_half_extent: e,
+                contact_radius: r * e,
+                t_min: t1.min(t2),
+                t_max: t1.max(t2),
+                mass,
+                gravity,
+                surface: Surface::Mu(mu),
+                max_force,
+                max_speed,
+                collision,
+                ..EnvConfig::default()
+            },
+        )
 }
 
 /// Steps 2-4 of the contract: free velocity, Coulomb friction impulse, per-axis speed clamp.
@@ -113,6 +159,38 @@ proptest! {
             prop_assert!(0.0 <= s.parts.elapsed && s.parts.elapsed <= s.parts.duration);
             prop_assert_eq!(s.terminated, matches!(s.event, Event::Goal | Event::Obstacle));
             prop_assert!(!(s.terminated && s.truncated));
+        }
+    }
+
+    /// Over the whole range `EnvConfig::validate` allows, every key at once anywhere from its
+    /// smallest to its largest value, any finite actions keep every observation, reward and
+    /// elapsed time finite and the agent in the world: the limits are what make that so (a
+    /// world of 9e307 m overflowed the task's draw, a mass of 1e-300 kg gave NaN).
+    #[test]
+    fn every_number_stays_finite_over_the_whole_allowed_range(
+        cfg in any_valid_config(),
+        seed in any::<u64>(),
+        actions in prop::collection::vec(
+            (finite(), finite(), finite()).prop_map(|(t, fx, fy)| Action::new(t, vec![fx, fy])),
+            1..40,
+        ),
+    ) {
+        prop_assert!(cfg.validate().is_ok(), "{:?}", cfg.validate());
+        let mut env = KinematicsEnv::new(cfg.clone()).unwrap();
+        let (obs, task) = env.reset(seed);
+        prop_assert!(obs.iter().all(|v| v.is_finite()), "{obs:?}");
+        prop_assert!(task.validate(&cfg).is_ok());
+        let e = cfg.world_half_extent;
+        for (k, a) in actions.iter().enumerate() {
+            if env.is_done() {
+                env.reset(seed.wrapping_add(k as u64));
+            }
+            let s = env.step(a).unwrap();
+            let [x, y] = env.position();
+            prop_assert!(x.abs() <= e && y.abs() <= e, "left the world: {x}, {y}");
+            prop_assert!(s.obs.iter().all(|v| v.is_finite()), "{:?}", s.obs);
+            prop_assert!(s.parts.task_reward.is_finite(), "{}", s.parts.task_reward);
+            prop_assert!(s.parts.elapsed.is_finite() && env.elapsed().is_finite());
         }
     }
 
