@@ -172,6 +172,16 @@ def test_the_logger_refuses_an_environment_without_moseacs_reward():
         model.learn(5, callback=MoseacLogger())
 
 
+def test_the_logger_warns_that_sub_environments_have_a_scheduler_each():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env(lambda: MoseacReward(VariableTimeStep(Ramp(), 0.1, 0.5)), n_envs=2, seed=0)
+    model = SAC("MlpPolicy", venv, learning_starts=10_000, device="cpu")
+    with pytest.warns(UserWarning, match="2 sub-environments, so 2 MoseacReward schedulers"):
+        model.learn(4, callback=MoseacLogger())
+    assert venv.get_attr("env_steps") == [2, 2]
+
+
 def test_the_example_trains_and_prints_energy_and_time():
     example = Path(__file__).resolve().parents[1] / "examples" / "moseac_pendulum.py"
     module = runpy.run_path(str(example))

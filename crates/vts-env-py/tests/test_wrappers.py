@@ -174,12 +174,23 @@ def test_the_wrapped_environment_must_not_take_a_duration_already():
 
 
 def test_sb3_sac_trains_on_a_wrapped_pendulum():
-    # A smoke test: SB3 builds its policy on the wrapped spaces, learns 600 steps through the
+    # A smoke test: SB3 builds its policy on the wrapped spaces, learns 200 steps through the
     # wrapper, and its action steps the wrapper; it does not ask the agent to learn anything.
+    # One torch thread: the machine is shared, and one is as fast for networks this small.
     sb3 = pytest.importorskip("stable_baselines3")
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
     env = VariableTimeStep(gym.make("Pendulum-v1"), t_min=0.05, t_max=0.5)
-    model = sb3.SAC("MlpPolicy", env, learning_starts=100, seed=0, verbose=0)
-    model.learn(600)
+    model = sb3.SAC(
+        "MlpPolicy",
+        env,
+        learning_starts=100,
+        batch_size=64,
+        policy_kwargs={"net_arch": [64, 64]},
+        seed=0,
+        device="cpu",
+    )
+    model.learn(200)
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
     assert env.action_space.contains(action.astype(env.action_space.dtype))

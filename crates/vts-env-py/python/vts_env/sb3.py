@@ -15,7 +15,8 @@ CSV, stdout, whichever the model's logger writes)::
   rewards) of the last episodes, over the same window as SB3's ``rollout/ep_rew_mean`` (the
   model's ``stats_window_size``, 100 by default);
 - ``train/alpha_m`` and ``train/alpha_eps``: MOSEAC's gain and penalty after the last step (the
-  tags ``vts train`` writes); with several sub-environments, their mean over them.
+  tags ``vts train`` writes); with several sub-environments, their mean over them, and a
+  warning, for each sub-environment has its own scheduler where MOSEAC keeps one per run.
 
 Importing this module needs stable-baselines3 (``pip install stable-baselines3``); the rest of
 ``vts_env`` does not.
@@ -23,6 +24,7 @@ Importing this module needs stable-baselines3 (``pip install stable-baselines3``
 
 from __future__ import annotations
 
+import warnings
 from collections import deque
 
 import numpy as np
@@ -42,6 +44,15 @@ class MoseacLogger(BaseCallback):
 
     def _on_training_start(self) -> None:
         self.task_returns = deque(maxlen=getattr(self.model, "_stats_window_size", 100))
+        n = self.training_env.num_envs
+        if n > 1:
+            warnings.warn(
+                f"MoseacLogger: {n} sub-environments, so {n} MoseacReward schedulers, each with "
+                "its own alpha_m moved by its own episodes; MOSEAC keeps one per training run "
+                "(train it on one environment); train/alpha_m logs their mean",
+                UserWarning,
+                stacklevel=2,
+            )
 
     def _on_step(self) -> bool:
         infos = self.locals.get("infos", ())
