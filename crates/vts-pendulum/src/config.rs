@@ -8,23 +8,25 @@ use vts_core::ConfigError;
 /// summed over the base steps a held torque ran. Gymnasium's own reward is reported beside it in
 /// either case ([`crate::PendulumEnv::gymnasium_return`]).
 ///
-/// docs/algorithms.md ("A task reward that is a cost") argues the default.
+/// docs/algorithms.md ("A task reward that is a cost") argues the default: under MOSEAC's
+/// R_tau the shift becomes a bonus per action that outweighs any cost, so that more actions
+/// always pay.
 ///
 /// ```
 /// use vts_pendulum::TaskReward;
-/// assert_eq!(TaskReward::default(), TaskReward::Shifted);
+/// assert_eq!(TaskReward::default(), TaskReward::Gymnasium);
 /// assert_eq!(TaskReward::Gymnasium.as_str(), "gymnasium");
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TaskReward {
     /// Gymnasium's reward, `-cost`, in `[-max_cost, 0]` per base step.
+    #[default]
     Gymnasium,
     /// Gymnasium's reward shifted up by the largest cost a base step can have,
     /// `max_cost - cost`, in `[0, max_cost]` per base step ([`PendulumConfig::max_cost`],
     /// 16.2736044 for Gymnasium's constants). An episode is always `max_episode_steps` base steps,
     /// so every episode's return is Gymnasium's plus the same `max_episode_steps * max_cost`.
-    #[default]
     Shifted,
 }
 
@@ -80,7 +82,7 @@ pub struct PendulumConfig {
     /// The longest action duration, in seconds; longer commands are clamped down to it. A whole
     /// number of `dt`, >= `t_min`.
     pub t_max: f64,
-    /// The task reward the learners see: `gymnasium` or `shifted`.
+    /// The task reward the learners see: `gymnasium` (the default) or `shifted`.
     pub reward: TaskReward,
 }
 
@@ -96,7 +98,7 @@ impl Default for PendulumConfig {
             max_episode_steps: 200,
             t_min: 0.05,
             t_max: 0.5,
-            reward: TaskReward::Shifted,
+            reward: TaskReward::Gymnasium,
         }
     }
 }

@@ -113,9 +113,10 @@ pub struct Held {
 ///
 /// ```
 /// use vts_core::{Action, VtsEnv};
-/// use vts_pendulum::{PendulumConfig, PendulumEnv};
+/// use vts_pendulum::{PendulumConfig, PendulumEnv, TaskReward};
 ///
-/// let mut env = PendulumEnv::new(PendulumConfig::default()).unwrap();
+/// let shifted = PendulumConfig { reward: TaskReward::Shifted, ..PendulumConfig::default() };
+/// let mut env = PendulumEnv::new(shifted).unwrap();
 /// env.reset_to(0.0, 0.0).unwrap();
 /// // Upright and still with no torque: Gymnasium's reward is 0, the shifted reward the most.
 /// let held = env.hold(&Action::new(0.2, vec![0.0])).unwrap();
@@ -512,11 +513,11 @@ mod tests {
 
     #[test]
     fn shifted_and_gymnasium_rewards_differ_by_the_shift_per_base_step() {
-        let gym = PendulumConfig {
-            reward: TaskReward::Gymnasium,
+        let shifted = PendulumConfig {
+            reward: TaskReward::Shifted,
             ..PendulumConfig::default()
         };
-        let (mut a, mut b) = (PendulumEnv::new(gym).unwrap(), env());
+        let (mut a, mut b) = (env(), PendulumEnv::new(shifted).unwrap());
         a.reset_to(2.0, 0.5).unwrap();
         b.reset_to(2.0, 0.5).unwrap();
         let ha = a.hold(&Action::new(0.3, vec![-1.0])).unwrap();

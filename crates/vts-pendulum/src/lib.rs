@@ -12,8 +12,8 @@
 //!   and [`PendulumEnv::gymnasium_return`] the episode's return as Gymnasium counts it.
 //! - [`PendulumConfig`] holds Gymnasium's constants (defaults `g` 10, `m` 1, `l` 1, `dt` 0.05 s,
 //!   `max_speed` 8 rad/s, `max_torque` 2 N m, 200 base steps), the duration range and
-//!   [`TaskReward`], the reward the learners see: Gymnasium's (a cost, <= 0) or the same shifted
-//!   by the largest cost per base step (>= 0, the default; docs/algorithms.md says why).
+//!   [`TaskReward`], the reward the learners see: Gymnasium's (a cost, <= 0, the default) or the
+//!   same shifted by the largest cost per base step (>= 0); docs/algorithms.md says why.
 //!
 //! The design decision a newcomer asks about: the arithmetic is numpy's, type for type, so that
 //! observations and rewards equal Gymnasium's bit for bit (crates/vts-env-py/tests/test_pendulum.py
@@ -28,9 +28,10 @@
 //!
 //! ```
 //! use vts_core::{Action, VtsEnv};
-//! use vts_pendulum::{PendulumConfig, PendulumEnv};
+//! use vts_pendulum::{PendulumConfig, PendulumEnv, TaskReward};
 //!
-//! let mut env = PendulumEnv::new(PendulumConfig::default()).unwrap();
+//! let shifted = PendulumConfig { reward: TaskReward::Shifted, ..PendulumConfig::default() };
+//! let mut env = PendulumEnv::new(shifted).unwrap();
 //! // Hanging down, at rest.
 //! env.reset_to(std::f64::consts::PI, 0.0).unwrap();
 //! // Hold 2 N m for 0.5 s: ten base steps.
