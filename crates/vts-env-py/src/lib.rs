@@ -26,6 +26,7 @@ use pyo3::{IntoPyObjectExt, intern};
 use vts_core::{Action, Event, StepError, VtsEnv};
 use vts_env::{EnvConfig, KinematicsEnv, Task};
 
+mod pendulum;
 mod sched;
 
 /// The kinematics environment of the MOSEAC paper, the Rust `vts_env::KinematicsEnv` itself.
@@ -324,6 +325,7 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeEnv>()?;
     m.add_class::<NativePolicy>()?;
     m.add_class::<sched::NativeScheduler>()?;
+    m.add_class::<pendulum::NativePendulum>()?;
     m.add_function(wrap_pyfunction!(_restore, m)?)?;
     m.add_function(wrap_pyfunction!(sched::_restore_scheduler, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
