@@ -2,10 +2,13 @@
 //! job evaluates again on the user's machine before it trains anything, so that its report
 //! opens with the paper's comparison from converged policies and a reproducibility check.
 //!
-//! A folder of shipped policies holds, per algorithm, `<algo>.safetensors` (`vts export`) and
-//! `<algo>.eval.csv` (what `vts eval --policy <algo>.safetensors` wrote when it was shipped).
-//! `cargo xtask experiments` evaluates each file again into `<out>/shipped/<algo>.eval.csv`,
-//! copies the committed evaluation beside it as `<algo>.committed.eval.csv`, and records what
+//! A folder of shipped policies holds, per training run, `<name>.safetensors` (`vts export`) and
+//! `<name>.eval.csv` (what `vts eval --policy <name>.safetensors` wrote when it was shipped),
+//! where the name is the algorithm for seed 0 (`moseac`) and the run's name for another seed
+//! (`moseac__seed1`); the seed itself is read from the run configuration the file carries, and
+//! an algorithm's seeds pool as in a results folder. `cargo xtask experiments` evaluates each
+//! file again into `<out>/shipped/<name>.eval.csv`, copies the committed evaluation beside it
+//! as `<name>.committed.eval.csv`, and records what
 //! it did in `<out>/shipped/shipped.json` ([`ShippedManifest`], whose format this module
 //! owns). [`load`] reads that folder back for the report, so `cargo xtask report` rebuilds the
 //! section from the results folder alone.
@@ -62,6 +65,10 @@ pub struct ShippedPolicy {
     pub algorithm: String,
     /// The environment step of the checkpoint it was exported from, from the file's metadata.
     pub env_step: u64,
+    /// The seed of the run that trained it, from the run configuration the file carries (0 in a
+    /// record that names none: every policy shipped before seeds were recorded is of seed 0).
+    #[serde(default)]
+    pub seed: u64,
     /// The commit of the `vts` that exported it, if the file records one.
     pub commit: Option<String>,
     /// The fresh evaluation's file name in [`SHIPPED`].
@@ -360,7 +367,7 @@ pub fn load(dir: &Path, notes: &mut Vec<String>) -> Option<Shipped> {
             name: p.file.clone(),
             dir: folder.clone(),
             algo: p.algorithm.clone(),
-            seed: Some(0),
+            seed: i64::try_from(p.seed).ok(),
             status: Status::Finished,
             config: None,
             metrics: Vec::new(),
@@ -500,6 +507,19 @@ mod tests {
                 .unwrap()
                 .contains("5 tasks evaluated, 4 committed")
         );
+    }
+
+    #[test]
+    fn a_record_without_seeds_reads_as_seed_0() {
+        let policy = |seed: &str| {
+            format!(
+                r#"{{"file": "moseac__seed1.safetensors", "algorithm": "moseac", "env_step": 1000000,
+                  {seed} "commit": null, "eval": "moseac__seed1.eval.csv", "committed_eval": null}}"#
+            )
+        };
+        let read = |json: String| serde_json::from_str::<ShippedPolicy>(&json).unwrap().seed;
+        assert_eq!(read(policy("")), 0);
+        assert_eq!(read(policy(r#""seed": 1,"#)), 1);
     }
 
     #[test]

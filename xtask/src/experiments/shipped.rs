@@ -162,8 +162,38 @@ fn evaluate_one(vts: &Path, file: &Path, folder: &Path) -> Result<ShippedPolicy>
         file: file_name(file),
         algorithm: info.algorithm,
         env_step: info.env_step,
+        seed: training_seed(&info.config_toml)
+            .with_context(|| format!("{}: its run configuration", file.display()))?,
         commit: info.commit,
         eval,
         committed_eval,
     })
+}
+
+/// The `seed` of a policy file's run configuration (the TOML of its run's `config.toml`).
+fn training_seed(config_toml: &str) -> Result<u64> {
+    let table: toml::Table = config_toml.parse().context("not TOML")?;
+    match table.get("seed") {
+        Some(toml::Value::Integer(seed)) => {
+            u64::try_from(*seed).with_context(|| format!("seed = {seed} is not a seed"))
+        }
+        Some(other) => anyhow::bail!("seed = {other} is not an integer"),
+        None => anyhow::bail!("it names no seed"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::training_seed;
+
+    #[test]
+    fn the_seed_is_read_from_the_run_configuration() {
+        assert_eq!(
+            training_seed("algo = \"seac\"\nseed = 2\n[env]\nmass = 20.0\n").unwrap(),
+            2
+        );
+        assert!(training_seed("algo = \"seac\"\n").is_err());
+        assert!(training_seed("seed = -1\n").is_err());
+        assert!(training_seed("seed = \"1\"\n").is_err());
+    }
 }
