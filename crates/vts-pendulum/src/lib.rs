@@ -16,13 +16,15 @@
 //!   same shifted by the largest cost per base step (>= 0); docs/algorithms.md says why.
 //!
 //! The design decision a newcomer asks about: the arithmetic is numpy's, type for type, so that
-//! observations and rewards equal Gymnasium's bit for bit (crates/vts-env-py/tests/test_pendulum.py
-//! checks it). Gymnasium's state is float64, but its action space is float32, and under numpy 2
-//! a float32 scalar times a Python float stays float32: the torque is rounded to float32, clipped
-//! in float32, and `0.001 * u**2` and `3.0 / (m l^2) * u` are float32 products widened only when
-//! added to a float64. Squares are numpy's `x ** 2`, the C library's `pow(x, 2)`, which is not
-//! always `x * x`; sines and cosines are the C library's too, as numpy's are on a machine without
-//! AVX-512 (numpy may use its own vectorised ones there). The observation is float32, as
+//! one step from a state gives Gymnasium's observation and reward (crates/vts-env-py/tests/
+//! test_pendulum.py checks each step from the same state over 8,000 steps: the reward bit for
+//! bit, the observation to one float32 ulp). Gymnasium's state is float64, but its action space
+//! is float32, and under numpy 2 a float32 scalar times a Python float stays float32: the torque
+//! is rounded to float32, clipped in float32, and `0.001 * u**2` and `3.0 / (m l^2) * u` are
+//! float32 products widened only when added to a float64. Squares are numpy's `x ** 2`, the C
+//! library's `pow(x, 2)`, which is not always `x * x`; sines and cosines are the C library's,
+//! which numpy's are on some CPUs but not on others (numpy may use its own vectorised ones with
+//! AVX-512, which can differ in the last bit). The observation is float32, as
 //! Gymnasium's. A NaN or infinite action is refused (Gymnasium would carry the NaN into the
 //! state), and the episode only ever truncates, never terminates.
 //!
