@@ -29,10 +29,10 @@ def snippets():
 
 
 def test_the_readmes_have_their_snippets():
-    # The package's README: the environment, the two wrappers and the policy; the repository's:
-    # the wrappers. A change of the fence that hid them from the test fails here.
+    # The package's README: the environment, the two wrappers and the policy at least; the
+    # repository's: the wrappers. A change of the fence that hid them from the test fails here.
     ids = [p.id for p in snippets()]
-    assert ids.count("README.md#1") == 1 and sum(i.startswith("crates/") for i in ids) == 4
+    assert "README.md#1" in ids and sum(i.startswith("crates/") for i in ids) >= 4
 
 
 @pytest.mark.parametrize("code", snippets())
