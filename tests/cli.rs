@@ -1285,3 +1285,247 @@ fn a_resume_under_other_arithmetic_says_so_and_one_under_the_same_does_not() {
     assert!(status.starts_with("finished"), "it trains on: {status}");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// A shipped policy file copied into `dir`, for the tests that need one and no training.
+fn shipped_policy(dir: &Path) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let to = dir.join("moseac.safetensors");
+    std::fs::copy(
+        root.join("docs/results/paper-budget/policies/moseac.safetensors"),
+        &to,
+    )
+    .unwrap();
+    to
+}
+
+/// Runs `vts` with `args`, expecting exit 2 and a message holding every one of `says`, once.
+fn refused(args: &[&str], says: &[&str]) -> String {
+    let out = vts().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}\nstderr: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    for s in says {
+        assert!(err.contains(s), "{args:?} should say {s:?}: {err}");
+    }
+    assert_eq!(err.matches("error:").count(), 1, "said once: {err}");
+    err
+}
+
+#[test]
+fn sizes_past_their_limits_exit_2_naming_the_key_value_and_limit_before_any_work() {
+    let dir = scratch("limits");
+    let policy = shipped_policy(&dir);
+    let p = policy.to_str().unwrap();
+    let run = dir.join("run");
+    let r = run.to_str().unwrap();
+    refused(
+        &["eval", "--policy", p, "--tasks", "1000000000000"],
+        &["--tasks", "1000000000000", "1..=100000"],
+    );
+    refused(
+        &["eval", "--policy", p, "--tasks", "9223372036854775807"],
+        &["--tasks", "1..=100000"],
+    );
+    refused(
+        &["eval", "--policy", p, "--seed", "18446744073709551615"],
+        &["--seed", "18446744073709551615", "9223372036854775807"],
+    );
+    fn train<'a>(r: &'a str, set: &'a str) -> [&'a str; 7] {
+        ["train", "--algo", "moseac", "--run-dir", r, "--set", set]
+    }
+    refused(
+        &[
+            "train",
+            "--algo",
+            "moseac",
+            "--run-dir",
+            r,
+            "--seed",
+            "18446744073709551615",
+        ],
+        &["--seed", "9223372036854775807"],
+    );
+    refused(
+        &train(r, "train.eval_episodes=9223372036854775807"),
+        &["train.eval_episodes", "9223372036854775807", "100000"],
+    );
+    refused(
+        &train(r, "env.world_half_extent=1e308"),
+        &["env.world_half_extent must be > 0 metres and <= 1000000, got 1e308"],
+    );
+    refused(&train(r, "env.t_max=1e308"), &["env.t_max", "got 1e308"]);
+    refused(
+        &train(r, "sac.hidden=[100000000]"),
+        &["sac.hidden", "[100000000]", "4096"],
+    );
+    let err = refused(
+        &train(r, "sac.buffer_capacity=18446744073709551615"),
+        &[
+            "sac.buffer_capacity",
+            "18446744073709551615",
+            "9223372036854775807",
+        ],
+    );
+    assert!(!err.contains("invalid type: string"), "{err}");
+    refused(
+        &train(r, "sac.buffer_capacity=1000000000000"),
+        &["sac.buffer_capacity", "10000000"],
+    );
+    // Refused before the run directory exists: no status says "running".
+    assert!(
+        !run.exists(),
+        "a refused configuration made {}",
+        run.display()
+    );
+    // The policy file's environment and the rollout's and evaluation's --env are checked alike.
+    refused(
+        &[
+            "rollout",
+            "--policy",
+            p,
+            "--task",
+            "0,0,0.5,0.5,-0.5,0.5",
+            "--env",
+            "world_half_extent=9e307",
+        ],
+        &["env.world_half_extent", "9e307", "1000000"],
+    );
+    refused(
+        &[
+            "eval",
+            "--policy",
+            p,
+            "--tasks",
+            "3",
+            "--env",
+            "world_half_extent=9e307",
+            "--out",
+            dir.join("o.csv").to_str().unwrap(),
+        ],
+        &["env.world_half_extent", "9e307"],
+    );
+    // A device without end is not read to its end.
+    refused(&["eval", "--policy", "/dev/zero"], &["--policy"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn outputs_that_would_replace_an_input_are_refused_and_devices_written_in_place() {
+    let dir = scratch("outputs");
+    let policy = shipped_policy(&dir);
+    let p = policy.to_str().unwrap();
+    let before = std::fs::read(&policy).unwrap();
+    // A run directory's own files: refused before its checkpoint is even read.
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("config.toml"), "algo = \"moseac\"\n").unwrap();
+    std::fs::write(run.join("checkpoint.ckpt"), "a checkpoint").unwrap();
+    std::fs::write(run.join("metrics.csv"), "step\n").unwrap();
+    let r = run.to_str().unwrap();
+    for own in ["checkpoint.ckpt", "lock", "config.toml", "status"] {
+        let out = run.join(own);
+        refused(
+            &["export", "--run", r, "--out", out.to_str().unwrap()],
+            &["--out", "the run's own"],
+        );
+    }
+    refused(
+        &[
+            "eval",
+            "--run",
+            r,
+            "--out",
+            run.join("metrics.csv").to_str().unwrap(),
+        ],
+        &["--out", "the run's own metrics.csv"],
+    );
+    assert_eq!(
+        std::fs::read(run.join("checkpoint.ckpt")).unwrap(),
+        b"a checkpoint"
+    );
+    assert!(!run.join("lock").exists());
+    // The input itself, and a directory.
+    refused(&["eval", "--policy", p, "--out", p], &["is the input"]);
+    refused(
+        &["eval", "--policy", p, "--out", dir.to_str().unwrap()],
+        &["is a directory"],
+    );
+    refused(
+        &[
+            "rollout",
+            "--policy",
+            p,
+            "--task",
+            "0,0,0.5,0.5,-0.5,0.5",
+            "--svg",
+            p,
+        ],
+        &["--svg", "is the input"],
+    );
+    assert_eq!(std::fs::read(&policy).unwrap(), before);
+    // A device is written in place: /dev/null stays a device.
+    run_ok(vts().args(["eval", "--policy", p, "--tasks", "2", "--out", "/dev/null"]));
+    assert!(std::fs::metadata("/dev/null").is_ok_and(|m| !m.is_file()));
+    // A full disk: exit 1, said, and nothing left behind.
+    if Path::new("/dev/full").exists() {
+        let out = vts()
+            .args(["eval", "--policy", p, "--tasks", "2", "--out", "/dev/full"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("/dev/full") && !err.contains("panicked"),
+            "{err}"
+        );
+        assert!(std::fs::metadata("/dev/full").is_ok_and(|m| !m.is_file()));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn rollout_ends_quietly_when_its_reader_goes_and_says_so_on_a_full_disk() {
+    use std::io::Read;
+    let dir = scratch("pipe");
+    // A thousand steps standing still (no force, so no event ends the episode): far more
+    // output than a pipe holds.
+    let actions = dir.join("still.csv");
+    std::fs::write(&actions, "0.01,0,0\n".repeat(1000)).unwrap();
+    let a = actions.to_str().unwrap();
+    let args = [
+        "rollout",
+        "--task",
+        "0,0,0.5,0.5,-0.5,0.5",
+        "--actions",
+        a,
+        "--max-steps",
+        "100000",
+    ];
+    let mut child = vts()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 16];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    // The read end is closed here, as `head -1` closes it.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.is_empty(), "quiet: {err}");
+    if Path::new("/dev/full").exists() {
+        let out = vts()
+            .args(args)
+            .stdout(std::fs::File::create("/dev/full").unwrap())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("writing standard output") && !err.contains("panicked"),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -76,7 +76,8 @@ pub struct LoopConfig {
     pub normalize_obs: bool,
     /// Environment steps between evaluations, at least 1.
     pub eval_every: u64,
-    /// Episodes per evaluation (deterministic policy, fixed tasks), at least 1.
+    /// Episodes per evaluation (deterministic policy, fixed tasks), from 1 to
+    /// [`vts_run::protocol::MAX_EVAL_TASKS`].
     pub eval_episodes: usize,
     /// Seed of the tasks evaluations run on.
     pub eval_seed: u64,
@@ -124,11 +125,12 @@ impl LoopConfig {
                 return Err(vts_core::ConfigError::new(key, "an integer >= 1", 0));
             }
         }
-        if self.eval_episodes == 0 {
+        let max_tasks = vts_run::protocol::MAX_EVAL_TASKS as usize;
+        if !(1..=max_tasks).contains(&self.eval_episodes) {
             return Err(vts_core::ConfigError::new(
                 "eval_episodes",
-                "an integer >= 1",
-                0,
+                &format!("an integer >= 1 and <= {max_tasks} (episodes)"),
+                self.eval_episodes,
             ));
         }
         Ok(())
@@ -169,6 +171,7 @@ fn toml_error(text: &str, e: toml::de::Error) -> ConfigError {
         .replace("expected u64", "expected an integer >= 0")
         .replace("expected u32", "expected an integer in [0, 4294967295]")
         .replace("expected f64", "expected a number");
+    let message = vts_core::shorten_numbers(&message);
     match e.span().and_then(|span| key_at(text, span.start)) {
         Some(key) => ConfigError::Parse { key, message },
         None => ConfigError::Toml(e),

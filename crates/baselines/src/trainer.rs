@@ -631,6 +631,15 @@ pub fn action_mapping(config: &RunConfig) -> ActionMapping {
 /// the policy's own shape, for [`Evaluator`] (`vts eval --policy`).
 pub fn policy_run(file: &PolicyFile) -> Result<(RunConfig, Reward), TrainError> {
     let config = RunConfig::from_toml(&file.info.config_toml)?;
+    // The file names the algorithm twice, in its metadata and in its configuration: a name that
+    // is not the configuration's ("nonsense", empty) is a file that was changed.
+    if file.info.algorithm != config.algo.name() {
+        return Err(TrainError::PolicyConfig(format!(
+            "its algorithm is {:?}, its configuration's {:?}",
+            file.info.algorithm,
+            config.algo.name()
+        )));
+    }
     let reward = match &file.info.reward_state {
         Some(json) => serde_json::from_str(json)
             .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,

@@ -203,12 +203,13 @@ const CASES: &[Case] = &[
         "sac.batch_size",
         "expected an integer >= 0",
     ),
-    // Above the buffer: reported at buffer_capacity, which must hold one batch.
+    // Past its own limit, before the buffer it must fit in is looked at (a batch above the
+    // buffer is reported at buffer_capacity, below).
     case(
         "sac.batch_size",
         &["2000000"],
-        "sac.buffer_capacity",
-        ">= batch_size (2000000)",
+        "sac.batch_size",
+        "<= 16384 (transitions)",
     ),
     case(
         "sac.buffer_capacity",
@@ -744,4 +745,166 @@ proptest! {
             prop_assert!(err.is_none(), "{name}: {} = {x}: {err:?}", k.key);
         }
     }
+}
+
+/// Every key of `table`, tables included, by its dotted path, in the order of the file.
+fn all_keys(table: &Table, prefix: &str, out: &mut Vec<String>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        out.push(key.clone());
+        if let Value::Table(inner) = v {
+            all_keys(inner, &key, out);
+        }
+    }
+}
+
+/// Sets the dotted `key` of `table` to `value`, unless an earlier change replaced a table on
+/// its way.
+fn set_leaf(table: &mut Table, key: &str, value: Value) {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        match t.get_mut(*p).and_then(Value::as_table_mut) {
+            Some(inner) => t = inner,
+            None => return,
+        }
+    }
+    t.insert(parts[parts.len() - 1].to_owned(), value);
+}
+
+/// The values a hostile or careless user types: the edges of every integer type, huge and tiny
+/// floats, NaN and the infinities, words, empty and huge lists, tables where a number belongs.
+fn hostile() -> impl Strategy<Value = Value> {
+    prop_oneof![
+        prop_oneof![
+            Just(i64::MAX),
+            Just(i64::MIN),
+            Just(u32::MAX as i64 + 1),
+            Just(2_147_483_648),
+            Just(1_000_000_000_000),
+            Just(100_000_000),
+            Just(-1),
+            Just(0),
+            Just(1),
+        ]
+        .prop_map(Value::Integer),
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(1e308),
+            Just(9e307),
+            Just(1e300),
+            Just(-1e300),
+            Just(1e-300),
+            Just(5e-324),
+            Just(0.0),
+            Just(-0.0),
+        ]
+        .prop_map(Value::Float),
+        any::<i64>().prop_map(Value::Integer),
+        any::<f64>().prop_map(Value::Float),
+        "[a-z_]{0,12}".prop_map(Value::String),
+        Just(Value::Boolean(true)),
+        prop::collection::vec(
+            prop_oneof![Just(100_000_000i64), Just(0), Just(4096), Just(1)],
+            0..12
+        )
+        .prop_map(|v| Value::Array(v.into_iter().map(Value::Integer).collect())),
+        Just(Value::Table(Table::new())),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// A few hundred random mutations of the shipped configurations (every `configs/*.toml`,
+    /// under each preset), one to three keys each set to a hostile value, as `vts train --set`
+    /// would lay them over the preset: parsing and validation return (exit 0 or 2 in `vts`),
+    /// never panic, and a configuration they accept allocates no more than the documented
+    /// bounds: the replay buffer, the hidden layers, the evaluation set and the environment's
+    /// limits.
+    #[test]
+    fn mutated_configs_are_accepted_within_bounds_or_refused_by_name(
+        base in 0..(Algo::ALL.len() * Preset::ALL.len()),
+        picks in prop::collection::vec((any::<prop::sample::Index>(), hostile()), 1..4),
+    ) {
+        let (name, mut table) = bases().swap_remove(base);
+        let mut keys = Vec::new();
+        all_keys(&table, "", &mut keys);
+        for (pick, value) in picks {
+            let key = pick.get(&keys).clone();
+            set_leaf(&mut table, &key, value);
+        }
+        let text = toml::to_string(&table).unwrap();
+        match RunConfig::from_toml(&text) {
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assert!(!msg.is_empty() && !msg.contains('\n'), "{name}: {msg}");
+                // A message shows a number in at most 30 characters (1e308, not 309 digits).
+                prop_assert!(
+                    !msg.split(|c: char| !c.is_ascii_digit()).any(|d| d.len() > 30),
+                    "{name}: {msg}"
+                );
+            }
+            Ok(cfg) => {
+                let s = &cfg.sac;
+                prop_assert!(s.buffer_capacity <= sac::SacConfig::MAX_BUFFER_CAPACITY);
+                prop_assert!(
+                    sac::ReplayBuffer::bytes(cfg.env_obs_dim(), cfg.action_dim(), s.buffer_capacity)
+                        <= sac::ReplayBuffer::bytes(11, 3, sac::SacConfig::MAX_BUFFER_CAPACITY)
+                );
+                prop_assert!(s.batch_size <= sac::SacConfig::MAX_BATCH_SIZE);
+                prop_assert!(s.hidden.len() <= sac::SacConfig::MAX_HIDDEN_LAYERS);
+                prop_assert!(s.hidden.iter().all(|&w| w <= sac::SacConfig::MAX_HIDDEN_WIDTH));
+                prop_assert!(s.hidden_weights() <= sac::SacConfig::MAX_HIDDEN_WEIGHTS);
+                prop_assert!(
+                    cfg.train.eval_episodes <= vts_run::protocol::MAX_EVAL_TASKS as usize
+                );
+                let e = &cfg.env;
+                prop_assert!(e.world_half_extent <= vts_env::limits::MAX_WORLD_HALF_EXTENT);
+                prop_assert!(e.t_max <= vts_env::limits::MAX_T_MAX);
+                // The evaluation tasks draw without panicking.
+                vts_env::evaluation_tasks(cfg.train.eval_seed, 2, e);
+            }
+        }
+    }
+}
+
+/// Every size has its bound at the bound itself and is refused one past it, by its key.
+#[test]
+fn each_size_is_refused_one_past_its_bound() {
+    let base = baselines::paper_config(Algo::Moseac);
+    let refused = |cfg: RunConfig, key: &str| {
+        let msg = cfg.validate().unwrap_err().to_string();
+        assert!(msg.starts_with(key), "{key}: {msg}");
+    };
+    let mut cfg = base.clone();
+    cfg.sac.buffer_capacity = sac::SacConfig::MAX_BUFFER_CAPACITY;
+    cfg.sac.batch_size = sac::SacConfig::MAX_BATCH_SIZE;
+    cfg.sac.hidden = vec![sac::SacConfig::MAX_HIDDEN_WIDTH; 2];
+    cfg.train.eval_episodes = vts_run::protocol::MAX_EVAL_TASKS as usize;
+    cfg.validate().unwrap();
+    let mut c = cfg.clone();
+    c.sac.buffer_capacity += 1;
+    refused(c, "sac.buffer_capacity");
+    let mut c = cfg.clone();
+    c.sac.batch_size += 1;
+    refused(c, "sac.batch_size");
+    let mut c = cfg.clone();
+    c.sac.hidden = vec![sac::SacConfig::MAX_HIDDEN_WIDTH + 1];
+    refused(c, "sac.hidden");
+    let mut c = cfg.clone();
+    c.sac.hidden = vec![1; sac::SacConfig::MAX_HIDDEN_LAYERS + 1];
+    refused(c, "sac.hidden");
+    let mut c = cfg.clone();
+    c.sac.hidden = vec![sac::SacConfig::MAX_HIDDEN_WIDTH; 3];
+    refused(c, "sac.hidden");
+    let mut c = cfg;
+    c.train.eval_episodes += 1;
+    refused(c, "train.eval_episodes");
 }

@@ -26,11 +26,12 @@ pub struct EvalArgs {
     /// vts-policy without libtorch, gives the same CSV as the checkpoint it came from.
     #[arg(long, conflicts_with_all = ["run", "checkpoint"])]
     policy: Option<PathBuf>,
-    /// The number of tasks (at least 1).
-    #[arg(long, default_value_t = vts_run::protocol::EVAL_TASKS as usize, value_parser = RangedU64ValueParser::<usize>::new().range(1..))]
+    /// The number of tasks, from 1 to 100000 (`vts_run::protocol::MAX_EVAL_TASKS`).
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_TASKS as usize, value_parser = RangedU64ValueParser::<usize>::new().range(1..=vts_run::protocol::MAX_EVAL_TASKS as u64))]
     tasks: usize,
-    /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm.
-    #[arg(long, default_value_t = vts_run::protocol::EVAL_SEED)]
+    /// Seed of the evaluation set: the same seed gives the same tasks for every algorithm. From 0
+    /// to 9223372036854775807, as a run's `train.eval_seed`.
+    #[arg(long, default_value_t = vts_run::protocol::EVAL_SEED, value_parser = clap::value_parser!(u64).range(..=vts_run::protocol::MAX_SEED))]
     seed: u64,
     /// Output CSV (default <run>/eval.csv; with --policy FILE, FILE's name with .eval.csv).
     #[arg(long)]
@@ -56,6 +57,16 @@ pub struct EvalArgs {
 /// `eval_step<N>.csv` for the checkpoint of step N, so the run's final `eval.csv` is never a
 /// mid-run one.
 pub fn eval(args: EvalArgs) -> Result<(), Failure> {
+    if let Some(out) = &args.out {
+        let input = args.policy.clone().or_else(|| args.checkpoint.clone());
+        let ckpt = args.run.as_ref().map(|r| r.join(CHECKPOINT));
+        let inputs: Vec<&Path> = input
+            .iter()
+            .chain(ckpt.iter())
+            .map(|p| p.as_path())
+            .collect();
+        vts_run::output::check_output("--out", out, &inputs).map_err(Failure::input)?;
+    }
     if let Some(path) = &args.policy {
         return eval_policy(path, &args);
     }

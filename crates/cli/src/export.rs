@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use anyhow::anyhow;
 use clap::Args;
 use vts_run::files::{CHECKPOINT, POLICY};
 
@@ -33,12 +32,14 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
         .checkpoint
         .clone()
         .unwrap_or_else(|| args.run.join(CHECKPOINT));
+    let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
+    vts_run::output::check_output("--out", &out, &[&ckpt]).map_err(Failure::input)?;
     let live = rundir::writer(&args.run);
     let trainer = eval::load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     let file = trainer.export_policy(commit()).map_err(Failure::run)?;
-    let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
-    file.write(&out)
-        .map_err(|e| Failure::input(anyhow!("--out: {e}")))?;
+    let bytes = file.to_bytes().map_err(Failure::run)?;
+    vts_run::output::write_bytes(&out, &bytes, "safetensors.tmp")
+        .map_err(|e| Failure::write(&format!("--out {}", out.display()), e))?;
     let widths: Vec<String> = std::iter::once(file.obs_dim())
         .chain(file.hidden.iter().map(|l| l.outputs))
         .chain([file.mean.outputs])

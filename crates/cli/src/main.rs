@@ -4,8 +4,10 @@
 //! names it) holding the resolved `config.toml`, `metrics.csv`, `train.log`, `checkpoint.ckpt`
 //! (and `checkpoint.prev.ckpt`, the one before it), a `status` file and a `lock` file (one
 //! process writes a run: see `rundir`); `vts export` adds `policy.safetensors`, the
-//! deterministic policy for `vts-policy`. Exit codes: 0 success, 2 bad input (a directory another
-//! process holds included), 1 failure during the run.
+//! deterministic policy for `vts-policy`. Exit codes: 0 success (and a reader of standard output
+//! that closed the pipe, as `vts rollout | head -1`), 2 bad input (a directory another process
+//! holds, and an output path that would replace an input, included), 1 failure during the run
+//! (a full disk included, in every command: see [`DISK_FULL`]).
 
 mod bench;
 mod board;
@@ -16,6 +18,7 @@ mod overrides;
 mod peak;
 mod rollout;
 mod rundir;
+mod stdout;
 mod steplog;
 mod train;
 
@@ -74,6 +77,34 @@ impl Failure {
             error: error.into(),
         }
     }
+}
+
+/// The exit code of a write that found the disk full (ENOSPC, or a quota), in every command: a
+/// failure during the run (1), not bad input, whatever file it was writing. The message says
+/// the disk is full and which file; the file it would have replaced is left as it was.
+pub const DISK_FULL: u8 = 1;
+
+impl Failure {
+    /// A write of `what` that failed: a full disk exits with [`DISK_FULL`], any other error as
+    /// bad input (an output path that cannot be written: a missing folder, no permission).
+    pub fn write(what: &str, error: std::io::Error) -> Self {
+        if is_disk_full(&error) {
+            Self {
+                code: DISK_FULL,
+                error: anyhow::anyhow!("{what}: the disk is full ({error}); nothing was replaced"),
+            }
+        } else {
+            Self::input(anyhow::anyhow!("{what}: {error}"))
+        }
+    }
+}
+
+/// Whether `error` is a full disk or an exceeded quota.
+fn is_disk_full(error: &std::io::Error) -> bool {
+    matches!(
+        error.kind(),
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded
+    )
 }
 
 /// `?` on an anyhow error in the middle of a run.

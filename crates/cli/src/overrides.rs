@@ -15,12 +15,26 @@ fn merge(base: &mut Table, over: Table, path: &str) -> Result<()> {
     Ok(baselines::merge(base, over, path)?)
 }
 
-/// Parses the value of `--set key=value` as TOML, or as a bare string (`surface=ice`).
-fn parse_value(text: &str) -> Value {
-    toml::from_str::<Table>(&format!("v = {text}"))
+/// Parses the value of `--set key=value` as TOML, or as a bare string (`surface=ice`). A
+/// number TOML cannot hold (an integer past `i64::MAX`, such as 18446744073709551615) is an
+/// error naming the key, the value and the range, not a string that a number key then refuses
+/// as "invalid type: string".
+fn parse_value(key: &str, text: &str) -> Result<Value> {
+    if let Some(v) = toml::from_str::<Table>(&format!("v = {text}"))
         .ok()
         .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| Value::String(text.to_owned()))
+    {
+        return Ok(v);
+    }
+    let digits = text.strip_prefix(['+', '-']).unwrap_or(text);
+    if !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit() || c == '_') {
+        bail!(
+            "{key} must be an integer from {} to {} (the range of a TOML integer), got {text}",
+            i64::MIN,
+            i64::MAX
+        );
+    }
+    Ok(Value::String(text.to_owned()))
 }
 
 /// `value` at the dotted path `parts`, as nested tables.
@@ -98,8 +112,9 @@ pub fn with_env(config: &RunConfig, envs: &[String]) -> Result<RunConfig> {
         if key.is_empty() || key.contains('.') {
             bail!("--env {s}: the key is one of [env]'s: {keys}");
         }
-        set(&mut table, &format!("env.{key}"), parse_value(value.trim()))
-            .with_context(|| format!("--env {s}"))?;
+        let dotted = format!("env.{key}");
+        let value = parse_value(&dotted, value.trim()).with_context(|| format!("--env {s}"))?;
+        set(&mut table, &dotted, value).with_context(|| format!("--env {s}"))?;
     }
     let all = env_flags(envs);
     let text = toml::to_string(&table).expect("a TOML table serialises");
@@ -167,8 +182,8 @@ pub fn resolve(
         let Some((key, value)) = s.split_once('=') else {
             bail!("--set {s}: expected key=value, e.g. --set sac.actor_lr=2e-4");
         };
-        set(&mut table, key.trim(), parse_value(value.trim()))
-            .with_context(|| format!("--set {s}"))?;
+        let value = parse_value(key.trim(), value.trim()).with_context(|| format!("--set {s}"))?;
+        set(&mut table, key.trim(), value).with_context(|| format!("--set {s}"))?;
     }
     for (key, value) in extra {
         set(&mut table, key, value.clone())?;

@@ -131,10 +131,7 @@ fn print_line(
         terminated,
         truncated,
     };
-    println!(
-        "{}",
-        serde_json::to_string(&line).expect("a rollout line serialises")
-    );
+    crate::stdout::line(&serde_json::to_string(&line).expect("a rollout line serialises"));
 }
 
 /// Prints one decision of a policy's rollout and keeps its point for the figure.
@@ -179,6 +176,18 @@ fn changed_env(
 
 /// `vts rollout`.
 pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
+    if let Some(svg) = &args.svg {
+        let ckpt = args
+            .run
+            .as_ref()
+            .map(|r| r.join(vts_run::files::CHECKPOINT));
+        let inputs: Vec<&std::path::Path> = [&args.actions, &args.policy, &ckpt]
+            .into_iter()
+            .flatten()
+            .map(|p| p.as_path())
+            .collect();
+        vts_run::output::check_output("--svg", svg, &inputs).map_err(Failure::input)?;
+    }
     let task = parse_task(&args.task).map_err(Failure::input)?;
     let mut points = Vec::new();
     let env_cfg;

@@ -40,11 +40,11 @@ pub struct TrainArgs {
     /// Override one key, as a dotted path: --set sac.actor_lr=2e-4 (repeatable, applied last).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
-    /// Seed of the run.
-    #[arg(long)]
+    /// Seed of the run, from 0 to 9223372036854775807 (the largest integer config.toml holds).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=vts_run::protocol::MAX_SEED))]
     seed: Option<u64>,
-    /// Environment steps to train for (at least 1).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Environment steps to train for (at least 1, at most 9223372036854775807).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=vts_run::protocol::MAX_SEED))]
     steps: Option<u64>,
     /// The run directory (default runs/<env>__<algo>__<seed>__<timestamp>).
     #[arg(long)]
@@ -56,11 +56,11 @@ pub struct TrainArgs {
     /// cpu or cuda.
     #[arg(long)]
     device: Option<String>,
-    /// Environment steps between evaluations (at least 1).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Environment steps between evaluations (at least 1, at most 9223372036854775807).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=vts_run::protocol::MAX_SEED))]
     eval_every: Option<u64>,
-    /// Environment steps between checkpoints (at least 1).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Environment steps between checkpoints (at least 1, at most 9223372036854775807).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=vts_run::protocol::MAX_SEED))]
     checkpoint_every: Option<u64>,
     /// Gradient steps between the `train/` scalars of the run's TensorBoard file
     /// (events.out.tfevents.vts); 0 writes no TensorBoard file.

@@ -52,9 +52,25 @@ pub struct Batch {
 }
 
 impl ReplayBuffer {
+    /// The bytes a buffer of `capacity` transitions reserves ([`ReplayBuffer::new`]): a row of
+    /// `2 * obs_dim + action_dim + 3` `f32`s per transition, saturating at `usize::MAX`.
+    ///
+    /// ```
+    /// assert_eq!(sac::ReplayBuffer::bytes(11, 3, 1_000_000), 112_000_000);
+    /// ```
+    pub fn bytes(obs_dim: usize, action_dim: usize, capacity: usize) -> usize {
+        Self::row_of(obs_dim, action_dim)
+            .saturating_mul(capacity)
+            .saturating_mul(std::mem::size_of::<f32>())
+    }
+
+    fn row_of(obs_dim: usize, action_dim: usize) -> usize {
+        2 * obs_dim + action_dim + 3
+    }
+
     /// A buffer for `capacity` transitions. The memory is reserved now and filled as it goes.
     pub fn new(obs_dim: usize, action_dim: usize, capacity: usize) -> Self {
-        let row = 2 * obs_dim + action_dim + 3;
+        let row = Self::row_of(obs_dim, action_dim);
         Self {
             obs_dim,
             action_dim,
@@ -68,7 +84,7 @@ impl ReplayBuffer {
     }
 
     fn row(&self) -> usize {
-        2 * self.obs_dim + self.action_dim + 3
+        Self::row_of(self.obs_dim, self.action_dim)
     }
 
     /// The number of transitions held.

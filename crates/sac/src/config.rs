@@ -183,6 +183,37 @@ impl Default for SacConfig {
 impl SacConfig {
     /// The most threads [`SacConfig::threads`] may ask for.
     pub const MAX_THREADS: usize = 64;
+    /// The most hidden layers [`SacConfig::hidden`] may list.
+    pub const MAX_HIDDEN_LAYERS: usize = 8;
+    /// The widest hidden layer, in units (16 times the paper's 256).
+    pub const MAX_HIDDEN_WIDTH: usize = 4096;
+    /// The most weights between hidden layers of one network ([`SacConfig::hidden_weights`]):
+    /// one 4096 x 4096 layer, 64 MiB of `f32`. The learner holds five networks (actor, two
+    /// critics, two targets) and Adam's two moments of three, so about 0.7 GiB at this bound;
+    /// the paper's `[256, 256]` has 65,536.
+    pub const MAX_HIDDEN_WEIGHTS: usize = 1 << 24;
+    /// The largest [`SacConfig::batch_size`], in transitions (64 times the paper's 256): a batch
+    /// of it through a layer of [`SacConfig::MAX_HIDDEN_WIDTH`] is 256 MiB of activations.
+    pub const MAX_BATCH_SIZE: usize = 16_384;
+    /// The largest [`SacConfig::buffer_capacity`], in transitions (10 times the paper's 1e6):
+    /// about 1.1 GB of replay for this environment's 11 observations and 3 outputs
+    /// ([`ReplayBuffer::bytes`](crate::ReplayBuffer::bytes)).
+    pub const MAX_BUFFER_CAPACITY: usize = 10_000_000;
+
+    /// The number of weights between consecutive hidden layers of one network (the sum of
+    /// `hidden[i] * hidden[i + 1]`), saturating at `usize::MAX`; the layers to and from the
+    /// inputs and outputs add `hidden[0] * (inputs + 1)` and `hidden[last] * (outputs + 1)`.
+    ///
+    /// ```
+    /// let cfg = sac::SacConfig::default();
+    /// assert_eq!(cfg.hidden_weights(), 256 * 256);
+    /// ```
+    pub fn hidden_weights(&self) -> usize {
+        self.hidden
+            .windows(2)
+            .map(|w| w[0].saturating_mul(w[1]))
+            .fold(0usize, usize::saturating_add)
+    }
 
     /// Checks every value; the error names the first bad key (relative to this section, such as
     /// `entropy.auto.lr`), its valid range and the value given.
@@ -211,6 +242,8 @@ impl SacConfig {
             "in [0, 1)",
             self.gamma,
         )?;
+        // The sizes are checked before anything is built from them: a width of 1e8 would
+        // otherwise ask libtorch for tens of gigabytes.
         check(
             !self.hidden.is_empty() && !self.hidden.contains(&0),
             "hidden",
@@ -218,9 +251,34 @@ impl SacConfig {
             format!("{:?}", self.hidden),
         )?;
         check(
-            self.batch_size >= 1,
+            self.hidden.len() <= Self::MAX_HIDDEN_LAYERS
+                && self.hidden.iter().all(|&w| w <= Self::MAX_HIDDEN_WIDTH),
+            "hidden",
+            &format!(
+                "at most {} layers, each at most {} wide",
+                Self::MAX_HIDDEN_LAYERS,
+                Self::MAX_HIDDEN_WIDTH
+            ),
+            format!("{:?}", self.hidden),
+        )?;
+        check(
+            self.hidden_weights() <= Self::MAX_HIDDEN_WEIGHTS,
+            "hidden",
+            &format!(
+                "layers with at most {} weights between them in all (the sum of the products \
+                 of neighbouring widths; this list has {})",
+                Self::MAX_HIDDEN_WEIGHTS,
+                self.hidden_weights()
+            ),
+            format!("{:?}", self.hidden),
+        )?;
+        check(
+            (1..=Self::MAX_BATCH_SIZE).contains(&self.batch_size),
             "batch_size",
-            "an integer >= 1 (transitions)",
+            &format!(
+                "an integer >= 1 and <= {} (transitions)",
+                Self::MAX_BATCH_SIZE
+            ),
             self.batch_size,
         )?;
         check(
@@ -267,9 +325,13 @@ impl SacConfig {
             self.tau,
         )?;
         check(
-            self.buffer_capacity >= self.batch_size,
+            (self.batch_size..=Self::MAX_BUFFER_CAPACITY).contains(&self.buffer_capacity),
             "buffer_capacity",
-            &format!("an integer >= batch_size ({}) transitions", self.batch_size),
+            &format!(
+                "an integer >= batch_size ({}) and <= {} transitions",
+                self.batch_size,
+                Self::MAX_BUFFER_CAPACITY
+            ),
             self.buffer_capacity,
         )?;
         check(

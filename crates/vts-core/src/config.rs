@@ -31,11 +31,21 @@ pub struct ConfigError {
 
 impl ConfigError {
     /// An error for `key`, which should be `expected` but was `got`.
+    ///
+    /// A number written out to more than 24 characters, in `expected` or `got` (a float such as
+    /// 1e308, which Rust writes with all its 309 digits), is shown as [`number`] shows it,
+    /// `1e308`; no integer type has that many digits, so integers are shown as given.
+    ///
+    /// ```
+    /// use vts_core::ConfigError;
+    /// assert_eq!(ConfigError::new("gamma", "in [0, 1)", 1e308).got, "1e308");
+    /// assert_eq!(ConfigError::new("seed", "small", u64::MAX).got, "18446744073709551615");
+    /// ```
     pub fn new(key: &'static str, expected: &str, got: impl ToString) -> Self {
         Self {
             key,
-            expected: expected.to_owned(),
-            got: got.to_string(),
+            expected: shorten_numbers(expected),
+            got: shorten_numbers(&got.to_string()),
         }
     }
 
@@ -64,4 +74,33 @@ pub fn number(x: f64) -> String {
     } else {
         format!("{x:e}")
     }
+}
+
+/// `text` with every number longer than 24 characters (digits, a point, more digits) written
+/// as [`number`] writes it, for a message that quotes another library's (a TOML parser's
+/// "invalid type: floating point `0.000...0069`").
+///
+/// ```
+/// let long = format!("got {}", 1e300);
+/// assert_eq!(vts_core::shorten_numbers(&long), "got 1e300");
+/// assert_eq!(vts_core::shorten_numbers("got 18446744073709551615"), "got 18446744073709551615");
+/// ```
+pub fn shorten_numbers(text: &str) -> String {
+    let is_num = |c: char| c.is_ascii_digit() || c == '.';
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        out.push_str(&rest[..start]);
+        let len = rest[start..]
+            .find(|c| !is_num(c))
+            .unwrap_or(rest.len() - start);
+        let token = &rest[start..start + len];
+        match token.parse::<f64>() {
+            Ok(x) if token.len() > 24 => out.push_str(&number(x)),
+            _ => out.push_str(token),
+        }
+        rest = &rest[start + len..];
+    }
+    out.push_str(rest);
+    out
 }

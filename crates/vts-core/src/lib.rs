@@ -36,7 +36,7 @@ mod reward;
 mod transition;
 
 pub use action::{Action, DurationRange, RangeError};
-pub use config::{ConfigError, number};
+pub use config::{ConfigError, number, shorten_numbers};
 pub use env::{Event, Step, StepError, VtsEnv};
 pub use reward::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 pub use transition::Transition;

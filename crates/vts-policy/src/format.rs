@@ -25,6 +25,15 @@ use crate::{ActionMapping, PolicyError};
 /// The format version this build writes and the only one it reads.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// The largest header (its JSON, in bytes) a policy file may have: 1 MiB, hundreds of times a
+/// written one's.
+pub const MAX_HEADER_BYTES: u64 = 1 << 20;
+
+/// The largest policy file [`PolicyFile::read`] reads, in bytes: 512 MiB, enough for the
+/// widest actor a run may train (8 layers of 4096 units hold under 512 MiB of `f32`), so that a
+/// path such as `/dev/zero` is refused instead of read without end.
+pub const MAX_FILE_BYTES: u64 = 512 << 20;
+
 /// The metadata keys of a policy file.
 pub mod keys {
     /// The format version, [`super::FORMAT_VERSION`] as text; its presence marks a policy file.
@@ -342,16 +351,20 @@ impl PolicyFile {
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");
         let tmp = std::path::PathBuf::from(tmp);
-        std::fs::File::create(&tmp)
+        let written = std::fs::File::create(&tmp)
             .and_then(|mut f| {
                 f.write_all(&bytes)?;
                 f.sync_data()
             })
-            .and_then(|()| std::fs::rename(&tmp, path))
-            .map_err(|source| PolicyError::Io {
-                path: path.to_owned(),
-                source,
-            })?;
+            .and_then(|()| std::fs::rename(&tmp, path));
+        if written.is_err() {
+            // A full disk leaves no partial temporary file behind.
+            let _ = std::fs::remove_file(&tmp);
+        }
+        written.map_err(|source| PolicyError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
             && let Ok(d) = std::fs::File::open(dir)
         {
@@ -361,11 +374,29 @@ impl PolicyFile {
     }
 
     /// Reads the file at `path` (see [`PolicyFile::from_bytes`]).
+    /// At most [`MAX_FILE_BYTES`] are read: a longer file (or a device without end) is refused.
     pub fn read(path: &Path) -> Result<Self, PolicyError> {
-        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
+        use std::io::Read;
+        let io = |source| PolicyError::Io {
             path: path.to_owned(),
             source,
-        })?;
+        };
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        // The length and the first byte of the header first: what is not a policy file at all
+        // (`/dev/zero`, a CSV) is refused before the rest is read.
+        let mut bytes = Vec::new();
+        (&mut file).take(9).read_to_end(&mut bytes).map_err(io)?;
+        if bytes.len() < 9 || bytes[8] != b'{' {
+            return Self::from_bytes(&bytes);
+        }
+        file.take(MAX_FILE_BYTES + 1 - 9)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(PolicyError::NotSafetensors {
+                why: format!("it is longer than a policy file's limit of {MAX_FILE_BYTES} bytes"),
+            });
+        }
         Self::from_bytes(&bytes)
     }
 
@@ -499,10 +530,13 @@ fn parse_safetensors(bytes: &[u8]) -> Result<SafeTensors<'_>, PolicyError> {
         ));
     };
     let n = u64::from_le_bytes(len.try_into().expect("8 bytes"));
-    // safetensors' own limit on a header, 100 MB: a larger length is not a header's.
-    if n > 100_000_000 {
+    // A policy's header names a dozen tensors and holds its run's configuration: a few
+    // kilobytes. Refused before safetensors parses it, which for its own limit of 100 MB of
+    // tiny entries takes gigabytes and seconds.
+    if n > MAX_HEADER_BYTES {
         return not(format!(
-            "its first 8 bytes give a header of {n} bytes, more than any safetensors header"
+            "its first 8 bytes give a header of {n} bytes, more than a policy file's \
+             {MAX_HEADER_BYTES}"
         ));
     }
     match bytes.get(8) {

@@ -58,7 +58,9 @@ mod mapping;
 mod policy;
 
 pub use error::PolicyError;
-pub use format::{Dense, FORMAT_VERSION, PolicyFile, PolicyInfo, keys};
+pub use format::{
+    Dense, FORMAT_VERSION, MAX_FILE_BYTES, MAX_HEADER_BYTES, PolicyFile, PolicyInfo, keys,
+};
 pub use mapping::{ActionMapping, MAX_BASIS};
 pub use policy::Policy;
 

@@ -36,6 +36,7 @@
 //! ```
 
 mod algo;
+pub mod output;
 mod preset;
 mod rows;
 mod status;
@@ -58,6 +59,13 @@ pub mod protocol {
     pub const EVAL_TASKS: u32 = 300;
     /// The seed of the evaluation tasks.
     pub const EVAL_SEED: u64 = 2024;
+    /// The most tasks one evaluation may have (`vts eval --tasks`, `train.eval_episodes`):
+    /// a thousand times the paper's 300, checked before any task is drawn, so that a typo
+    /// cannot ask for terabytes. Each task and its result row take well under a kilobyte.
+    pub const MAX_EVAL_TASKS: u32 = 100_000;
+    /// The largest seed a run can record (`--seed`, `seed`, `train.eval_seed`): TOML's largest
+    /// integer, `i64::MAX`, since a run's `config.toml` holds its seeds.
+    pub const MAX_SEED: u64 = i64::MAX as u64;
 }
 
 /// The folder name of one run of a matrix: `<algo>__seed<k>` (`moseac__seed0`).
@@ -82,22 +90,13 @@ pub fn parse_run_name(name: &str) -> (String, Option<i64>) {
 /// Writes `text` to `path` through a temporary file beside it (its extension replaced by `tmp`:
 /// `config.tmp` for `config.toml`), on the disk before it is renamed into place, so a reader, a
 /// crash of the process or one of the machine sees the old file or the new one, never half of
-/// one or an empty one.
+/// one or an empty one; a failed write removes the temporary file. A device (`/dev/null`) is
+/// written in place ([`output::write_bytes`]).
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
-    use std::io::Write;
-    let tmp = path.with_extension("tmp");
-    std::fs::File::create(&tmp)
-        .and_then(|mut f| {
-            f.write_all(text.as_bytes())?;
-            f.sync_data()
-        })
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|source| Error::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-    sync_parent(path);
-    Ok(())
+    output::write_bytes(path, text.as_bytes(), "tmp").map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })
 }
 
 /// Makes a rename into the directory of `path` durable (its directory entry on the disk), as far

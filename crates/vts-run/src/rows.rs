@@ -348,20 +348,15 @@ pub fn read_eval(path: &Path) -> Result<Vec<EvalRow>, Error> {
 /// Writes `rows` to `path` as `eval.csv`, through a temporary file renamed into place, so a
 /// reader never sees half of it.
 pub fn write_eval(path: &Path, rows: &[EvalRow]) -> Result<(), Error> {
-    let tmp = path.with_extension("csv.tmp");
-    let mut w = csv::Writer::from_path(&tmp).map_err(csv_error(&tmp))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     for row in rows {
-        w.serialize(row).map_err(csv_error(&tmp))?;
+        w.serialize(row).map_err(csv_error(path))?;
     }
     if rows.is_empty() {
-        w.write_record(EVAL_COLUMNS).map_err(csv_error(&tmp))?;
+        w.write_record(EVAL_COLUMNS).map_err(csv_error(path))?;
     }
-    let file = w.into_inner().map_err(|e| io(&tmp)(e.into_error()))?;
-    file.sync_data().map_err(io(&tmp))?;
-    drop(file);
-    fs::rename(&tmp, path).map_err(io(path))?;
-    crate::sync_parent(path);
-    Ok(())
+    let bytes = w.into_inner().map_err(|e| io(path)(e.into_error()))?;
+    crate::output::write_bytes(path, &bytes, "csv.tmp").map_err(io(path))
 }
 
 /// Reads `metrics.csv` for a resume: like [`read_metrics`], except that a last row that cannot
