@@ -100,8 +100,12 @@ impl RewardScheme for SeacConfig {
 }
 
 /// The reward scheme of a run: one of the three the algorithms use, with its state.
+///
+/// Reading one (from a checkpoint or a policy file) checks it as a configuration is checked:
+/// MOSEAC's scheduler checks its own state, and SEAC's weights are [`SeacConfig::validate`]d,
+/// the key named as `seac.w_task`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "lowercase", try_from = "Stored")]
 pub enum Reward {
     /// MOSEAC's adaptive reward.
     Moseac(MoseacScheduler),
@@ -111,7 +115,67 @@ pub enum Reward {
     Task,
 }
 
+/// A [`Reward`] as stored, checked before it becomes one.
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum Stored {
+    Moseac(MoseacScheduler),
+    Seac(StoredSeac),
+    Task,
+}
+
+/// SEAC's weights as stored: a NaN, infinite or null weight reaches [`SeacConfig::validate`],
+/// which names it.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StoredSeac {
+    #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
+    w_task: f64,
+    #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
+    w_energy: f64,
+    #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
+    w_time: f64,
+}
+
+impl TryFrom<Stored> for Reward {
+    type Error = String;
+
+    fn try_from(stored: Stored) -> Result<Self, String> {
+        Ok(match stored {
+            Stored::Moseac(m) => Reward::Moseac(m),
+            Stored::Seac(s) => {
+                let seac = SeacConfig {
+                    w_task: s.w_task,
+                    w_energy: s.w_energy,
+                    w_time: s.w_time,
+                };
+                seac.validate().map_err(|e| e.in_section("seac"))?;
+                Reward::Seac(seac)
+            }
+            Stored::Task => Reward::Task,
+        })
+    }
+}
+
 impl Reward {
+    /// Checks that this scheme is the one `config` makes: the same kind, and for MOSEAC and
+    /// SEAC the same configuration, so that a checkpoint or policy file whose stored state was
+    /// changed, or belongs to another run, is refused rather than evaluated under a reward its
+    /// configuration does not describe.
+    pub fn fits(&self, config: &RewardConfig) -> Result<(), String> {
+        let stored = match (self, config) {
+            (Reward::Moseac(m), RewardConfig::Moseac(c)) if m.config() == c => return Ok(()),
+            (Reward::Seac(s), RewardConfig::Seac(c)) if s == c => return Ok(()),
+            (Reward::Task, RewardConfig::Task {}) => return Ok(()),
+            (Reward::Moseac(m), _) => format!("MOSEAC's under {:?}", m.config()),
+            (Reward::Seac(s), _) => format!("SEAC's under {s:?}"),
+            (Reward::Task, _) => "the task reward's".to_owned(),
+        };
+        Err(format!(
+            "the reward state is {stored}, the configuration's reward {config:?}"
+        ))
+    }
+
     /// A fresh scheme of `config` (MOSEAC's scheduler at its initial alphas); the error names
     /// the key relative to `[reward]`.
     pub fn new(config: RewardConfig) -> Result<Self, vts_core::ConfigError> {

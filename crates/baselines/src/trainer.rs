@@ -257,6 +257,9 @@ impl Trainer {
         config.validate()?;
         let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
+        reward
+            .fits(&config.reward)
+            .map_err(|e| TrainError::State(format!("{}: {e}", path.display())))?;
         let eval = Evaluator::new(config.clone())?;
         // Absent from the checkpoints written before it was recorded; a record that does not
         // read (edited by hand) is only information lost, not a reason to refuse the run.
@@ -645,6 +648,7 @@ pub fn policy_run(file: &PolicyFile) -> Result<(RunConfig, Reward), TrainError> 
             .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,
         None => Reward::new(config.reward).map_err(crate::ConfigError::section("reward"))?,
     };
+    reward.fits(&config.reward).map_err(TrainError::PolicyConfig)?;
     let mapping = action_mapping(&config);
     if file.mapping != mapping {
         return Err(TrainError::PolicyConfig(format!(

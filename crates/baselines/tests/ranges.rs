@@ -908,3 +908,69 @@ fn each_size_is_refused_one_past_its_bound() {
     c.train.eval_episodes += 1;
     refused(c, "train.eval_episodes");
 }
+
+/// `algo`'s policy file at step 0 (the paper's configuration), its reward state's JSON changed by
+/// `edit`, as `vts eval --policy` reads it: the error, or `None` when it is accepted.
+fn policy_with_reward_state(
+    algo: Algo,
+    edit: impl FnOnce(&mut serde_json::Value),
+) -> Option<String> {
+    let mut cfg = baselines::paper_config(algo);
+    cfg.sac.hidden = vec![4];
+    let mut file = baselines::Trainer::new(cfg)
+        .unwrap()
+        .export_policy(None)
+        .unwrap();
+    let mut state: serde_json::Value =
+        serde_json::from_str(file.info.reward_state.as_deref().unwrap()).unwrap();
+    edit(&mut state);
+    file.info.reward_state = Some(state.to_string());
+    baselines::policy_run(&file).err().map(|e| e.to_string())
+}
+
+/// A policy file's stored reward state enters every reward it evaluates: a value out of range
+/// there is refused by its key, as the same value in the configuration is, and a state of another
+/// scheme than the configuration's reward is refused.
+#[test]
+fn a_policy_files_reward_state_out_of_range_is_refused_by_key() {
+    assert_eq!(policy_with_reward_state(Algo::Moseac, |_| {}), None);
+    assert_eq!(policy_with_reward_state(Algo::Seac, |_| {}), None);
+    let moseac = |key: &'static str, v: serde_json::Value| {
+        move |s: &mut serde_json::Value| s["moseac"][key] = v
+    };
+    // JSON has no NaN: serde_json writes one as null, and a hand edit writes a string.
+    for (key, v, named) in [
+        ("alpha_m", serde_json::json!(null), "alpha_m"),
+        ("alpha_m", serde_json::json!("NaN"), "alpha_m"),
+        ("alpha_m", serde_json::json!(-1.0), "alpha_m"),
+        ("alpha_eps", serde_json::json!(5.0), "alpha_eps"),
+    ] {
+        let msg = policy_with_reward_state(Algo::Moseac, moseac(key, v.clone()))
+            .unwrap_or_else(|| panic!("{key} = {v} accepted"));
+        assert!(msg.contains(named), "{key} = {v}: {msg}");
+    }
+    let msg = policy_with_reward_state(Algo::Moseac, |s| {
+        s["moseac"]["config"]["psi"] = serde_json::json!(-1.0)
+    })
+    .expect("psi = -1 accepted");
+    assert!(msg.contains("psi"), "{msg}");
+    for (key, v) in [
+        ("w_task", serde_json::json!(null)),
+        ("w_task", serde_json::json!(-1.0)),
+        ("w_energy", serde_json::json!(-0.5)),
+        ("w_time", serde_json::json!("inf")),
+    ] {
+        let msg = policy_with_reward_state(Algo::Seac, |s| s["seac"][key] = v.clone())
+            .unwrap_or_else(|| panic!("seac {key} = {v} accepted"));
+        assert!(msg.contains(&format!("seac.{key}")), "{key} = {v}: {msg}");
+    }
+    // SEAC's weights under a MOSEAC configuration, and the task reward under SEAC's.
+    let msg = policy_with_reward_state(Algo::Moseac, |s| {
+        *s = serde_json::json!({"seac": {"w_task": 1.0, "w_energy": 0.1, "w_time": 1.0}})
+    })
+    .expect("a SEAC state under MOSEAC accepted");
+    assert!(msg.contains("reward state"), "{msg}");
+    let msg = policy_with_reward_state(Algo::Seac, |s| *s = serde_json::json!("task"))
+        .expect("the task reward's state under SEAC accepted");
+    assert!(msg.contains("reward state"), "{msg}");
+}

@@ -58,7 +58,10 @@ pub struct MoseacScheduler {
 #[serde(deny_unknown_fields)]
 struct State {
     config: MoseacConfig,
+    // A NaN, infinite or null alpha reaches the range checks below, which name it.
+    #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
     alpha_m: f64,
+    #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
     alpha_eps: f64,
     #[serde(with = "vts_core::nonfinite::vec")]
     averages: Vec<f64>,

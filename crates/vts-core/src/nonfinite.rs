@@ -97,3 +97,30 @@ pub mod vec {
             .collect()
     }
 }
+
+/// Reading as [`super::deserialize`] does, and `null` as NaN: what `serde_json` writes for a NaN
+/// `f64` serialised without this module. For a stored value that is checked after it is read
+/// (a scheduler's alpha_m), so that a `null` reaches the check that names the key rather than
+/// failing in the parser at a line and column.
+///
+/// ```
+/// #[derive(serde::Deserialize)]
+/// struct State {
+///     #[serde(deserialize_with = "vts_core::nonfinite::or_null::deserialize")]
+///     alpha_m: f64,
+/// }
+/// let s: State = serde_json::from_str(r#"{"alpha_m":null}"#).unwrap();
+/// assert!(s.alpha_m.is_nan());
+/// let s: State = serde_json::from_str(r#"{"alpha_m":"inf"}"#).unwrap();
+/// assert_eq!(s.alpha_m, f64::INFINITY);
+/// ```
+pub mod or_null {
+    use serde::{Deserialize, Deserializer};
+
+    use super::Stored;
+
+    /// Reads a number, `"NaN"`, `"inf"`, `"-inf"` or `null` (NaN).
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Option::<Stored>::deserialize(d)?.map_or(Ok(f64::NAN), Stored::value)
+    }
+}
