@@ -43,8 +43,9 @@ pub enum ConfigError {
     /// missing or unknown key), at the dotted key of the value at fault.
     #[error("{key}: {message}")]
     Parse {
-        /// The dotted key (`env.max_steps`), or the section when the fault is its header
-        /// (`reward`, for an unknown `kind`).
+        /// The dotted key (`env.max_steps`, `reward.form` for an unknown variant of a tagged
+        /// section's key, which serde reports at the section's header), or the section when
+        /// no key of it can be named.
         key: String,
         /// The parser's message, its type names in words (`expected an integer >= 0`).
         message: String,

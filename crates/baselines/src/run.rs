@@ -173,9 +173,57 @@ fn toml_error(text: &str, e: toml::de::Error) -> ConfigError {
         .replace("expected f64", "expected a number");
     let message = vts_core::shorten_numbers(&message);
     match e.span().and_then(|span| key_at(text, span.start)) {
-        Some(key) => ConfigError::Parse { key, message },
+        Some(key) => {
+            // serde reads a tagged section (`[reward]`) whole before it picks the variant, so
+            // an unknown variant of one of its keys is reported at the section's header.
+            let key = message
+                .strip_prefix("unknown variant `")
+                .and_then(|rest| rest.split('`').next())
+                .and_then(|variant| variant_key(text, &key, variant))
+                .unwrap_or(key);
+            ConfigError::Parse { key, message }
+        }
         None => ConfigError::Toml(e),
     }
+}
+
+/// The dotted key under the table `table` of `text` that holds the enum variant `variant`: a
+/// `key = "variant"` line, a `key = { variant = ... }` inline table, or a `[table.key]` subtable
+/// with a `variant = ...` line. `None` when no line of the table matches.
+fn variant_key(text: &str, table: &str, variant: &str) -> Option<String> {
+    let inside = |t: &str| t == table || t.strip_prefix(table).is_some_and(|r| r.starts_with('.'));
+    let mut current: Option<&str> = None;
+    for line in text.lines().map(str::trim) {
+        if let Some(h) = line.strip_prefix('[') {
+            current = h
+                .split(']')
+                .next()
+                .map(|h| h.trim_start_matches('[').trim());
+            continue;
+        }
+        let Some(t) = current.filter(|t| inside(t)) else {
+            continue;
+        };
+        let Some((key, value)) = line.split_once('=') else {
+            continue;
+        };
+        let (key, value) = (key.trim().trim_matches('"'), value.trim());
+        let quoted = [format!("\"{variant}\""), format!("'{variant}'")];
+        if quoted.iter().any(|q| value == q) {
+            return Some(format!("{t}.{key}"));
+        }
+        let inline = value
+            .strip_prefix('{')
+            .and_then(|v| v.split('=').next())
+            .map(|v| v.trim().trim_matches('"'));
+        if inline == Some(variant) {
+            return Some(format!("{t}.{key}"));
+        }
+        if key == variant && t != table {
+            return Some(t.to_owned());
+        }
+    }
+    None
 }
 
 /// The dotted key whose value holds byte `offset` of `text`: the last `[table]` header before

@@ -415,7 +415,8 @@ const CASES: &[Case] = &[
         "reward.slope.padded",
         "an integer from 2 (a slope needs two points) to 1000000",
     ),
-    // A value of the wrong type inside a tagged section is reported at the section.
+    // A value of the wrong type inside a tagged section is reported at the section; an unknown
+    // variant names its key.
     case(
         "reward.slope",
         &["{ padded = -1 }"],
@@ -425,19 +426,19 @@ const CASES: &[Case] = &[
     case(
         "reward.form",
         &["\"definition2\""],
-        "reward",
+        "reward.form",
         "`definition1`",
     ),
     case(
         "reward.terminal",
         &["\"scaled\"", "\"Unscaled\""],
-        "reward",
+        "reward.terminal",
         "`unscaled`",
     ),
     case(
         "reward.short_check",
         &["\"drop\"", "\"Keep\""],
-        "reward",
+        "reward.short_check",
         "`keep`",
     ),
     // [reward], SEAC
@@ -499,7 +500,7 @@ const CASES: &[Case] = &[
     case(
         "action.option_reward",
         &["\"product\""],
-        "action",
+        "action.option_reward",
         "`sum` or `integral`",
     ),
     case(

@@ -256,6 +256,55 @@ mod tests {
     }
 
     #[test]
+    fn an_unknown_variant_names_its_dotted_key_and_the_valid_values() {
+        for (set, key, valid) in [
+            (
+                "reward.form=\"nonsense\"",
+                "reward.form",
+                "`definition1` or `gain_on_penalty`",
+            ),
+            (
+                "reward.terminal=\"nonsense\"",
+                "reward.terminal",
+                "`unscaled` or `shaped`",
+            ),
+            (
+                "reward.short_check=\"nonsense\"",
+                "reward.short_check",
+                "`keep` or `discard`",
+            ),
+            (
+                "reward.kind=\"nonsense\"",
+                "reward.kind",
+                "`moseac`, `seac`, `task`",
+            ),
+            (
+                "reward.check_every={nonsense=1}",
+                "reward.check_every",
+                "`env_steps` or `episodes`",
+            ),
+            (
+                "sac.first_squash=\"nonsense\"",
+                "sac.first_squash",
+                "`tanh` or `relu6`",
+            ),
+            (
+                "action.kind=\"nonsense\"",
+                "action.kind",
+                "`variable`, `fixed`, `ctco`",
+            ),
+        ] {
+            let err =
+                resolve(Algo::Moseac, Preset::Published, None, &sets(&[set]), &[]).unwrap_err();
+            let msg = format!("{err:#}");
+            assert!(
+                msg.contains(&format!("{key}: unknown variant `nonsense`")) && msg.contains(valid),
+                "--set {set}: {msg}"
+            );
+        }
+    }
+
+    #[test]
     fn set_reaches_optional_keys_and_switches_tagged_sections() {
         // An optional key the preset leaves out.
         let cfg = resolve(
