@@ -376,28 +376,17 @@ impl PolicyFile {
     /// Reads the file at `path` (see [`PolicyFile::from_bytes`]).
     /// At most [`MAX_FILE_BYTES`] are read: a longer file (or a device without end) is refused.
     pub fn read(path: &Path) -> Result<Self, PolicyError> {
-        use std::io::Read;
-        let io = |source| PolicyError::Io {
+        let file = std::fs::File::open(path).map_err(|source| PolicyError::Io {
             path: path.to_owned(),
             source,
-        };
-        let mut file = std::fs::File::open(path).map_err(io)?;
-        // The length and the first byte of the header first: what is not a policy file at all
-        // (`/dev/zero`, a CSV) is refused before the rest is read.
-        let mut bytes = Vec::new();
-        (&mut file).take(9).read_to_end(&mut bytes).map_err(io)?;
-        if bytes.len() < 9 || bytes[8] != b'{' {
-            return Self::from_bytes(&bytes);
-        }
-        file.take(MAX_FILE_BYTES + 1 - 9)
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(PolicyError::NotSafetensors {
-                why: format!("it is longer than a policy file's limit of {MAX_FILE_BYTES} bytes"),
-            });
-        }
-        Self::from_bytes(&bytes)
+        })?;
+        read_at_most(file, MAX_FILE_BYTES).map_err(|e| match e {
+            ReadError::Io(source) => PolicyError::Io {
+                path: path.to_owned(),
+                source,
+            },
+            ReadError::Policy(e) => e,
+        })
     }
 
     /// Parses a policy file: a safetensors file, then its format version, then its checksum,
@@ -518,6 +507,39 @@ impl PolicyFile {
         file.validate()?;
         Ok(file)
     }
+}
+
+/// Why [`read_at_most`] failed: the reader, or what it read.
+enum ReadError {
+    Io(std::io::Error),
+    Policy(PolicyError),
+}
+
+/// The policy file `reader` holds, reading at most `limit` bytes of it (and one more, to see
+/// that it is longer): a longer file (or a device without end) is refused.
+fn read_at_most(mut reader: impl std::io::Read, limit: u64) -> Result<PolicyFile, ReadError> {
+    use std::io::Read;
+    let policy = |r: Result<PolicyFile, PolicyError>| r.map_err(ReadError::Policy);
+    // The length and the first byte of the header first: what is not a policy file at all
+    // (`/dev/zero`, a CSV) is refused before the rest is read.
+    let mut bytes = Vec::new();
+    (&mut reader)
+        .take(9)
+        .read_to_end(&mut bytes)
+        .map_err(ReadError::Io)?;
+    if bytes.len() < 9 || bytes[8] != b'{' {
+        return policy(PolicyFile::from_bytes(&bytes));
+    }
+    reader
+        .take((limit + 1).saturating_sub(9))
+        .read_to_end(&mut bytes)
+        .map_err(ReadError::Io)?;
+    if bytes.len() as u64 > limit {
+        return Err(ReadError::Policy(PolicyError::NotSafetensors {
+            why: format!("it is longer than a policy file's limit of {limit} bytes"),
+        }));
+    }
+    policy(PolicyFile::from_bytes(&bytes))
 }
 
 /// `bytes` as a safetensors file, each way of not being one its own error.
@@ -742,6 +764,56 @@ mod tests {
             assert!(matches!(e, PolicyError::NotSafetensors { .. }), "{e}");
         }
         let e = PolicyFile::from_bytes(&[0xff; 64]).unwrap_err();
+        assert!(matches!(e, PolicyError::NotSafetensors { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_header_length_past_the_limit_is_refused_before_the_header_is_read() {
+        // Only the length and the opening brace are there: a parser that allocated or waited
+        // for the declared header would say it is truncated instead.
+        for n in [MAX_HEADER_BYTES + 1, 1 << 40, u64::MAX] {
+            let mut bytes = n.to_le_bytes().to_vec();
+            bytes.push(b'{');
+            let e = PolicyFile::from_bytes(&bytes).unwrap_err();
+            assert!(
+                matches!(&e, PolicyError::NotSafetensors { why } if why.contains("more than a policy file's 1048576")),
+                "{n}: {e}"
+            );
+        }
+        // The limit itself passes the length check and fails on the missing bytes.
+        let mut bytes = MAX_HEADER_BYTES.to_le_bytes().to_vec();
+        bytes.push(b'{');
+        let e = PolicyFile::from_bytes(&bytes).unwrap_err();
+        assert!(matches!(e, PolicyError::Truncated { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_file_past_the_size_limit_is_refused_after_reading_one_byte_more() {
+        let bytes = sample().to_bytes().unwrap();
+        let len = bytes.len() as u64;
+        let read = |limit: u64, tail: u64| {
+            let reader =
+                std::io::Read::chain(&bytes[..], std::io::Read::take(std::io::repeat(0), tail));
+            read_at_most(reader, limit)
+        };
+        // At the limit the file reads; a byte past it is refused by its length, whatever follows
+        // (an endless reader stands for /dev/zero behind a valid start).
+        assert_eq!(read(len, 0).ok().unwrap(), sample());
+        for (limit, tail) in [(len - 1, 0), (len, 1), (len, u64::MAX)] {
+            let Err(ReadError::Policy(e)) = read(limit, tail) else {
+                panic!("limit {limit}, {tail} bytes more: not refused");
+            };
+            assert!(
+                e.to_string().contains(&format!(
+                    "longer than a policy file's limit of {limit} bytes"
+                )),
+                "{e}"
+            );
+        }
+        // Bytes that cannot start one are refused after the first nine.
+        let Err(ReadError::Policy(e)) = read_at_most(std::io::repeat(0), MAX_FILE_BYTES) else {
+            panic!("an endless reader of zeros not refused");
+        };
         assert!(matches!(e, PolicyError::NotSafetensors { .. }), "{e}");
     }
 
