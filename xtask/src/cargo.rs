@@ -7,10 +7,17 @@ use anyhow::{Context, Result, bail};
 
 /// Runs cargo in the workspace root, failing with the command line when it fails.
 pub fn run(root: &Path, args: &[&str]) -> Result<()> {
+    run_with_env(root, args, &[])
+}
+
+/// [`run`] with the variables `envs` set in cargo's environment (and so its children's) alone.
+pub fn run_with_env(root: &Path, args: &[&str], envs: &[(&str, &str)]) -> Result<()> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    eprintln!("$ cargo {}", args.join(" "));
+    let shown: String = envs.iter().map(|(k, v)| format!("{k}={v} ")).collect();
+    eprintln!("$ {shown}cargo {}", args.join(" "));
     let status = Command::new(cargo)
         .args(args)
+        .envs(envs.iter().copied())
         .current_dir(root)
         .status()
         .with_context(|| format!("starting cargo {}", args.join(" ")))?;

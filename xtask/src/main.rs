@@ -12,6 +12,7 @@ mod campaign;
 mod cargo;
 mod cpu_levels;
 mod experiments;
+mod fuzz;
 mod py;
 mod python;
 mod repeat;
@@ -50,6 +51,9 @@ enum Task {
         #[arg(long, value_enum, value_delimiter = ',', num_args = 0.., value_name = "LEVELS", conflicts_with = "repeat")]
         cpu_levels: Option<Vec<cpu_levels::Level>>,
     },
+    /// Run the fuzz tests (policy files, --set, rollout's --task and --actions) for
+    /// more cases than the test suite's.
+    Fuzz(fuzz::Args),
     /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.
     Stats(stats::Args),
     /// Train the paper's Section 5 matrix, evaluate it on the same tasks and write the report.
@@ -100,6 +104,7 @@ fn run(task: Task) -> Result<()> {
             cpu_levels: Some(levels),
             ..
         } => test::run_levels(&root, &cpu_levels::chosen(&levels)),
+        Task::Fuzz(args) => fuzz::run(&root, args),
         Task::Stats(args) => stats::run(args),
         Task::Experiments(args) => experiments::run(&root, args),
         Task::Campaign(args) => campaign::run(&root, args),

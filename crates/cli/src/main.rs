@@ -13,6 +13,8 @@ mod bench;
 mod board;
 mod eval;
 mod export;
+#[cfg(test)]
+mod fuzz;
 mod logging;
 mod overrides;
 mod peak;

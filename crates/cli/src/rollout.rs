@@ -60,7 +60,7 @@ struct Line {
     truncated: bool,
 }
 
-fn parse_task(text: &str) -> anyhow::Result<Task> {
+pub(crate) fn parse_task(text: &str) -> anyhow::Result<Task> {
     let v: Vec<f64> = text
         .split(',')
         .map(|s| {
@@ -85,13 +85,18 @@ fn parse_task(text: &str) -> anyhow::Result<Task> {
 fn read_actions(path: &PathBuf) -> anyhow::Result<Vec<Action>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("--actions {}", path.display()))?;
+    parse_actions(&text, &path.display().to_string())
+}
+
+/// The actions of an `--actions` file's `text`, the file named `name` in errors.
+pub(crate) fn parse_actions(text: &str, name: &str) -> anyhow::Result<Vec<Action>> {
     let mut actions = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = raw.trim();
         if line.is_empty() || line.starts_with('#') || (i == 0 && line.starts_with("duration")) {
             continue;
         }
-        let at = || format!("{} line {}: {raw:?}", path.display(), i + 1);
+        let at = || format!("{name} line {}: {raw:?}", i + 1);
         let v: Vec<f64> = line
             .split(',')
             .map(|s| s.trim().parse::<f64>())
