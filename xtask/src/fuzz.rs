@@ -1,7 +1,7 @@
 //! `cargo xtask fuzz [--cases N]`: the fuzz properties of the test suite (the policy-file
-//! parser, `--set`, `vts rollout`'s `--task` and `--actions` parsers), each for N cases instead
-//! of the suite's. N reaches the tests as proptest's
-//! own `PROPTEST_CASES`, set in the cargo command's environment alone.
+//! parser, the checkpoint reader, `--set`, `vts rollout`'s `--task` and `--actions` parsers),
+//! each for N cases instead of the suite's. N reaches the tests as proptest's own
+//! `PROPTEST_CASES`, set in the cargo command's environment alone.
 
 use std::path::Path;
 
@@ -21,6 +21,7 @@ pub struct Args {
 const TESTS: &[&[&str]] = &[
     &["-p", "vts-policy", "--test", "fuzz"],
     &["-p", "cli", "--bin", "vts", "fuzz::"],
+    &["-p", "sac", "--test", "checkpoint", "refused_or_read"],
 ];
 
 /// Runs each fuzz test with `PROPTEST_CASES` = `args.cases`.

@@ -51,7 +51,7 @@ enum Task {
         #[arg(long, value_enum, value_delimiter = ',', num_args = 0.., value_name = "LEVELS", conflicts_with = "repeat")]
         cpu_levels: Option<Vec<cpu_levels::Level>>,
     },
-    /// Run the fuzz tests (policy files, --set, rollout's --task and --actions) for
+    /// Run the fuzz tests (policy files, checkpoints, --set, rollout's --task and --actions) for
     /// more cases than the test suite's.
     Fuzz(fuzz::Args),
     /// Wilcoxon signed-rank, Shapiro-Wilk and descriptives of two paired columns of a CSV.

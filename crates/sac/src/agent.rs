@@ -131,9 +131,11 @@ impl Sac {
         seed: u64,
     ) -> Result<Self, SacError> {
         config.validate()?;
-        if obs_dim == 0 || action_dim == 0 {
+        let dims = 1..=SacConfig::MAX_IO_DIM;
+        if !dims.contains(&obs_dim) || !dims.contains(&action_dim) {
             return Err(SacError::Config(format!(
-                "obs_dim and action_dim must be >= 1, got {obs_dim} and {action_dim}"
+                "obs_dim and action_dim must be >= 1 and <= {}, got {obs_dim} and {action_dim}",
+                SacConfig::MAX_IO_DIM
             )));
         }
         let device = config.device.to_tch()?;

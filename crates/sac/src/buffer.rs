@@ -187,6 +187,21 @@ impl ReplayBuffer {
         rows: &[f32],
         next: usize,
     ) -> Result<Self, String> {
+        // The sizes a file declares are checked before the buffer is allocated from them.
+        let dims = 1..=crate::SacConfig::MAX_IO_DIM;
+        if !dims.contains(&obs_dim) || !dims.contains(&action_dim) {
+            return Err(format!(
+                "replay rows of {obs_dim} observations and {action_dim} actions: each must be \
+                 >= 1 and <= {}",
+                crate::SacConfig::MAX_IO_DIM
+            ));
+        }
+        if capacity > crate::SacConfig::MAX_BUFFER_CAPACITY {
+            return Err(format!(
+                "a replay capacity of {capacity} transitions, past the largest, {}",
+                crate::SacConfig::MAX_BUFFER_CAPACITY
+            ));
+        }
         let mut buf = Self::new(obs_dim, action_dim, capacity);
         let row = buf.row();
         if !rows.len().is_multiple_of(row) || rows.len() / row > capacity || next >= capacity.max(1)

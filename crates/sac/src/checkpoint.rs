@@ -202,8 +202,16 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint, SacError> {
         .ok_or_else(|| corrupt("header length runs past the end".into()))?;
     let header: Header = serde_json::from_slice(&body[20..header_end])
         .map_err(|e| corrupt(format!("header: {e}")))?;
-    let total: usize = header.blobs.iter().sum();
-    if header.blobs.len() != 8 || body.len() - header_end != 4 * total {
+    // Sizes from the file: summed without overflow, so that a damaged one is refused.
+    let floats_in_file = (body.len() - header_end) / 4;
+    let total = header
+        .blobs
+        .iter()
+        .try_fold(0usize, |sum, &n| sum.checked_add(n));
+    if header.blobs.len() != 8
+        || total != Some(floats_in_file)
+        || !(body.len() - header_end).is_multiple_of(4)
+    {
         return Err(corrupt("blob sizes do not match the file".into()));
     }
     let mut floats = body[header_end..]

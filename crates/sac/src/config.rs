@@ -199,6 +199,10 @@ impl SacConfig {
     /// about 1.1 GB of replay for this environment's 11 observations and 3 outputs
     /// ([`ReplayBuffer::bytes`](crate::ReplayBuffer::bytes)).
     pub const MAX_BUFFER_CAPACITY: usize = 10_000_000;
+    /// The longest observation and the longest action a learner takes, in entries: as wide as
+    /// the widest hidden layer, so that the first layer of a network stays within one such
+    /// layer's weights.
+    pub const MAX_IO_DIM: usize = Self::MAX_HIDDEN_WIDTH;
 
     /// The number of weights between consecutive hidden layers of one network (the sum of
     /// `hidden[i] * hidden[i + 1]`), saturating at `usize::MAX`; the layers to and from the

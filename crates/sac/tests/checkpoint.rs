@@ -1,5 +1,8 @@
-//! Checkpoints resume exactly, and a damaged one is refused with a clear error.
+//! Checkpoints resume exactly, and a damaged one is refused with a clear error; whatever a file
+//! holds (fuzzed bytes past a re-signed checksum, its header's values replaced by hostile ones),
+//! reading it answers with a checkpoint or an error, never a panic.
 
+use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use sac::{ReplayBuffer, Sac, SacConfig, load_checkpoint, save_checkpoint};
@@ -214,4 +217,200 @@ fn the_previous_checkpoint_stays_until_the_new_one_is_durable() {
         assert_eq!((updates_in(&path), updates_in(&previous)), (5, 2));
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A small valid checkpoint's bytes: obs 2, action 1, hidden [8], a buffer of 10 with 4 rows.
+fn small_checkpoint() -> Vec<u8> {
+    let cfg = SacConfig {
+        hidden: vec![8],
+        batch_size: 2,
+        buffer_capacity: 10,
+        ..SacConfig::default()
+    };
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("sac-fuzz-src-{}-{call}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("small.ckpt");
+    let mut agent = Sac::new(2, 1, &cfg, 0).unwrap();
+    let mut buffer = ReplayBuffer::new(2, 1, 10);
+    for i in 0..4 {
+        let obs = [i as f32, 0.5];
+        let a = agent.act(&obs, false);
+        buffer.push(&Transition {
+            obs: &obs,
+            action: &a,
+            reward: 1.0,
+            next_obs: &[0.5, i as f32],
+            terminated: false,
+            truncated: false,
+            discount: 0.99,
+        });
+    }
+    save_checkpoint(&path, &agent, &buffer, &serde_json::json!({ "loop": 1 })).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    bytes
+}
+
+/// The file's layout, as `save_checkpoint` writes it: magic (8), version (4), header length
+/// (8), the header's JSON, the float blobs, the CRC-32 of all of it (4).
+fn split(bytes: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap()) as usize;
+    let header = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+    (header, bytes[20 + len..bytes.len() - 4].to_vec())
+}
+
+/// A file of `header` and `blobs` with a correct header length and checksum, so that what the
+/// reader meets is the header's content.
+fn join(header: &[u8], blobs: &[u8]) -> Vec<u8> {
+    let mut body = b"VTSCKPT\0".to_vec();
+    body.extend_from_slice(&1u32.to_le_bytes());
+    body.extend_from_slice(&(header.len() as u64).to_le_bytes());
+    body.extend_from_slice(header);
+    body.extend_from_slice(blobs);
+    let crc = crc32_of(&body);
+    body.extend_from_slice(&crc.to_le_bytes());
+    body
+}
+
+/// CRC-32 (IEEE), bit by bit: what crc32fast computes, written here so the test checks the
+/// file as the reader does without depending on its implementation.
+fn crc32_of(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// Every leaf of a JSON value, as a path of keys and indices.
+fn leaves(v: &serde_json::Value, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                path.push(k.clone());
+                leaves(x, path, out);
+                path.pop();
+            }
+        }
+        serde_json::Value::Array(a) if !a.is_empty() => {
+            for (i, x) in a.iter().enumerate() {
+                path.push(i.to_string());
+                leaves(x, path, out);
+                path.pop();
+            }
+        }
+        _ => out.push(path.clone()),
+    }
+}
+
+fn leaf_mut<'a>(v: &'a mut serde_json::Value, path: &[String]) -> &'a mut serde_json::Value {
+    path.iter().fold(v, |v, k| match v {
+        serde_json::Value::Array(a) => &mut a[k.parse::<usize>().unwrap()],
+        other => &mut other[k.as_str()],
+    })
+}
+
+/// Values a damaged or hostile file could hold where a number, a string or a list belongs.
+fn hostile() -> impl Strategy<Value = serde_json::Value> {
+    use serde_json::json;
+    prop_oneof![
+        Just(json!(0)),
+        Just(json!(1)),
+        Just(json!(-1)),
+        Just(json!(u32::MAX)),
+        Just(json!(1u64 << 40)),
+        Just(json!(u64::MAX)),
+        Just(json!(i64::MIN)),
+        Just(json!(1e308)),
+        Just(json!(-1e308)),
+        Just(json!("NaN")),
+        Just(json!("inf")),
+        Just(json!(null)),
+        Just(json!(true)),
+        Just(json!("")),
+        Just(json!([])),
+        Just(json!({})),
+        Just(json!([4096, 4096, 4096, 4096])),
+        Just(json!([u64::MAX])),
+        any::<i64>().prop_map(|x| json!(x)),
+        any::<f64>().prop_map(|x| json!(x)),
+    ]
+}
+
+/// Reads `bytes` as a checkpoint file, each call through a file of its own (tests run in
+/// parallel).
+fn load_bytes(bytes: &[u8]) -> Result<(), String> {
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("sac-fuzz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("fuzzed-{call}.ckpt"));
+    std::fs::write(&path, bytes).unwrap();
+    let read = load_checkpoint(&path)
+        .map(|_| ())
+        .map_err(|e| e.to_string());
+    std::fs::remove_file(&path).ok();
+    read
+}
+
+#[test]
+fn the_layout_the_fuzz_rebuilds_is_the_writers() {
+    let bytes = small_checkpoint();
+    let (body, crc) = bytes.split_at(bytes.len() - 4);
+    assert!(
+        crc32_of(body).to_le_bytes() == crc,
+        "the fuzz must sign files as save_checkpoint signs them"
+    );
+    let (header, blobs) = split(&bytes);
+    let rebuilt = join(&serde_json::to_vec(&header).unwrap(), &blobs);
+    assert!(
+        split(&rebuilt) == (header, blobs),
+        "the rebuilt file holds the same header and blobs"
+    );
+    assert_eq!(load_bytes(&rebuilt), Ok(()));
+}
+
+proptest! {
+    /// Bytes changed anywhere after the magic, the checksum made right again: the reader meets
+    /// a broken version, header length, header or blob and must say so, not panic.
+    #[test]
+    fn bytes_changed_past_a_resigned_checksum_are_refused_or_read(
+        edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8),
+    ) {
+        let bytes = small_checkpoint();
+        let mut body = bytes[..bytes.len() - 4].to_vec();
+        for (at, value) in edits {
+            let i = 8 + at.index(body.len() - 8);
+            body[i] = value;
+        }
+        let crc = crc32_of(&body);
+        body.extend_from_slice(&crc.to_le_bytes());
+        let _ = load_bytes(&body);
+    }
+
+    /// One to three of the header's values replaced by hostile ones (sizes, dimensions, the
+    /// buffer's position, the optimiser's state, the configuration), the file re-signed.
+    #[test]
+    fn hostile_header_values_are_refused_or_read(
+        picks in prop::collection::vec((any::<prop::sample::Index>(), hostile()), 1..4),
+    ) {
+        let bytes = small_checkpoint();
+        let (mut header, blobs) = split(&bytes);
+        let mut paths = Vec::new();
+        leaves(&header, &mut Vec::new(), &mut paths);
+        for (at, value) in picks {
+            let path = &paths[at.index(paths.len())];
+            *leaf_mut(&mut header, path) = value;
+        }
+        let _ = load_bytes(&join(&serde_json::to_vec(&header).unwrap(), &blobs));
+    }
 }
