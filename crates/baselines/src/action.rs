@@ -1,8 +1,8 @@
 //! The action parameterisation of each algorithm ([`ActionConfig`], the `[action]` section):
 //! how the policy's outputs become a duration and a force, and how many outputs there are.
 
+use crate::EnvSpec;
 use serde::{Deserialize, Serialize};
-use vts_env::EnvConfig;
 
 /// How the policy's output becomes an action.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -54,17 +54,16 @@ pub enum OptionReward {
 impl ActionConfig {
     /// Checks the parameterisation against the environment `env` it acts in; the error names the
     /// key relative to `[action]`.
-    pub fn validate(&self, env: &EnvConfig) -> Result<(), vts_core::ConfigError> {
+    pub fn validate(&self, env: &impl EnvSpec) -> Result<(), vts_core::ConfigError> {
+        let range = env.durations();
+        let (t_min, t_max) = (range.min(), range.max());
         let within = |key: &'static str, d: f64| {
-            if d.is_finite() && d >= env.t_min && d <= env.t_max {
+            if d.is_finite() && d >= t_min && d <= t_max {
                 Ok(())
             } else {
                 Err(vts_core::ConfigError::new(
                     key,
-                    &format!(
-                        "in [env.t_min, env.t_max] = [{}, {}] seconds",
-                        env.t_min, env.t_max
-                    ),
+                    &format!("in [env.t_min, env.t_max] = [{t_min}, {t_max}] seconds"),
                     d,
                 ))
             }
@@ -109,10 +108,22 @@ impl ActionConfig {
     /// assert_eq!(ActionConfig::Fixed { duration: 0.05 }.dim(), 2);
     /// ```
     pub fn dim(&self) -> usize {
+        self.dim_for(2)
+    }
+
+    /// The number of policy outputs in an environment of `controls` control components: the
+    /// duration (but for a fixed one) and each control, or `n_basis` weights per control.
+    ///
+    /// ```
+    /// use baselines::ActionConfig;
+    /// assert_eq!(ActionConfig::Variable {}.dim_for(1), 2);
+    /// assert_eq!(ActionConfig::Fixed { duration: 0.05 }.dim_for(1), 1);
+    /// ```
+    pub fn dim_for(&self, controls: usize) -> usize {
         match *self {
-            ActionConfig::Variable {} => 3,
-            ActionConfig::Fixed { .. } => 2,
-            ActionConfig::Ctco { n_basis, .. } => 1 + 2 * n_basis,
+            ActionConfig::Variable {} => 1 + controls,
+            ActionConfig::Fixed { .. } => controls,
+            ActionConfig::Ctco { n_basis, .. } => 1 + controls * n_basis,
         }
     }
 }

@@ -32,8 +32,12 @@ pub struct Outcome {
     /// Environment steps executed (1, or k for CTCO).
     pub base_steps: u32,
     /// The force held through the decision (N per axis, before the environment's clamp), or
-    /// `None` for a CTCO option, whose force changes from one base step to the next.
+    /// `None` for a CTCO option, whose force changes from one base step to the next, and in an
+    /// environment whose control is not two components ([`Outcome::control`] holds it there).
     pub force: Option<[f64; 2]>,
+    /// The control held through the decision (before the environment's clamp), or `None` for a
+    /// CTCO option.
+    pub control: Option<Vec<f64>>,
 }
 
 /// The force of normalised weights `w` (one per basis function, each in `[-1, 1]`) at phase `tau`
@@ -87,7 +91,8 @@ pub fn relu6_duration(range: DurationRange, a: f32) -> f64 {
     (a / 6.0) * (range.max() - range.min()) + range.min()
 }
 
-/// Executes the policy's normalised action `u` in `env`, under `reward` and `gamma`.
+/// Executes the policy's normalised action `u` in the kinematics environment `env`, under
+/// `reward` and `gamma`: [`execute_in`] with the environment's `max_force`.
 pub fn execute(
     env: &mut KinematicsEnv,
     action: &ActionConfig,
@@ -96,13 +101,29 @@ pub fn execute(
     reward: &dyn RewardScheme,
     gamma: f64,
 ) -> Result<Outcome, StepError> {
-    let cfg = env.config();
-    let (range, f_max) = (env.duration_range(), cfg.max_force);
+    let f_max = env.config().max_force;
+    execute_in(env, f_max, action, squash, u, reward, gamma)
+}
+
+/// Executes the policy's normalised action `u` in `env`, each control output times
+/// `max_control`, under `reward` and `gamma`.
+pub fn execute_in<E: VtsEnv + ?Sized>(
+    env: &mut E,
+    max_control: f64,
+    action: &ActionConfig,
+    squash: FirstSquash,
+    u: &[f32],
+    reward: &dyn RewardScheme,
+    gamma: f64,
+) -> Result<Outcome, StepError> {
+    let (range, f_max) = (env.duration_range(), max_control);
+    let controls = env.control_dim();
     let force = |x: f32| x as f64 * f_max;
-    let single = |env: &mut KinematicsEnv, a: Action| -> Result<Outcome, StepError> {
+    let single = |env: &mut E, a: Action| -> Result<Outcome, StepError> {
         let s = env.step(&a)?;
-        let force = Some([a.control[0], a.control[1]]);
+        let force = (a.control.len() == 2).then(|| [a.control[0], a.control[1]]);
         Ok(Outcome {
+            control: Some(a.control),
             reward: reward.reward(&s.parts),
             task_reward: s.parts.task_reward,
             elapsed: s.parts.elapsed,
@@ -122,11 +143,15 @@ pub fn execute(
                 FirstSquash::Tanh => range.from_unit(u[0] as f64),
                 FirstSquash::Relu6 => relu6_duration(range, u[0]),
             };
-            single(env, Action::new(duration, vec![force(u[1]), force(u[2])]))
+            single(
+                env,
+                Action::new(duration, u[1..].iter().map(|&x| force(x)).collect()),
+            )
         }
-        ActionConfig::Fixed { duration } => {
-            single(env, Action::new(duration, vec![force(u[0]), force(u[1])]))
-        }
+        ActionConfig::Fixed { duration } => single(
+            env,
+            Action::new(duration, u.iter().map(|&x| force(x)).collect()),
+        ),
         ActionConfig::Ctco {
             n_basis,
             dt,
@@ -135,7 +160,7 @@ pub fn execute(
         } => {
             let d = range.from_unit(u[0] as f64);
             let k = base_steps(d, dt);
-            let (wx, wy) = u[1..].split_at(n_basis);
+            let weights: Vec<&[f32]> = u[1..].chunks(n_basis).take(controls).collect();
             let mut out = Outcome {
                 obs: Vec::new(),
                 reward: 0.0,
@@ -148,12 +173,16 @@ pub fn execute(
                 discount: 1.0,
                 base_steps: 0,
                 force: None,
+                control: None,
             };
             for i in 0..k {
                 let tau = i as f64 * dt / d;
                 let a = Action::new(
                     dt,
-                    vec![f_max * rbf_profile(wx, tau), f_max * rbf_profile(wy, tau)],
+                    weights
+                        .iter()
+                        .map(|w| f_max * rbf_profile(w, tau))
+                        .collect(),
                 );
                 let s = env.step(&a)?;
                 // The option's reward: sum_i gamma^i r_i over its base steps, each weighted by the

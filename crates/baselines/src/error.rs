@@ -39,6 +39,15 @@ pub enum ConfigError {
         /// What is wrong with it.
         error: TaskError,
     },
+    /// An explicit training task (`train.tasks`) that the environment cannot start, in its
+    /// [`EnvSpec::validate_task`](crate::EnvSpec::validate_task)'s words.
+    #[error("train.tasks[{index}]: {message}")]
+    InvalidTask {
+        /// Its position in the list, from 0.
+        index: usize,
+        /// What is wrong with it, and what would be valid.
+        message: String,
+    },
     /// A value the TOML parser refused (a negative count, a word where a number belongs, a
     /// missing or unknown key), at the dotted key of the value at fault.
     #[error("{key}: {message}")]

@@ -4,19 +4,21 @@
 //! One loop for both, so the two write the same `eval.csv`.
 
 use serde::{Deserialize, Serialize};
-use vts_core::Event;
-use vts_env::{KinematicsEnv, Task};
+use vts_core::{EpisodeOutcome, TaskEnv};
+use vts_env::EnvConfig;
 use vts_run::{EvalAverages, EvalRow};
 
-use crate::decision::{Outcome, execute};
-use crate::{Reward, RunConfig, TrainError};
+use crate::decision::{Outcome, execute_in};
+use crate::envspec::TaskOf;
+use crate::{EnvSpec, Reward, RunConfig, TrainError};
 
 /// The result of one evaluation episode (deterministic policy).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeResult {
-    /// The episode reached the goal.
+    /// The episode reached the goal ([`EpisodeOutcome::Success`]; never in an environment
+    /// without a goal).
     pub success: bool,
-    /// The episode hit the obstacle.
+    /// The episode hit the obstacle ([`EpisodeOutcome::Failure`]).
     pub crash: bool,
     /// Decisions taken (the paper's energy).
     pub energy: u64,
@@ -26,7 +28,8 @@ pub struct EpisodeResult {
     pub episode_return: f64,
     /// The sum of task rewards.
     pub task_return: f64,
-    /// The agent's position after each decision and the decision's commanded duration.
+    /// The agent's position after each decision ([`EnvSpec::position`]) and the decision's
+    /// commanded duration; empty in an environment that gives no position.
     pub path: Vec<(f64, f64, f64)>,
 }
 
@@ -70,34 +73,44 @@ pub type PolicyFn<'a> = dyn FnMut(&[f64]) -> Result<Vec<f32>, TrainError> + 'a;
 
 /// The evaluation environment of a run, and the loop that runs a policy in it.
 #[derive(Debug)]
-pub struct Evaluator {
-    config: RunConfig,
-    env: KinematicsEnv,
+pub struct Evaluator<C: EnvSpec = EnvConfig> {
+    config: RunConfig<C>,
+    env: C::Env,
 }
 
-impl Evaluator {
+impl<C: EnvSpec> Evaluator<C> {
     /// The evaluation of runs of `config` (validated here).
-    pub fn new(config: RunConfig) -> Result<Self, TrainError> {
+    pub fn new(config: RunConfig<C>) -> Result<Self, TrainError> {
         config.validate()?;
         let env = crate::trainer::env_for(&config)?;
         Ok(Self { config, env })
     }
 
     /// The run configuration it evaluates under.
-    pub fn config(&self) -> &RunConfig {
+    pub fn config(&self) -> &RunConfig<C> {
         &self.config
+    }
+
+    /// The `n` evaluation tasks drawn from `seed` ([`TaskEnv::evaluation_tasks`]).
+    pub fn tasks(&self, seed: u64, n: usize) -> Vec<TaskOf<C>> {
+        self.env.evaluation_tasks(seed, n)
+    }
+
+    /// The environment it evaluates in, between episodes.
+    pub fn env(&self) -> &C::Env {
+        &self.env
     }
 
     /// Runs `policy` once on each task, the returns under `reward`.
     pub fn evaluate(
         &mut self,
-        tasks: &[Task],
+        tasks: &[TaskOf<C>],
         reward: &Reward,
         policy: &mut PolicyFn<'_>,
     ) -> Result<Vec<EpisodeResult>, TrainError> {
         tasks
             .iter()
-            .map(|task| self.rollout(*task, reward, policy, &mut |_, _| {}))
+            .map(|task| self.rollout(task.clone(), reward, policy, &mut |_, _| {}))
             .collect()
     }
 
@@ -105,13 +118,14 @@ impl Evaluator {
     /// environment and the outcome after every decision.
     pub fn rollout(
         &mut self,
-        task: Task,
+        task: TaskOf<C>,
         reward: &Reward,
         policy: &mut PolicyFn<'_>,
-        on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
+        on_decision: &mut dyn FnMut(&C::Env, &Outcome),
     ) -> Result<EpisodeResult, TrainError> {
-        let max_steps = u64::from(self.config.env.max_steps);
-        let mut obs = self.env.reset_to(task);
+        let max_steps = u64::from(self.config.env.max_steps());
+        let max_control = self.config.env.max_control();
+        let mut obs = self.env.reset_to_task(&task);
         let mut r = EpisodeResult {
             success: false,
             crash: false,
@@ -123,8 +137,9 @@ impl Evaluator {
         };
         loop {
             let u = policy(&obs)?;
-            let out = execute(
+            let out = execute_in(
                 &mut self.env,
+                max_control,
                 &self.config.action,
                 self.config.sac.first_squash,
                 &u,
@@ -140,10 +155,12 @@ impl Evaluator {
             r.time_s += out.elapsed;
             r.episode_return += out.reward;
             r.task_return += out.task_reward;
-            let [x, y] = self.env.position();
-            r.path.push((x, y, out.duration));
-            r.success = out.event == Event::Goal;
-            r.crash = out.event == Event::Obstacle;
+            if let Some([x, y]) = C::position(&self.env) {
+                r.path.push((x, y, out.duration));
+            }
+            let outcome = self.env.outcome(out.event);
+            r.success = outcome == EpisodeOutcome::Success;
+            r.crash = outcome == EpisodeOutcome::Failure;
             if out.terminated || out.truncated || r.energy >= max_steps {
                 return Ok(r);
             }

@@ -24,6 +24,10 @@
 //!   steps with as many gradient steps, scheduler check), checkpoints that resume bit for bit,
 //!   and the deterministic policy exported as a `vts-policy` file ([`Trainer::export_policy`],
 //!   with [`action_mapping`]; [`policy_run`] reads one's configuration back).
+//! - `envspec`: [`EnvSpec`], the `[env]` section as the loop sees it (the durations, the control
+//!   scale, the step limit, the observation's scaling) and how it builds the environment, a
+//!   [`vts_core::TaskEnv`]. The loop, the evaluator and the checkpoints are generic over it, the
+//!   paper's kinematics task ([`vts_env::EnvConfig`]) by default.
 //! - `evaluate`: [`Evaluator`], a deterministic policy's episodes on given tasks, one loop for
 //!   the learner and for a policy file, so both give the same [`EpisodeResult`]s.
 //!
@@ -46,6 +50,7 @@
 
 mod action;
 mod decision;
+mod envspec;
 mod error;
 mod evaluate;
 mod preset;
@@ -54,7 +59,8 @@ mod run;
 mod trainer;
 
 pub use action::{ActionConfig, OptionReward};
-pub use decision::{Outcome, base_steps, execute, rbf_profile, relu6_duration};
+pub use decision::{Outcome, base_steps, execute, execute_in, rbf_profile, relu6_duration};
+pub use envspec::{EnvSpec, TaskOf};
 pub use error::ConfigError;
 pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
 pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
@@ -62,4 +68,5 @@ pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
 pub use trainer::{
     Arithmetic, Decision, StepReport, TrainError, Trainer, action_mapping, policy_run,
+    policy_run_of,
 };

@@ -1,10 +1,10 @@
 //! The reward of each algorithm: its configuration ([`RewardConfig`], the `[reward]` section,
 //! with SEAC's [`SeacConfig`]) and the scheme a run trains under ([`Reward`], with its state).
 
+use crate::EnvSpec;
 use moseac_sched::{MoseacConfig, MoseacScheduler};
 use serde::{Deserialize, Serialize};
 use vts_core::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
-use vts_env::EnvConfig;
 
 /// The reward the learner trains on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -21,14 +21,15 @@ pub enum RewardConfig {
 impl RewardConfig {
     /// Checks the reward and how it fits the environment `env` (MOSEAC's t_min must be the
     /// env's); the error names the key relative to `[reward]`.
-    pub fn validate(&self, env: &EnvConfig) -> Result<(), vts_core::ConfigError> {
+    pub fn validate(&self, env: &impl EnvSpec) -> Result<(), vts_core::ConfigError> {
         match self {
             RewardConfig::Moseac(m) => {
                 m.validate()?;
-                if m.t_min != env.t_min {
+                let t_min = env.durations().min();
+                if m.t_min != t_min {
                     return Err(vts_core::ConfigError::new(
                         "t_min",
-                        &format!("equal to env.t_min ({}) seconds", env.t_min),
+                        &format!("equal to env.t_min ({t_min}) seconds"),
                         m.t_min,
                     ));
                 }

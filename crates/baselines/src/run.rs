@@ -2,11 +2,13 @@
 //! own section ([`LoopConfig`], `[train]`): parsing and checking the whole, each section by its
 //! owner.
 
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
 use vts_env::EnvConfig;
 pub use vts_run::Algo;
 
+use crate::EnvSpec;
 use crate::action::ActionConfig;
+use crate::envspec::TaskOf;
 use crate::error::ConfigError;
 use crate::reward::RewardConfig;
 
@@ -55,10 +57,12 @@ pub enum Warmup {
     Published,
 }
 
-/// The training loop's schedule (Algorithm 1 of the paper).
+/// The training loop's schedule (Algorithm 1 of the paper), over an environment whose tasks are
+/// `T` (the kinematics task's [`vts_env::Task`] unless said).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct LoopConfig {
+#[serde(bound(serialize = "T: Serialize", deserialize = "T: DeserializeOwned"))]
+pub struct LoopConfig<T = vts_env::Task> {
     /// Environment steps (decisions) of uniformly random actions at the start (5 * max_steps).
     /// Any count: 0 acts on the policy from the first step, and a count past `total_steps` acts
     /// at random throughout.
@@ -83,15 +87,16 @@ pub struct LoopConfig {
     /// Environment steps between checkpoints, at least 1.
     pub checkpoint_every: u64,
     /// Train on these explicit tasks, drawn uniformly at each reset; empty means a fresh random
-    /// task every episode (the paper's setting). Every point finite and inside the world.
-    pub tasks: Vec<vts_env::Task>,
+    /// task every episode (the paper's setting). Each one a task the environment can start (for
+    /// the kinematics task: every point finite and inside the world).
+    pub tasks: Vec<T>,
     /// What a time-limit cut stores: `bootstrap` or `terminal`.
     pub truncation: Truncation,
     /// How the warm-up's random actions are drawn: `uniform` or `published`.
     pub warmup: Warmup,
 }
 
-impl Default for LoopConfig {
+impl<T> Default for LoopConfig<T> {
     fn default() -> Self {
         Self {
             random_steps: 2500,
@@ -110,7 +115,7 @@ impl Default for LoopConfig {
     }
 }
 
-impl LoopConfig {
+impl<T> LoopConfig<T> {
     /// Checks the schedule's counts; the error names the key relative to `[train]`. The explicit
     /// `tasks` need the environment, so [`RunConfig::validate`] checks them.
     pub fn validate(&self) -> Result<(), vts_core::ConfigError> {
@@ -135,10 +140,12 @@ impl LoopConfig {
     }
 }
 
-/// Everything one training run needs: `configs/<algo>.toml` holds one of these in full.
+/// Everything one training run needs: `configs/<algo>.toml` holds one of these in full. `C` is
+/// the environment's section, the paper's kinematics task ([`EnvConfig`]) unless said.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RunConfig {
+#[serde(bound = "C: EnvSpec")]
+pub struct RunConfig<C: EnvSpec = EnvConfig> {
     /// The algorithm this configuration is a preset of (names the run).
     pub algo: Algo,
     /// Seeds the learner, the exploration, the replay sampling and the training tasks.
@@ -146,12 +153,12 @@ pub struct RunConfig {
     /// Environment steps (decisions) to train for, at least 1.
     pub total_steps: u64,
     /// The environment.
-    pub env: EnvConfig,
+    pub env: C,
     /// The learner.
     pub sac: sac::SacConfig,
     /// The training loop.
     #[serde(default)]
-    pub train: LoopConfig,
+    pub train: LoopConfig<TaskOf<C>>,
     /// The reward.
     pub reward: RewardConfig,
     /// The action parameterisation.
@@ -204,6 +211,13 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 }
 
 impl RunConfig {
+    /// [`RunConfig::parse`] for the paper's kinematics task, whose `[env]` is [`EnvConfig`].
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        Self::parse(text)
+    }
+}
+
+impl<C: EnvSpec> RunConfig<C> {
     /// Parses and validates a complete configuration. A value of the wrong type (a negative
     /// count, a word where a number belongs) is an error naming its dotted key, as
     /// [`RunConfig::validate`]'s are.
@@ -211,11 +225,11 @@ impl RunConfig {
     /// ```
     /// use baselines::{Algo, RunConfig};
     /// let text = baselines::paper_toml(Algo::Moseac).replace("max_steps = 500", "max_steps = -1");
-    /// let err = RunConfig::from_toml(&text).unwrap_err().to_string();
+    /// let err = RunConfig::<vts_env::EnvConfig>::parse(&text).unwrap_err().to_string();
     /// assert!(err.starts_with("env.max_steps: invalid value: integer `-1`"), "{err}");
     /// ```
-    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let cfg: RunConfig = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+    pub fn parse(text: &str) -> Result<Self, ConfigError> {
+        let cfg: RunConfig<C> = toml::from_str(text).map_err(|e| toml_error(text, e))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -244,8 +258,7 @@ impl RunConfig {
             .validate()
             .map_err(ConfigError::section("train"))?;
         for (index, task) in self.train.tasks.iter().enumerate() {
-            task.validate(&self.env)
-                .map_err(|error| ConfigError::Task { index, error })?;
+            self.env.validate_task(index, task)?;
         }
         self.reward
             .validate(&self.env)
@@ -269,12 +282,52 @@ impl RunConfig {
 
     /// The number of policy outputs for this action parameterisation.
     pub fn action_dim(&self) -> usize {
-        self.action.dim()
+        self.action.dim_for(self.env.control_dim())
     }
 
-    /// The observation length of the environment (11).
+    /// The observation length of the environment (11 for the kinematics task).
     pub fn env_obs_dim(&self) -> usize {
-        11
+        self.env.obs_dim()
+    }
+
+    /// The same run in another environment, `env`: every other section as it is, and no
+    /// explicit training tasks (those were the old environment's). Checked as
+    /// [`RunConfig::validate`] checks.
+    ///
+    /// ```
+    /// use baselines::Algo;
+    /// let mut cfg = baselines::paper_config(Algo::Moseac);
+    /// cfg.env.max_force = 50.0;
+    /// let moved = cfg.clone().with_env(vts_env::EnvConfig::default()).unwrap();
+    /// assert_eq!((moved.env.max_force, moved.sac, moved.reward), (100.0, cfg.sac, cfg.reward));
+    /// ```
+    pub fn with_env<D: EnvSpec>(self, env: D) -> Result<RunConfig<D>, ConfigError> {
+        let t = self.train;
+        let config = RunConfig {
+            algo: self.algo,
+            seed: self.seed,
+            total_steps: self.total_steps,
+            env,
+            sac: self.sac,
+            train: LoopConfig {
+                random_steps: t.random_steps,
+                learning_starts: t.learning_starts,
+                update_every: t.update_every,
+                gradient_steps: t.gradient_steps,
+                normalize_obs: t.normalize_obs,
+                eval_every: t.eval_every,
+                eval_episodes: t.eval_episodes,
+                eval_seed: t.eval_seed,
+                checkpoint_every: t.checkpoint_every,
+                tasks: Vec::new(),
+                truncation: t.truncation,
+                warmup: t.warmup,
+            },
+            reward: self.reward,
+            action: self.action,
+        };
+        config.validate()?;
+        Ok(config)
     }
 
     /// The configuration as TOML, every value written out.

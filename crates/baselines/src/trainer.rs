@@ -7,12 +7,13 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
 use sac::{ReplayBuffer, Sac, UpdateStats};
 use serde::{Deserialize, Serialize};
-use vts_core::{EpisodeStats, RewardScheme, Transition, UpdateTick, VtsEnv};
-use vts_env::{KinematicsEnv, Task};
+use vts_core::{EpisodeStats, RewardScheme, TaskEnv, Transition, UpdateTick};
+use vts_env::{EnvConfig, Task};
 use vts_policy::{ActionMapping, Dense, PolicyFile, PolicyInfo};
 
-use crate::decision::{Outcome, execute};
-use crate::{ActionConfig, EpisodeResult, Evaluator, Reward, RunConfig, Warmup};
+use crate::decision::{Outcome, execute_in};
+use crate::envspec::TaskOf;
+use crate::{ActionConfig, EnvSpec, EpisodeResult, Evaluator, Reward, RunConfig, Warmup};
 
 /// What can stop training.
 #[derive(Debug, thiserror::Error)]
@@ -42,10 +43,12 @@ pub enum TrainError {
     PolicyConfig(String),
 }
 
-/// The loop's own state, saved with every checkpoint.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct LoopState {
-    env: KinematicsEnv,
+/// The loop's own state, saved with every checkpoint: for the kinematics task the fields it had
+/// before the loop took any environment, so that its checkpoints read either way.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(bound = "E: Serialize + serde::de::DeserializeOwned")]
+struct LoopState<E> {
+    env: E,
     obs: Vec<f64>,
     #[serde(with = "sac::pcg_as_string")]
     rng: Pcg64,
@@ -58,14 +61,17 @@ struct LoopState {
 /// One training run: Algorithm 1 of the paper for every algorithm. Act, step, store; every
 /// `update_every` environment steps (once `learning_starts` have passed) take `gradient_steps`
 /// gradient steps, then let the reward scheme check its trend.
+///
+/// `C` is the environment's configuration ([`EnvSpec`]), the paper's kinematics task unless
+/// said; the loop is compiled for each environment (docs/architecture.md, "Any environment").
 #[derive(Debug)]
-pub struct Trainer {
-    config: RunConfig,
+pub struct Trainer<C: EnvSpec = EnvConfig> {
+    config: RunConfig<C>,
     agent: Sac,
     buffer: ReplayBuffer,
     reward: Reward,
-    state: LoopState,
-    eval: Evaluator,
+    state: LoopState<C::Env>,
+    eval: Evaluator<C>,
     /// The arithmetic the loaded checkpoint was written under, if it was loaded from one that
     /// records it.
     saved_arithmetic: Option<Arithmetic>,
@@ -103,9 +109,9 @@ impl Arithmetic {
     }
 }
 
-/// What one [`Trainer::step`] did.
+/// What one [`Trainer::step`] did, in an environment whose tasks are `T`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepReport {
+pub struct StepReport<T = Task> {
     /// Environment steps taken so far, this one included.
     pub env_steps: u64,
     /// Whether an episode ended with this step.
@@ -117,18 +123,19 @@ pub struct StepReport {
     /// Whether the reward scheme changed itself at this step.
     pub reward_changed: bool,
     /// What the decision was and what it gave, for a step log (`vts train --step-log`).
-    pub decision: Decision,
+    pub decision: Decision<T>,
 }
 
 /// One training decision as a replay needs it: the task of its episode, the action in the
 /// environment's units, and the rewards and flags it produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Decision {
+pub struct Decision<T = Task> {
     /// The task of the episode the decision belongs to.
-    pub task: Task,
+    pub task: T,
     /// The commanded duration, in seconds.
     pub duration: f64,
-    /// The force held (N per axis, before the environment's clamp); `None` for a CTCO option.
+    /// The force held (N per axis, before the environment's clamp); `None` for a CTCO option
+    /// and where the control is not two components.
     pub force: Option<[f64; 2]>,
     /// The task reward R_t (summed over a CTCO option's base steps).
     pub task_reward: f64,
@@ -142,7 +149,7 @@ pub struct Decision {
 
 /// One random action of the warm-up, in the policy's normalised units (each in [-1, 1]), drawn
 /// as [`LoopConfig::warmup`](crate::LoopConfig::warmup) says.
-pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
+pub(crate) fn warmup_action<C: EnvSpec>(cfg: &RunConfig<C>, rng: &mut Pcg64) -> Vec<f32> {
     let dim = cfg.action_dim();
     let relu6 = cfg.sac.first_squash == sac::FirstSquash::Relu6;
     match cfg.train.warmup {
@@ -160,13 +167,13 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
             // The published environment's action space is Box(-6, 6): forces in newtons, and
             // |a| / 100 seconds for the duration, floored at t_min.
             let has_duration = !matches!(cfg.action, ActionConfig::Fixed { .. });
-            let range = vts_core::DurationRange::new(cfg.env.t_min, cfg.env.t_max)
-                .expect("a validated config has 0 < t_min <= t_max");
+            let range = cfg.env.durations();
+            let max_control = cfg.env.max_control();
             (0..dim)
                 .map(|i| {
                     let a = rng.random_range(-6.0f64..=6.0);
                     let u = if has_duration && i == 0 {
-                        let d = (a.abs() / 100.0).max(cfg.env.t_min);
+                        let d = (a.abs() / 100.0).max(range.min());
                         if relu6 {
                             // Adapter.py, Action_t_relu6_adapter_reverse.
                             let width = range.max() - range.min();
@@ -180,7 +187,7 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
                         }
                     } else {
                         // Within [-1, 1] even where max_force is below the code's 6 N.
-                        (a / cfg.env.max_force).clamp(-1.0, 1.0)
+                        (a / max_control).clamp(-1.0, 1.0)
                     };
                     u as f32
                 })
@@ -189,20 +196,31 @@ pub(crate) fn warmup_action(cfg: &RunConfig, rng: &mut Pcg64) -> Vec<f32> {
     }
 }
 
-pub(crate) fn env_for(config: &RunConfig) -> Result<KinematicsEnv, crate::ConfigError> {
-    let mut env_cfg = config.env.clone();
+pub(crate) fn env_for<C: EnvSpec>(config: &RunConfig<C>) -> Result<C::Env, crate::ConfigError> {
+    let mut steps = config.env.max_steps();
     if let ActionConfig::Ctco { dt, .. } = config.action {
         // The loop counts options against max_steps; the env must let an episode's base steps
         // run past it.
-        let per_option = (config.env.t_max / dt).ceil() as u32 + 1;
-        env_cfg.max_steps = config.env.max_steps.saturating_mul(per_option);
+        let per_option = (config.env.durations().max() / dt).ceil() as u32 + 1;
+        steps = steps.saturating_mul(per_option);
     }
-    KinematicsEnv::new(env_cfg).map_err(crate::ConfigError::section("env"))
+    config
+        .env
+        .build(steps)
+        .map_err(crate::ConfigError::section("env"))
 }
 
 impl Trainer {
+    /// [`Trainer::resume`] of a run of the paper's kinematics task: checkpoints written before
+    /// the loop took any environment read as its runs.
+    pub fn load(path: &Path) -> Result<Self, TrainError> {
+        Self::resume(path)
+    }
+}
+
+impl<C: EnvSpec> Trainer<C> {
     /// A fresh run of `config`.
-    pub fn new(config: RunConfig) -> Result<Self, TrainError> {
+    pub fn new(config: RunConfig<C>) -> Result<Self, TrainError> {
         config.validate()?;
         let obs_dim = config.env_obs_dim();
         let agent = Sac::new(obs_dim, config.action_dim(), &config.sac, config.seed)?;
@@ -238,8 +256,9 @@ impl Trainer {
         })
     }
 
-    /// Resumes a run from a checkpoint written by [`Trainer::save`].
-    pub fn load(path: &Path) -> Result<Self, TrainError> {
+    /// Resumes a run from a checkpoint written by [`Trainer::save`] (for the kinematics task,
+    /// [`Trainer::load`] says so without naming the type).
+    pub fn resume(path: &Path) -> Result<Self, TrainError> {
         let ckpt = sac::load_checkpoint(path)?;
         let bad = |e: serde_json::Error| {
             // The environment's state gained D_origin when R_t became progress since the
@@ -252,10 +271,11 @@ impl Trainer {
             };
             TrainError::State(format!("{}: {e}{hint}", path.display()))
         };
-        let config: RunConfig =
+        let config: RunConfig<C> =
             serde_json::from_value(ckpt.extra["config"].clone()).map_err(bad)?;
         config.validate()?;
-        let state: LoopState = serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
+        let state: LoopState<C::Env> =
+            serde_json::from_value(ckpt.extra["state"].clone()).map_err(bad)?;
         let reward: Reward = serde_json::from_value(ckpt.extra["reward"].clone()).map_err(bad)?;
         let eval = Evaluator::new(config.clone())?;
         // Absent from the checkpoints written before it was recorded; a record that does not
@@ -299,7 +319,7 @@ impl Trainer {
     }
 
     /// The run's configuration.
-    pub fn config(&self) -> &RunConfig {
+    pub fn config(&self) -> &RunConfig<C> {
         &self.config
     }
 
@@ -378,6 +398,13 @@ impl Trainer {
     /// layers and mean head, the observation's scaling, the action mapping, and where it comes
     /// from (this run's configuration and step, the reward scheme's state, `commit`).
     pub fn export_policy(&self, commit: Option<String>) -> Result<PolicyFile, TrainError> {
+        // A policy file's action mapping holds a duration and two force axes.
+        let controls = self.config.env.control_dim();
+        if controls != 2 {
+            return Err(TrainError::PolicyConfig(format!(
+                "a policy file maps two control components, this environment has {controls}"
+            )));
+        }
         let dense = |l: sac::ActorLayer| Dense {
             inputs: l.inputs,
             outputs: l.outputs,
@@ -413,7 +440,7 @@ impl Trainer {
     }
 
     /// One decision: act, step, store, and update when due.
-    pub fn step(&mut self) -> Result<StepReport, TrainError> {
+    pub fn step(&mut self) -> Result<StepReport<TaskOf<C>>, TrainError> {
         let cfg = &self.config;
         let train = &cfg.train;
         let obs = policy_input(cfg, &self.state.obs);
@@ -423,9 +450,10 @@ impl Trainer {
             self.agent.act(&obs, false)
         };
         let step_no = self.state.env_steps + 1;
-        let task = *self.state.env.task();
-        let out: Outcome = execute(
+        let task = self.state.env.task();
+        let out: Outcome = execute_in(
             &mut self.state.env,
+            cfg.env.max_control(),
             &cfg.action,
             cfg.sac.first_squash,
             &u,
@@ -443,7 +471,7 @@ impl Trainer {
         ep.elapsed += out.elapsed;
         // Options count against max_steps (CTCO); for the others this is the env's own limit.
         let truncated =
-            !out.terminated && (out.truncated || ep.steps >= u64::from(cfg.env.max_steps));
+            !out.terminated && (out.truncated || ep.steps >= u64::from(cfg.env.max_steps()));
         let next = policy_input(cfg, &out.obs);
         let stored_terminal = train.truncation.stored_terminal(out.terminated, truncated);
         self.buffer.push(&Transition {
@@ -515,7 +543,7 @@ impl Trainer {
 
     /// Runs the deterministic policy (`tanh(mean)`, or `relu6` of the duration's under
     /// `sac.first_squash = "relu6"`) once on each task, leaving training untouched.
-    pub fn evaluate(&mut self, tasks: &[Task]) -> Result<Vec<EpisodeResult>, TrainError> {
+    pub fn evaluate(&mut self, tasks: &[TaskOf<C>]) -> Result<Vec<EpisodeResult>, TrainError> {
         let mut act = deterministic(&mut self.agent, &self.config);
         self.eval.evaluate(tasks, &self.reward, &mut act)
     }
@@ -525,8 +553,8 @@ impl Trainer {
     /// episodes and their returns are `eval`'s. Training is left untouched.
     pub fn evaluate_in(
         &mut self,
-        eval: &mut Evaluator,
-        tasks: &[Task],
+        eval: &mut Evaluator<C>,
+        tasks: &[TaskOf<C>],
     ) -> Result<Vec<EpisodeResult>, TrainError> {
         let mut act = deterministic(&mut self.agent, &self.config);
         eval.evaluate(tasks, &self.reward, &mut act)
@@ -536,8 +564,8 @@ impl Trainer {
     /// the outcome after every decision.
     pub fn rollout(
         &mut self,
-        task: Task,
-        on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
+        task: TaskOf<C>,
+        on_decision: &mut dyn FnMut(&C::Env, &Outcome),
     ) -> Result<EpisodeResult, TrainError> {
         let mut act = deterministic(&mut self.agent, &self.config);
         self.eval.rollout(task, &self.reward, &mut act, on_decision)
@@ -547,9 +575,9 @@ impl Trainer {
     /// as [`Trainer::evaluate_in`] is [`Trainer::evaluate`] there.
     pub fn rollout_in(
         &mut self,
-        eval: &mut Evaluator,
-        task: Task,
-        on_decision: &mut dyn FnMut(&KinematicsEnv, &Outcome),
+        eval: &mut Evaluator<C>,
+        task: TaskOf<C>,
+        on_decision: &mut dyn FnMut(&C::Env, &Outcome),
     ) -> Result<EpisodeResult, TrainError> {
         let mut act = deterministic(&mut self.agent, &self.config);
         eval.rollout(task, &self.reward, &mut act, on_decision)
@@ -557,31 +585,29 @@ impl Trainer {
 
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set
     /// drawn from `train.eval_seed`.
-    pub fn eval_tasks(&self) -> Vec<Task> {
-        vts_env::evaluation_tasks(
-            self.config.train.eval_seed,
-            self.config.train.eval_episodes,
-            &self.config.env,
-        )
+    pub fn eval_tasks(&self) -> Vec<TaskOf<C>> {
+        self.eval
+            .tasks(self.config.train.eval_seed, self.config.train.eval_episodes)
     }
 }
 
 /// The deterministic policy (`tanh(mean)`, the duration's `relu6(mean)` under the relu6 head) of
 /// `agent` on the evaluation loop's observations,
 /// scaled as the run `config` scales them.
-fn deterministic<'a>(
+fn deterministic<'a, C: EnvSpec>(
     agent: &'a mut Sac,
-    config: &'a RunConfig,
+    config: &'a RunConfig<C>,
 ) -> impl FnMut(&[f64]) -> Result<Vec<f32>, TrainError> + 'a {
     move |obs| Ok(agent.act(&policy_input(config, obs), true))
 }
 
-/// What observation entry `i` is divided by to make the policy's input: the maximum force for
-/// entries 9 and 10 (the last force, in newtons) under `train.normalize_obs`, else 1 (which
-/// leaves the value as it is, bit for bit).
-fn obs_divisor(config: &RunConfig, i: usize) -> f64 {
-    if config.train.normalize_obs && i >= 9 {
-        config.env.max_force
+/// What observation entry `i` is divided by to make the policy's input: the environment's
+/// [`EnvSpec::obs_divisor`] under `train.normalize_obs` (for the kinematics task the maximum force
+/// for entries 9 and 10, the last force in newtons), else 1 (which leaves the value as it is,
+/// bit for bit).
+fn obs_divisor<C: EnvSpec>(config: &RunConfig<C>, i: usize) -> f64 {
+    if config.train.normalize_obs {
+        config.env.obs_divisor(i)
     } else {
         1.0
     }
@@ -589,7 +615,7 @@ fn obs_divisor(config: &RunConfig, i: usize) -> f64 {
 
 /// The policy's input for the environment's observation `obs`: each entry divided by its
 /// [`obs_divisor`] in `f64`, then rounded to `f32` once.
-fn policy_input(config: &RunConfig, obs: &[f64]) -> Vec<f32> {
+fn policy_input<C: EnvSpec>(config: &RunConfig<C>, obs: &[f64]) -> Vec<f32> {
     obs.iter()
         .enumerate()
         .map(|(i, &x)| (x / obs_divisor(config, i)) as f32)
@@ -598,8 +624,9 @@ fn policy_input(config: &RunConfig, obs: &[f64]) -> Vec<f32> {
 
 /// How `config`'s policy outputs become seconds and newtons: what [`execute`] does, as a policy
 /// file states it.
-pub fn action_mapping(config: &RunConfig) -> ActionMapping {
-    let (t_min, t_max, max_force) = (config.env.t_min, config.env.t_max, config.env.max_force);
+pub fn action_mapping<C: EnvSpec>(config: &RunConfig<C>) -> ActionMapping {
+    let range = config.env.durations();
+    let (t_min, t_max, max_force) = (range.min(), range.max(), config.env.max_control());
     match config.action {
         ActionConfig::Variable {} => match config.sac.first_squash {
             sac::FirstSquash::Tanh => ActionMapping::Variable {
@@ -630,7 +657,12 @@ pub fn action_mapping(config: &RunConfig) -> ActionMapping {
 /// The run configuration and the reward scheme's state a policy file carries, checked against
 /// the policy's own shape, for [`Evaluator`] (`vts eval --policy`).
 pub fn policy_run(file: &PolicyFile) -> Result<(RunConfig, Reward), TrainError> {
-    let config = RunConfig::from_toml(&file.info.config_toml)?;
+    policy_run_of(file)
+}
+
+/// [`policy_run`] for a run of any environment `C`.
+pub fn policy_run_of<C: EnvSpec>(file: &PolicyFile) -> Result<(RunConfig<C>, Reward), TrainError> {
+    let config = RunConfig::<C>::parse(&file.info.config_toml)?;
     let reward = match &file.info.reward_state {
         Some(json) => serde_json::from_str(json)
             .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,
@@ -656,11 +688,11 @@ pub fn policy_run(file: &PolicyFile) -> Result<(RunConfig, Reward), TrainError> 
 }
 
 /// Starts a training episode: one of the explicit tasks if there are any, else a random one.
-fn reset(env: &mut KinematicsEnv, rng: &mut Pcg64, tasks: &[Task]) -> Vec<f64> {
+fn reset<E: TaskEnv>(env: &mut E, rng: &mut Pcg64, tasks: &[E::Task]) -> Vec<f64> {
     if tasks.is_empty() {
         env.reset(rng.random()).0
     } else {
-        env.reset_to(tasks[rng.random_range(0..tasks.len())])
+        env.reset_to_task(&tasks[rng.random_range(0..tasks.len())])
     }
 }
 

@@ -185,7 +185,8 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
     let mut title = "actions from file".to_owned();
     if let Some(run) = &args.run {
         let ckpt = run.join(vts_run::files::CHECKPOINT);
-        let mut trainer = baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
+        let mut trainer: baselines::Trainer =
+            baselines::Trainer::load(&ckpt).map_err(Failure::input)?;
         let mut step = 0;
         let mut on_decision = |env: &KinematicsEnv, out: &baselines::Outcome| {
             step += 1;

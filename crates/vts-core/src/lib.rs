@@ -5,6 +5,9 @@
 //!   environment accepts, and maps a policy's `[-1, 1]` output onto it.
 //! - [`VtsEnv`]: a Gymnasium-style environment whose `step` takes an [`Action`] and returns a
 //!   [`Step`], with `terminated` and `truncated` kept apart.
+//! - [`TaskEnv`]: what a training loop's evaluation needs beside [`VtsEnv`]: episodes that start
+//!   from a task, the evaluation set drawn from a seed, what an episode's end means
+//!   ([`EpisodeOutcome`]) and which [`Metric`]s the environment reports.
 //! - [`RewardParts`] and [`RewardScheme`]: the environment reports the raw parts of a step (task
 //!   reward, commanded duration, elapsed time, terminal flag); a reward scheme (MOSEAC's adaptive
 //!   reward, SEAC's linear one, the plain task reward) turns them into the reward a learner sees.
@@ -31,6 +34,7 @@
 mod action;
 mod config;
 mod env;
+mod episodes;
 pub mod nonfinite;
 mod reward;
 mod transition;
@@ -38,5 +42,6 @@ mod transition;
 pub use action::{Action, DurationRange, RangeError};
 pub use config::ConfigError;
 pub use env::{Event, Step, StepError, VtsEnv};
+pub use episodes::{EpisodeOutcome, GOALLESS_METRICS, Metric, TaskEnv};
 pub use reward::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
 pub use transition::Transition;

@@ -3,7 +3,9 @@
 use glam::DVec2;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
-use vts_core::{Action, DurationRange, Event, RewardParts, Step, StepError, VtsEnv};
+use vts_core::{
+    Action, DurationRange, Event, Metric, RewardParts, Step, StepError, TaskEnv, VtsEnv,
+};
 
 use crate::config::{Collision, ConfigError, EnvConfig};
 use crate::path::{Path, clamp_each};
@@ -377,6 +379,39 @@ mod xy {
     pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<DVec2, D::Error> {
         let Xy { x, y } = Xy::deserialize(d)?;
         Ok(DVec2::new(x, y))
+    }
+}
+
+/// The paper's evaluation: tasks drawn from a seed by [`crate::evaluation_tasks`], success at
+/// the goal, a crash at the obstacle.
+impl TaskEnv for KinematicsEnv {
+    type Task = Task;
+
+    fn task(&self) -> Task {
+        self.task
+    }
+
+    /// [`KinematicsEnv::reset_to`].
+    ///
+    /// # Panics
+    ///
+    /// If the task is not finite and inside the world, as [`KinematicsEnv::reset_to`].
+    fn reset_to_task(&mut self, task: &Task) -> Vec<f64> {
+        self.reset_to(*task)
+    }
+
+    fn evaluation_tasks(&self, seed: u64, n: usize) -> Vec<Task> {
+        crate::evaluation_tasks(seed, n, &self.config)
+    }
+
+    fn metrics(&self) -> &'static [Metric] {
+        &[
+            Metric::Success,
+            Metric::Crash,
+            Metric::Return,
+            Metric::Energy,
+            Metric::Time,
+        ]
     }
 }
 
