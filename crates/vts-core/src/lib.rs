@@ -40,7 +40,7 @@ mod reward;
 mod transition;
 
 pub use action::{Action, DurationRange, RangeError};
-pub use config::ConfigError;
+pub use config::{ConfigError, number, shorten_numbers};
 pub use env::{Event, Step, StepError, VtsEnv};
 pub use episodes::{EpisodeOutcome, GOALLESS_METRICS, Metric, TaskEnv};
 pub use reward::{EpisodeStats, RewardParts, RewardScheme, UpdateTick};
