@@ -117,3 +117,69 @@ impl EnvSpec for EnvConfig {
         Some(env.position())
     }
 }
+
+/// The built-in environments a run's configuration names with `[env] kind`: the paper's
+/// kinematics task (no `kind`, or `kind = "kinematics"`) or Gymnasium's Pendulum-v1
+/// (`kind = "pendulum"`, [`crate::PendulumSection`]). A program that reads a configuration of
+/// either asks this first, then parses a `RunConfig` of that environment.
+///
+/// ```
+/// use baselines::EnvKind;
+/// assert_eq!(EnvKind::of_toml("[env]\nmass = 2.0\n").unwrap(), EnvKind::Kinematics);
+/// assert_eq!(EnvKind::of_toml("[env]\nkind = \"pendulum\"\n").unwrap(), EnvKind::Pendulum);
+/// let err = EnvKind::of_toml("[env]\nkind = \"cartpole\"\n").unwrap_err().to_string();
+/// assert!(err.starts_with("env.kind: \"cartpole\""), "{err}");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EnvKind {
+    /// The paper's kinematics task, [`EnvConfig`].
+    Kinematics,
+    /// Gymnasium's Pendulum-v1, [`crate::PendulumSection`].
+    Pendulum,
+}
+
+impl EnvKind {
+    /// The names `[env] kind` takes.
+    pub const NAMES: [&'static str; 2] = ["kinematics", "pendulum"];
+
+    /// The environment `name` names, or an error naming `env.kind`, the value and the valid
+    /// ones.
+    pub fn from_name(name: &str) -> Result<Self, crate::ConfigError> {
+        match name {
+            "kinematics" => Ok(Self::Kinematics),
+            "pendulum" => Ok(Self::Pendulum),
+            other => Err(crate::ConfigError::Parse {
+                key: "env.kind".to_owned(),
+                message: format!(
+                    "{other:?} is no environment; valid kinds are {}",
+                    Self::NAMES.map(|n| format!("{n:?}")).join(", ")
+                ),
+            }),
+        }
+    }
+
+    /// The environment a configuration's text names (its `[env] kind`, absent for the
+    /// kinematics task).
+    pub fn of_toml(text: &str) -> Result<Self, crate::ConfigError> {
+        let table: toml::Table = toml::from_str(text).map_err(crate::ConfigError::Toml)?;
+        match table.get("env").and_then(|env| env.get("kind")) {
+            None => Ok(Self::Kinematics),
+            Some(toml::Value::String(name)) => Self::from_name(name),
+            Some(other) => Err(crate::ConfigError::Parse {
+                key: "env.kind".to_owned(),
+                message: format!(
+                    "expected a string, one of {}, got {other}",
+                    Self::NAMES.map(|n| format!("{n:?}")).join(", ")
+                ),
+            }),
+        }
+    }
+
+    /// The name `[env] kind` gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Kinematics => "kinematics",
+            Self::Pendulum => "pendulum",
+        }
+    }
+}

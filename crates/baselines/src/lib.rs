@@ -27,7 +27,8 @@
 //! - `envspec`: [`EnvSpec`], the `[env]` section as the loop sees it (the durations, the control
 //!   scale, the step limit, the observation's scaling) and how it builds the environment, a
 //!   [`vts_core::TaskEnv`]. The loop, the evaluator and the checkpoints are generic over it, the
-//!   paper's kinematics task ([`vts_env::EnvConfig`]) by default.
+//!   paper's kinematics task ([`vts_env::EnvConfig`]) by default; `pendulum` holds Gymnasium's
+//!   `Pendulum-v1` as one, [`PendulumSection`] (`[env] kind = "pendulum"`).
 //! - `evaluate`: [`Evaluator`], a deterministic policy's episodes on given tasks, one loop for
 //!   the learner and for a policy file, so both give the same [`EpisodeResult`]s.
 //!
@@ -53,6 +54,7 @@ mod decision;
 mod envspec;
 mod error;
 mod evaluate;
+mod pendulum;
 mod preset;
 mod reward;
 mod run;
@@ -60,9 +62,10 @@ mod trainer;
 
 pub use action::{ActionConfig, OptionReward};
 pub use decision::{Outcome, base_steps, execute, execute_in, rbf_profile, relu6_duration};
-pub use envspec::{EnvSpec, TaskOf};
+pub use envspec::{EnvKind, EnvSpec, TaskOf};
 pub use error::ConfigError;
 pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
+pub use pendulum::PendulumSection;
 pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};

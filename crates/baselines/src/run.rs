@@ -214,9 +214,35 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 }
 
 impl RunConfig {
-    /// [`RunConfig::parse`] for the paper's kinematics task, whose `[env]` is [`EnvConfig`].
+    /// [`RunConfig::parse`] for the paper's kinematics task, whose `[env]` is [`EnvConfig`]; a
+    /// configuration of another environment (`[env] kind`, [`crate::EnvKind`]) is an error
+    /// naming `env.kind`.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        Self::parse(text)
+        match crate::EnvKind::of_toml(text) {
+            Ok(crate::EnvKind::Kinematics) => {
+                let mut table: toml::Table = toml::from_str(text).map_err(ConfigError::Toml)?;
+                let said = table
+                    .get_mut("env")
+                    .and_then(toml::Value::as_table_mut)
+                    .and_then(|env| env.remove("kind"));
+                // `kind = "kinematics"` says what no `kind` says.
+                match said {
+                    Some(_) => {
+                        Self::parse(&toml::to_string(&table).expect("a TOML table serialises"))
+                    }
+                    None => Self::parse(text),
+                }
+            }
+            Err(ConfigError::Toml(_)) => Self::parse(text),
+            Ok(other) => Err(ConfigError::Parse {
+                key: "env.kind".to_owned(),
+                message: format!(
+                    "{:?} is not the kinematics task: read it as a run of that environment",
+                    other.name()
+                ),
+            }),
+            Err(e) => Err(e),
+        }
     }
 }
 

@@ -10,6 +10,8 @@
 //!   `vts_env.wrappers.VariableTimeStep` does; the step's duration is the one held, `k dt`.
 //!   [`PendulumEnv::hold`] says also how many base steps ran and Gymnasium's reward over them,
 //!   and [`PendulumEnv::gymnasium_return`] the episode's return as Gymnasium counts it.
+//! - [`PendulumEnv`] implements [`vts_core::TaskEnv`] too, so `baselines` trains and evaluates on
+//!   it: an episode's task is its start state, an evaluation set states drawn from a seed.
 //! - [`PendulumConfig`] holds Gymnasium's constants (defaults `g` 10, `m` 1, `l` 1, `dt` 0.05 s,
 //!   `max_speed` 8 rad/s, `max_torque` 2 N m, 200 base steps), the duration range and
 //!   [`TaskReward`], the reward the learners see: Gymnasium's (a cost, <= 0, the default) or the
@@ -50,6 +52,7 @@
 
 mod config;
 mod env;
+mod tasks;
 
 pub use config::{PendulumConfig, TaskReward};
 pub use env::{Held, PendulumEnv, PendulumState, StateError};
