@@ -1529,3 +1529,82 @@ fn rollout_ends_quietly_when_its_reader_goes_and_says_so_on_a_full_disk() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn env_kind_pendulum_trains_resumes_and_evaluates_and_a_wrong_kind_or_key_exits_2() {
+    let dir = scratch("pendulum");
+    let run = dir.join("run");
+    let train = |steps: &str| {
+        let mut c = vts();
+        c.args(["train", "--env-kind", "pendulum", "--algo", "moseac"])
+            .args([
+                "--steps",
+                steps,
+                "--eval-every",
+                "150",
+                "--tensorboard-every",
+                "0",
+            ])
+            .arg("--run-dir")
+            .arg(&run);
+        c
+    };
+    run_ok(&mut train("150"));
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("kind = \"pendulum\""), "{config}");
+    // The resume reads its environment from the run's config.toml.
+    run_ok(vts().args(["train", "--resume"]).arg(&run).args([
+        "--steps",
+        "300",
+        "--tensorboard-every",
+        "0",
+    ]));
+    let metrics = metrics_without_wall_time(&run);
+    assert_eq!(metrics.len(), 3, "{metrics:?}");
+    let eval = dir.join("eval.csv");
+    run_ok(
+        vts()
+            .args(["eval", "--tasks", "3", "--run"])
+            .arg(&run)
+            .arg("--out")
+            .arg(&eval),
+    );
+    let rows: Vec<String> = std::fs::read_to_string(&eval)
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    // No goal and no hazard: success and crash are 0; at most 200 decisions in 10 s.
+    for row in &rows[1..] {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!((f[1], f[2]), ("0", "0"), "{row}");
+        let energy: u64 = f[3].parse().unwrap();
+        assert!((1..=200).contains(&energy), "{row}");
+        assert!(f[5].parse::<f64>().unwrap().is_finite(), "{row}");
+    }
+    for (args, named) in [
+        (vec!["--env-kind", "cartpole"], "cartpole"),
+        (
+            vec!["--env-kind", "pendulum", "--set", "env.surface=ice"],
+            "env.surface",
+        ),
+        (
+            vec!["--env-kind", "pendulum", "--preset", "published"],
+            "--preset",
+        ),
+    ] {
+        let out = vts()
+            .args(["train", "--algo", "moseac", "--steps", "10"])
+            .args(&args)
+            .arg("--run-dir")
+            .arg(dir.join("refused"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(named), "{args:?}: {err}");
+        assert!(!dir.join("refused").exists(), "{args:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

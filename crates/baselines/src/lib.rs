@@ -66,7 +66,7 @@ pub use envspec::{EnvKind, EnvSpec, TaskOf};
 pub use error::ConfigError;
 pub use evaluate::{EpisodeResult, Evaluator, PolicyFn, averages, eval_rows};
 pub use pendulum::PendulumSection;
-pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml};
+pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml, pendulum_toml};
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
 pub use trainer::{

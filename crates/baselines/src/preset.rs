@@ -15,6 +15,24 @@ pub fn paper_toml(algo: Algo) -> &'static str {
     }
 }
 
+/// `configs/pendulum/<algo>.toml`: `algo` on Gymnasium's Pendulum-v1 (`[env] kind =
+/// "pendulum"`), for MOSEAC, SEAC and SAC at 20 Hz (Pendulum's own rate); `None` for the others.
+///
+/// ```
+/// use baselines::{Algo, PendulumSection, RunConfig};
+/// let text = baselines::pendulum_toml(Algo::Moseac).unwrap();
+/// assert_eq!(RunConfig::<PendulumSection>::parse(text).unwrap().env.0.max_torque, 2.0);
+/// assert!(baselines::pendulum_toml(Algo::Ctco).is_none());
+/// ```
+pub fn pendulum_toml(algo: Algo) -> Option<&'static str> {
+    match algo {
+        Algo::Moseac => Some(include_str!("../../../configs/pendulum/moseac.toml")),
+        Algo::Seac => Some(include_str!("../../../configs/pendulum/seac.toml")),
+        Algo::Sac20Hz => Some(include_str!("../../../configs/pendulum/sac-20hz.toml")),
+        Algo::Ctco | Algo::Sac60Hz => None,
+    }
+}
+
 /// The `paper` preset of `algo` as a configuration: `Preset::Paper.config(algo)`, which
 /// cannot fail for the shipped files.
 ///

@@ -583,6 +583,12 @@ impl<C: EnvSpec> Trainer<C> {
         eval.rollout(task, &self.reward, &mut act, on_decision)
     }
 
+    /// The `n` evaluation tasks drawn from `seed` ([`TaskEnv::evaluation_tasks`]; for the
+    /// kinematics task [`vts_env::evaluation_tasks`]).
+    pub fn tasks(&self, seed: u64, n: usize) -> Vec<TaskOf<C>> {
+        self.eval.tasks(seed, n)
+    }
+
     /// The tasks periodic evaluations run on: the first `eval_episodes` of the evaluation set
     /// drawn from `train.eval_seed`.
     pub fn eval_tasks(&self) -> Vec<TaskOf<C>> {

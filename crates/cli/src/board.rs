@@ -19,7 +19,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use baselines::{StepReport, Trainer};
+use baselines::{EnvSpec, StepReport, TaskOf, Trainer};
 use vts_run::MetricsRow;
 use vts_tensorboard::EventWriter;
 
@@ -50,7 +50,7 @@ fn cannot_continue(path: &Path) -> String {
 }
 
 /// The trainer's step as an event file's step.
-fn trainer_step(trainer: &Trainer) -> i64 {
+fn trainer_step<C: EnvSpec>(trainer: &Trainer<C>) -> i64 {
     i64::try_from(trainer.env_steps()).unwrap_or(i64::MAX)
 }
 
@@ -58,7 +58,12 @@ impl Board {
     /// Opens the event file in `dir` for `trainer`: a fresh file for a new run, or the existing
     /// one cut at the trainer's step for a resumed one. `every` is the number of gradient steps
     /// between `train/` scalars; 0 writes no file (and still cuts a resumed run's at the step).
-    pub fn open(dir: &Path, trainer: &Trainer, resumed: bool, every: u64) -> Result<Self> {
+    pub fn open<C: EnvSpec>(
+        dir: &Path,
+        trainer: &Trainer<C>,
+        resumed: bool,
+        every: u64,
+    ) -> Result<Self> {
         let path = dir.join(vts_run::files::EVENTS);
         let out = match (every, resumed) {
             // Off for this life: the file of an earlier one is still cut at the checkpoint, so
@@ -87,7 +92,11 @@ impl Board {
 
     /// Logs what one training step produced: the episode it ended, and the learner's state when
     /// another `every` gradient steps have passed.
-    pub fn step(&mut self, trainer: &Trainer, report: &StepReport) -> Result<()> {
+    pub fn step<C: EnvSpec>(
+        &mut self,
+        trainer: &Trainer<C>,
+        report: &StepReport<TaskOf<C>>,
+    ) -> Result<()> {
         let Some(out) = &mut self.out else {
             return Ok(());
         };

@@ -79,6 +79,25 @@ pub fn eval(args: EvalArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| run.join(CHECKPOINT));
     let live = rundir::writer(run);
+    let kind = crate::envs::kind_of_run(run)
+        .map_err(|e| Failure::input(anyhow!("--run {}: {e}", run.display())))?;
+    if kind == baselines::EnvKind::Pendulum {
+        if !args.envs.is_empty() {
+            return Err(Failure::input(anyhow!(
+                "--env: a pendulum run evaluates in its own environment only"
+            )));
+        }
+        let mut trainer: Trainer<baselines::PendulumSection> =
+            Trainer::resume(&ckpt).map_err(Failure::input)?;
+        trainer.set_threads(args.threads).map_err(Failure::input)?;
+        let results = trainer.evaluate(&trainer.tasks(args.seed, args.tasks))?;
+        let step = trainer.env_steps();
+        let out = args.out.clone().unwrap_or_else(|| match &live {
+            Some(_) => run.join(vts_run::files::eval_at(step)),
+            None => run.join(EVAL),
+        });
+        return write_results(&out, &results, args.seed);
+    }
     let mut trainer = load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
     trainer.set_threads(args.threads).map_err(Failure::input)?;
     let results = if args.envs.is_empty() {

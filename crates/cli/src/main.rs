@@ -11,6 +11,7 @@
 
 mod bench;
 mod board;
+mod envs;
 mod eval;
 mod export;
 mod logging;

@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use baselines::{Algo, Preset, PresetConfig, RunConfig};
+use baselines::{Algo, EnvSpec, PendulumSection, Preset, PresetConfig, RunConfig};
 use toml::{Table, Value};
 
 /// Merges `over` into `base` ([`baselines::merge`]), as an `anyhow` error.
@@ -58,6 +58,11 @@ fn nested(parts: &[&str], value: Value) -> Table {
 /// if the configuration with it still reads as a run's; otherwise the error names the key and
 /// the keys its table has.
 pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
+    set_for::<vts_env::EnvConfig>(table, key, value)
+}
+
+/// [`set`] in the configuration of a run of environment `C`.
+pub fn set_for<C: EnvSpec>(table: &mut Table, key: &str, value: Value) -> Result<()> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         bail!("--set {key}: a key is a dotted path such as sac.actor_lr");
@@ -83,7 +88,7 @@ pub fn set(table: &mut Table, key: &str, value: Value) -> Result<()> {
     // not the range checks, which run once every flag is in (`resolve`), so that a value may
     // wait for a later flag that makes it valid, and a bad value is reported as one.
     let text = toml::to_string(&with).expect("a TOML table serialises");
-    match toml::from_str::<RunConfig>(&text) {
+    match toml::from_str::<RunConfig<C>>(&text) {
         Ok(_) => {
             *table = with;
             Ok(())
@@ -170,7 +175,44 @@ pub fn resolve(
     sets: &[String],
     extra: &[(&str, Value)],
 ) -> Result<RunConfig> {
-    let mut table = preset.table(algo)?;
+    let table = preset.table(algo)?;
+    let text = layered::<vts_env::EnvConfig>(table, file, sets, extra)?;
+    same_algo(RunConfig::from_toml(&text)?, algo)
+}
+
+/// The resolved configuration of a new run of `algo` on Gymnasium's Pendulum-v1 (`vts train
+/// --env-kind pendulum`): `configs/pendulum/<algo>.toml`, then a file, then `--set`.
+pub fn resolve_pendulum(
+    algo: Algo,
+    preset: Preset,
+    file: Option<&Path>,
+    sets: &[String],
+    extra: &[(&str, Value)],
+) -> Result<RunConfig<PendulumSection>> {
+    if preset != Preset::Paper {
+        bail!(
+            "--preset {}: the pendulum has one configuration per algorithm, configs/pendulum/<algo>.toml (leave --preset out)",
+            preset.name()
+        );
+    }
+    let Some(text) = baselines::pendulum_toml(algo) else {
+        bail!(
+            "--algo {algo}: no configuration of it on the pendulum; moseac, seac and sac-20hz have one (configs/pendulum/)"
+        );
+    };
+    let table: Table = toml::from_str(text).expect("the shipped pendulum configs are valid TOML");
+    let text = layered::<PendulumSection>(table, file, sets, extra)?;
+    same_algo(RunConfig::parse(&text)?, algo)
+}
+
+/// `table` with `file`, `sets` and `extra` laid over it, as TOML text, each key checked as one a
+/// run of environment `C` may have.
+fn layered<C: EnvSpec>(
+    mut table: Table,
+    file: Option<&Path>,
+    sets: &[String],
+    extra: &[(&str, Value)],
+) -> Result<String> {
     if let Some(file) = file {
         let text = std::fs::read_to_string(file)
             .with_context(|| format!("reading --config {}", file.display()))?;
@@ -183,13 +225,16 @@ pub fn resolve(
             bail!("--set {s}: expected key=value, e.g. --set sac.actor_lr=2e-4");
         };
         let value = parse_value(key.trim(), value.trim()).with_context(|| format!("--set {s}"))?;
-        set(&mut table, key.trim(), value).with_context(|| format!("--set {s}"))?;
+        set_for::<C>(&mut table, key.trim(), value).with_context(|| format!("--set {s}"))?;
     }
     for (key, value) in extra {
-        set(&mut table, key, value.clone())?;
+        set_for::<C>(&mut table, key, value.clone())?;
     }
-    let text = toml::to_string(&table).expect("a TOML table serialises");
-    let cfg = RunConfig::from_toml(&text)?;
+    Ok(toml::to_string(&table).expect("a TOML table serialises"))
+}
+
+/// `cfg`, if its algorithm is `algo` (`--algo`).
+fn same_algo<C: EnvSpec>(cfg: RunConfig<C>, algo: Algo) -> Result<RunConfig<C>> {
     if cfg.algo != algo {
         bail!(
             "algo = {:?} in the configuration, but --algo {algo}",

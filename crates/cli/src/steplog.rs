@@ -22,7 +22,9 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use baselines::{StepReport, Trainer};
+use baselines::{StepReport, TaskOf, Trainer};
+
+use crate::envs::CliEnv;
 
 /// The column names, in order.
 const HEADER: &str = "step,episode,agent_x,agent_y,goal_x,goal_y,obstacle_x,obstacle_y,\
@@ -49,9 +51,17 @@ impl StepLog {
 
     /// Writes the row of the step `report` describes; `episode` is the number of episodes that
     /// had finished before it. Reads the reward's coefficients from `trainer`, after the step.
-    pub fn write(&mut self, trainer: &Trainer, episode: u64, report: &StepReport) -> Result<()> {
+    /// Only an environment with the log's task columns writes one (`vts train` refuses
+    /// `--step-log` for the others).
+    pub fn write<C: CliEnv>(
+        &mut self,
+        trainer: &Trainer<C>,
+        episode: u64,
+        report: &StepReport<TaskOf<C>>,
+    ) -> Result<()> {
         let d = &report.decision;
-        let (t, opt) = (&d.task, |x: Option<f64>| {
+        let t = C::step_log_task(&d.task).unwrap_or([f64::NAN; 6]);
+        let (t, opt) = (&t, |x: Option<f64>| {
             x.map_or(String::new(), |x| x.to_string())
         });
         let alphas = trainer.reward().alphas();
@@ -59,12 +69,12 @@ impl StepLog {
             self.out,
             "{},{episode},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             report.env_steps,
-            t.agent[0],
-            t.agent[1],
-            t.goal[0],
-            t.goal[1],
-            t.obstacle[0],
-            t.obstacle[1],
+            t[0],
+            t[1],
+            t[2],
+            t[3],
+            t[4],
+            t[5],
             d.duration,
             opt(d.force.map(|f| f[0])),
             opt(d.force.map(|f| f[1])),

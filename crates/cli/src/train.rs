@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use baselines::{Algo, Preset, TrainError, Trainer};
+use baselines::{Algo, EnvKind, PendulumSection, Preset, TrainError, Trainer};
 use clap::Args;
 use clap::builder::RangedU64ValueParser;
 use toml::Value;
@@ -18,11 +18,12 @@ use tracing_indicatif::span_ext::IndicatifSpanExt;
 use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, METRICS};
 use vts_run::{MetricsRow, MetricsWriter, Status};
 
+use crate::Failure;
 use crate::board::Board;
+use crate::envs::CliEnv;
 use crate::logging::{init_logging, timestamp};
 use crate::rundir;
 use crate::steplog::StepLog;
-use crate::{Failure, overrides};
 
 /// Arguments of `vts train`.
 #[derive(Args)]
@@ -34,6 +35,11 @@ pub struct TrainArgs {
     /// published (the authors' code as it ran, configs/published/<algo>.toml laid over it).
     #[arg(long, value_parser = crate::parse_preset, default_value = "paper")]
     preset: Preset,
+    /// The environment: kinematics (the paper's task, configs/<algo>.toml) or pendulum
+    /// (Gymnasium's Pendulum-v1, configs/pendulum/<algo>.toml, for moseac, seac and sac-20hz).
+    /// A resumed run keeps its own (its config.toml's `[env] kind`).
+    #[arg(long, value_parser = crate::envs::parse_kind, default_value = "kinematics", conflicts_with = "resume")]
+    env_kind: EnvKind,
     /// A TOML file overriding the preset's values.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -94,16 +100,16 @@ fn write_status(dir: &Path, status: &Status) {
 /// renames of a write), the one before it, with a note saying so for the log. The damaged file
 /// is moved aside to `checkpoint.damaged.ckpt`, so the next write cannot make it the previous
 /// checkpoint in place of the good one.
-fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
+fn load_latest<C: CliEnv>(dir: &Path) -> Result<(Trainer<C>, Option<String>), Failure> {
     let newest = dir.join(CHECKPOINT);
     let previous = sac::previous_checkpoint(&newest);
-    let why = match Trainer::load(&newest) {
+    let why = match Trainer::resume(&newest) {
         Ok(trainer) => return Ok((trainer, None)),
         Err(TrainError::Sac(sac::SacError::Damaged { why, .. })) if previous.exists() => why,
         Err(_) if !newest.exists() => "it is missing".to_owned(),
         Err(e) => return Err(Failure::input(e)),
     };
-    let trainer = Trainer::load(&previous).map_err(|e| {
+    let trainer = Trainer::resume(&previous).map_err(|e| {
         Failure::input(anyhow!(
             "{}: {why}, and the previous checkpoint cannot be read either: {e}",
             newest.display()
@@ -127,7 +133,7 @@ fn load_latest(dir: &Path) -> Result<(Trainer, Option<String>), Failure> {
 /// process's (another CPU, or another `VTS_HOST_SIMD`): the run goes on correctly, but its numbers
 /// from here are not those an uninterrupted run would have given. `None` where they agree, for a
 /// new run, and for a checkpoint that does not record it.
-fn arithmetic_change(trainer: &Trainer) -> Option<String> {
+fn arithmetic_change<C: CliEnv>(trainer: &Trainer<C>) -> Option<String> {
     let saved = trainer.saved_arithmetic()?;
     let here = baselines::Arithmetic::here();
     (saved != &here).then(|| {
@@ -142,6 +148,25 @@ fn arithmetic_change(trainer: &Trainer) -> Option<String> {
 
 /// `vts train`.
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
+    let kind = match &args.resume {
+        Some(dir) => crate::envs::kind_of_run(dir)
+            .map_err(|e| Failure::input(anyhow!("--resume {}: {e}", dir.display())))?,
+        None => args.env_kind,
+    };
+    match kind {
+        EnvKind::Kinematics => train_in::<vts_env::EnvConfig>(args),
+        EnvKind::Pendulum => train_in::<PendulumSection>(args),
+    }
+}
+
+/// `vts train` of a run of environment `C`.
+fn train_in<C: CliEnv>(args: TrainArgs) -> Result<(), Failure> {
+    if args.step_log.is_some() && C::KIND != EnvKind::Kinematics {
+        return Err(Failure::input(anyhow!(
+            "--step-log: its columns are the kinematics task's; a {} run has no step log",
+            C::KIND.name()
+        )));
+    }
     // First, so that a path that cannot be written leaves no run directory behind.
     let step_log = args
         .step_log
@@ -158,7 +183,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             )));
         }
         let lock = rundir::lock(dir)?;
-        let (mut trainer, fallback) = load_latest(dir)?;
+        let (mut trainer, fallback) = load_latest::<C>(dir)?;
         let mut cfg = trainer.config().clone();
         if let Some(steps) = args.steps {
             cfg.total_steps = steps;
@@ -203,7 +228,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 .map_err(|e| Failure::input(anyhow!("--device: {e}")))?;
             extra.push(("sac.device", Value::String(d.clone())));
         }
-        let cfg = overrides::resolve(
+        let cfg = C::resolve(
             algo,
             args.preset,
             args.config.as_deref(),
@@ -214,7 +239,8 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         let trainer = Trainer::new(cfg).map_err(Failure::input)?;
         let dir = args.run_dir.clone().unwrap_or_else(|| {
             crate::runs_dir().join(format!(
-                "kinematics__{algo}__{}__{}",
+                "{}__{algo}__{}__{}",
+                C::KIND.name(),
                 trainer.config().seed,
                 timestamp()
             ))
@@ -297,8 +323,8 @@ enum Finish {
 /// Writes the run's checkpoint, after making metrics.csv and the TensorBoard file durable up to
 /// it (a checkpoint on the disk whose rows were not would resume past rows lost for good); a
 /// failed write keeps the last good one, and says so.
-fn save(
-    trainer: &Trainer,
+fn save<C: CliEnv>(
+    trainer: &Trainer<C>,
     dir: &Path,
     board: &mut Board,
     metrics: &mut MetricsWriter,
@@ -326,7 +352,12 @@ struct RunArgs {
     step_log: Option<StepLog>,
 }
 
-fn run(trainer: &mut Trainer, dir: &Path, args: RunArgs, mut board: Board) -> Result<Finish> {
+fn run<C: CliEnv>(
+    trainer: &mut Trainer<C>,
+    dir: &Path,
+    args: RunArgs,
+    mut board: Board,
+) -> Result<Finish> {
     let RunArgs {
         wall_offset,
         bar,
