@@ -1583,6 +1583,27 @@ fn env_kind_pendulum_trains_resumes_and_evaluates_and_a_wrong_kind_or_key_exits_
         assert!((1..=200).contains(&energy), "{row}");
         assert!(f[5].parse::<f64>().unwrap().is_finite(), "{row}");
     }
+    // The exported policy acts as the checkpoint does, without libtorch: the same eval.csv.
+    let policy = dir.join("policy.safetensors");
+    run_ok(
+        vts()
+            .args(["export", "--run"])
+            .arg(&run)
+            .arg("--out")
+            .arg(&policy),
+    );
+    let from_policy = dir.join("policy.eval.csv");
+    run_ok(
+        vts()
+            .args(["eval", "--tasks", "3", "--policy"])
+            .arg(&policy)
+            .arg("--out")
+            .arg(&from_policy),
+    );
+    assert_eq!(
+        std::fs::read_to_string(&from_policy).unwrap(),
+        std::fs::read_to_string(&eval).unwrap()
+    );
     for (args, named) in [
         (vec!["--env-kind", "cartpole"], "cartpole"),
         (

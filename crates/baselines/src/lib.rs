@@ -70,6 +70,6 @@ pub use preset::{Preset, PresetConfig, merge, paper_config, paper_toml, pendulum
 pub use reward::{Reward, RewardConfig, SeacConfig};
 pub use run::{Algo, LoopConfig, RunConfig, Truncation, Warmup};
 pub use trainer::{
-    Arithmetic, Decision, StepReport, TrainError, Trainer, action_mapping, policy_run,
+    Arithmetic, Decision, StepReport, TrainError, Trainer, action_mapping, mapping_of, policy_run,
     policy_run_of,
 };

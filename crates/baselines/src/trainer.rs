@@ -398,13 +398,7 @@ impl<C: EnvSpec> Trainer<C> {
     /// layers and mean head, the observation's scaling, the action mapping, and where it comes
     /// from (this run's configuration and step, the reward scheme's state, `commit`).
     pub fn export_policy(&self, commit: Option<String>) -> Result<PolicyFile, TrainError> {
-        // A policy file's action mapping holds a duration and two force axes.
-        let controls = self.config.env.control_dim();
-        if controls != 2 {
-            return Err(TrainError::PolicyConfig(format!(
-                "a policy file maps two control components, this environment has {controls}"
-            )));
-        }
+        let mapping = mapping_of(&self.config)?;
         let dense = |l: sac::ActorLayer| Dense {
             inputs: l.inputs,
             outputs: l.outputs,
@@ -426,7 +420,7 @@ impl<C: EnvSpec> Trainer<C> {
             obs_divisor: (0..self.config.env_obs_dim())
                 .map(|i| obs_divisor(&self.config, i))
                 .collect(),
-            mapping: action_mapping(&self.config),
+            mapping,
             info: PolicyInfo {
                 algorithm: self.config.algo.to_string(),
                 env_step: self.state.env_steps,
@@ -630,7 +624,44 @@ fn policy_input<C: EnvSpec>(config: &RunConfig<C>, obs: &[f64]) -> Vec<f32> {
 
 /// How `config`'s policy outputs become seconds and newtons: what [`execute`] does, as a policy
 /// file states it.
-pub fn action_mapping<C: EnvSpec>(config: &RunConfig<C>) -> ActionMapping {
+pub fn action_mapping(config: &RunConfig) -> ActionMapping {
+    two_forces(config)
+}
+
+/// [`action_mapping`] in an environment of any number of controls: the kinematics task's
+/// mappings for two, [`ActionMapping::VariableControls`] and [`ActionMapping::FixedControls`]
+/// for any other number; an error for the published duration head (`relu6`) or a CTCO option
+/// there, which policy files map for two forces only.
+pub fn mapping_of<C: EnvSpec>(config: &RunConfig<C>) -> Result<ActionMapping, TrainError> {
+    let controls = config.env.control_dim();
+    if controls == 2 {
+        return Ok(two_forces(config));
+    }
+    let range = config.env.durations();
+    let (t_min, t_max, max_control) = (range.min(), range.max(), config.env.max_control());
+    match (config.action, config.sac.first_squash) {
+        (ActionConfig::Variable {}, sac::FirstSquash::Tanh) => {
+            Ok(ActionMapping::VariableControls {
+                t_min,
+                t_max,
+                max_control,
+                controls,
+            })
+        }
+        (ActionConfig::Fixed { duration }, _) => Ok(ActionMapping::FixedControls {
+            duration,
+            max_control,
+            controls,
+        }),
+        _ => Err(TrainError::PolicyConfig(format!(
+            "a policy file maps a relu6 duration head or a CTCO option for two force components \
+             only, this environment has {controls}"
+        ))),
+    }
+}
+
+/// The mapping of an environment of two controls (the kinematics task's forces).
+fn two_forces<C: EnvSpec>(config: &RunConfig<C>) -> ActionMapping {
     let range = config.env.durations();
     let (t_min, t_max, max_force) = (range.min(), range.max(), config.env.max_control());
     match config.action {
@@ -683,7 +714,7 @@ pub fn policy_run_of<C: EnvSpec>(file: &PolicyFile) -> Result<(RunConfig<C>, Rew
             .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,
         None => Reward::new(config.reward).map_err(crate::ConfigError::section("reward"))?,
     };
-    let mapping = action_mapping(&config);
+    let mapping = mapping_of(&config)?;
     if file.mapping != mapping {
         return Err(TrainError::PolicyConfig(format!(
             "its action mapping is {:?}, its configuration's {mapping:?}",

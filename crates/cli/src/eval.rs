@@ -156,6 +156,9 @@ pub(crate) fn open_policy(path: &Path) -> Result<PolicyRun, Failure> {
 /// through `vts-policy`, in the run configuration and under the reward scheme's state that the
 /// file carries.
 fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
+    if let Some(out) = eval_pendulum_policy(path, args)? {
+        return out;
+    }
     let PolicyRun {
         mut policy,
         mut evaluator,
@@ -250,7 +253,11 @@ fn write_results(
 /// for, up to a second; any other failure (a damaged file, a bad configuration) counts at once,
 /// since a replacement is atomic and the read takes the file whole.
 /// `given`: the path came from `--checkpoint` (else from `--run`), for the error's hint.
-pub(crate) fn load_beside(ckpt: &Path, live: bool, given: bool) -> Result<Trainer, Failure> {
+pub(crate) fn load_beside<C: baselines::EnvSpec>(
+    ckpt: &Path,
+    live: bool,
+    given: bool,
+) -> Result<Trainer<C>, Failure> {
     let start = Instant::now();
     while live && !ckpt.exists() && start.elapsed() < std::time::Duration::from_secs(1) {
         std::thread::sleep(std::time::Duration::from_millis(10));
@@ -266,5 +273,41 @@ pub(crate) fn load_beside(ckpt: &Path, live: bool, given: bool) -> Result<Traine
             ckpt.display()
         )));
     }
-    Trainer::load(ckpt).map_err(Failure::input)
+    Trainer::resume(ckpt).map_err(Failure::input)
+}
+
+/// `vts eval --policy` of a policy file trained on the pendulum (its configuration's `[env] kind
+/// = "pendulum"`): the evaluation of its run, in its own environment. `None` for a file of the
+/// kinematics task, which [`open_policy`] reads.
+fn eval_pendulum_policy(
+    path: &Path,
+    args: &EvalArgs,
+) -> Result<Option<Result<(), Failure>>, Failure> {
+    let bad =
+        |e: &dyn std::fmt::Display| Failure::input(anyhow!("--policy {}: {e}", path.display()));
+    let Ok(file) = vts_policy::PolicyFile::read(path) else {
+        // open_policy says why.
+        return Ok(None);
+    };
+    if baselines::EnvKind::of_toml(&file.info.config_toml) != Ok(baselines::EnvKind::Pendulum) {
+        return Ok(None);
+    }
+    if !args.envs.is_empty() {
+        return Err(Failure::input(anyhow!(
+            "--env: a pendulum policy evaluates in its own environment only"
+        )));
+    }
+    let (config, reward) =
+        baselines::policy_run_of::<baselines::PendulumSection>(&file).map_err(|e| bad(&e))?;
+    let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+    let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+    let tasks = evaluator.tasks(args.seed, args.tasks);
+    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
+        Ok(policy.act_normalised(obs)?.to_vec())
+    })?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
+    Ok(Some(write_results(&out, &results, args.seed)))
 }

@@ -35,8 +35,19 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
     let out = args.out.clone().unwrap_or_else(|| args.run.join(POLICY));
     vts_run::output::check_output("--out", &out, &[&ckpt]).map_err(Failure::input)?;
     let live = rundir::writer(&args.run);
-    let trainer = eval::load_beside(&ckpt, live.is_some(), args.checkpoint.is_some())?;
-    let file = trainer.export_policy(commit()).map_err(Failure::run)?;
+    let kind = crate::envs::kind_of_run(&args.run)
+        .map_err(|e| Failure::input(anyhow::anyhow!("--run {}: {e}", args.run.display())))?;
+    let (live_now, given) = (live.is_some(), args.checkpoint.is_some());
+    let file = match kind {
+        baselines::EnvKind::Kinematics => {
+            eval::load_beside::<vts_env::EnvConfig>(&ckpt, live_now, given)?.export_policy(commit())
+        }
+        baselines::EnvKind::Pendulum => {
+            eval::load_beside::<baselines::PendulumSection>(&ckpt, live_now, given)?
+                .export_policy(commit())
+        }
+    }
+    .map_err(Failure::run)?;
     let bytes = file.to_bytes().map_err(Failure::run)?;
     vts_run::output::write_bytes(&out, &bytes, "safetensors.tmp")
         .map_err(|e| Failure::write(&format!("--out {}", out.display()), e))?;

@@ -61,7 +61,7 @@ pub use error::PolicyError;
 pub use format::{
     Dense, FORMAT_VERSION, MAX_FILE_BYTES, MAX_HEADER_BYTES, PolicyFile, PolicyInfo, keys,
 };
-pub use mapping::{ActionMapping, MAX_BASIS};
+pub use mapping::{ActionMapping, MAX_BASIS, MAX_CONTROLS};
 pub use policy::Policy;
 
 /// The README's example, compiled (not run: it reads a file) so it cannot drift from the API.

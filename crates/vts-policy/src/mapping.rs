@@ -59,6 +59,41 @@ pub enum ActionMapping {
         /// The force of output 1 on either axis, in newtons.
         max_force: f64,
     },
+    /// A variable action in an environment of `controls` control components (any number but the
+    /// kinematics task's two forces, which [`ActionMapping::Variable`] keeps): the outputs are
+    /// `[duration, u_1..u_controls]`, the physical action `[seconds, control..]`, each control
+    /// its output times `max_control`.
+    ///
+    /// ```
+    /// use vts_policy::ActionMapping;
+    /// let m = ActionMapping::VariableControls { t_min: 0.05, t_max: 0.5, max_control: 2.0, controls: 1 };
+    /// let mut physical = [0.0; 2];
+    /// m.to_physical(&[1.0, -0.5], &mut physical);
+    /// assert_eq!(physical, [0.5, -1.0]);
+    /// ```
+    #[serde(rename = "variable_controls")]
+    VariableControls {
+        /// The shortest duration, in seconds (output -1).
+        t_min: f64,
+        /// The longest duration, in seconds (output 1).
+        t_max: f64,
+        /// The control of output 1, in the environment's units.
+        max_control: f64,
+        /// The number of control components.
+        controls: usize,
+    },
+    /// A fixed duration in an environment of `controls` control components (any number but the
+    /// kinematics task's two, which [`ActionMapping::Fixed`] keeps): the outputs are the
+    /// controls, the physical action `[duration, control..]`.
+    #[serde(rename = "fixed_controls")]
+    FixedControls {
+        /// The duration of every action, in seconds.
+        duration: f64,
+        /// The control of output 1, in the environment's units.
+        max_control: f64,
+        /// The number of control components.
+        controls: usize,
+    },
     /// A CTCO option: the outputs are a duration and `n_basis` radial-basis weights per force
     /// axis; the physical action is the duration in seconds and the weights in newtons
     /// (`[seconds, wx_1..wx_n, wy_1..wy_n]`), the option run as base steps of `dt` seconds whose
@@ -77,6 +112,10 @@ pub enum ActionMapping {
     },
 }
 
+/// The most control components a mapping may have: far beyond any environment's, and small
+/// enough that the action's length cannot overflow.
+pub const MAX_CONTROLS: usize = 1024;
+
 /// The most radial-basis weights per axis a CTCO mapping may have (the paper's runs use 3): far
 /// beyond any trained network's output, and small enough that the action's length cannot
 /// overflow.
@@ -88,11 +127,14 @@ impl ActionMapping {
         matches!(self, ActionMapping::VariableRelu6 { .. })
     }
 
-    /// The number of policy outputs: 3, 2, or `1 + 2 * n_basis`.
+    /// The number of policy outputs: 3, 2, `1 + 2 * n_basis`, or `1 + controls` and `controls`
+    /// for the mappings of any number of controls.
     pub fn action_dim(&self) -> usize {
         match *self {
             ActionMapping::Variable { .. } | ActionMapping::VariableRelu6 { .. } => 3,
             ActionMapping::Fixed { .. } => 2,
+            ActionMapping::VariableControls { controls, .. } => controls.saturating_add(1),
+            ActionMapping::FixedControls { controls, .. } => controls,
             // Saturating, so that a crafted file's n_basis cannot overflow before `validate`
             // refuses it.
             ActionMapping::Ctco { n_basis, .. } => n_basis.saturating_mul(2).saturating_add(1),
@@ -100,9 +142,12 @@ impl ActionMapping {
     }
 
     /// The length of the physical action: 3 for the variable and fixed actions (the duration
-    /// first), `1 + 2 * n_basis` for an option.
+    /// first), `1 + 2 * n_basis` for an option, `1 + controls` for the mappings of any number of
+    /// controls.
     pub fn physical_dim(&self) -> usize {
         match *self {
+            ActionMapping::VariableControls { controls, .. }
+            | ActionMapping::FixedControls { controls, .. } => controls.saturating_add(1),
             ActionMapping::Variable { .. }
             | ActionMapping::VariableRelu6 { .. }
             | ActionMapping::Fixed { .. } => 3,
@@ -129,6 +174,15 @@ impl ActionMapping {
                 Err(format!("t_min {t_min} is above t_max {t_max}"))
             }
         };
+        let controls = |controls: usize| {
+            if (1..=MAX_CONTROLS).contains(&controls) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "controls must be an integer from 1 to {MAX_CONTROLS}, got {controls}"
+                ))
+            }
+        };
         match *self {
             ActionMapping::Variable {
                 t_min,
@@ -142,6 +196,25 @@ impl ActionMapping {
             } => {
                 range(t_min, t_max)?;
                 positive("max_force", max_force)
+            }
+            ActionMapping::VariableControls {
+                t_min,
+                t_max,
+                max_control,
+                controls: n,
+            } => {
+                range(t_min, t_max)?;
+                positive("max_control", max_control)?;
+                controls(n)
+            }
+            ActionMapping::FixedControls {
+                duration,
+                max_control,
+                controls: n,
+            } => {
+                positive("duration", duration)?;
+                positive("max_control", max_control)?;
+                controls(n)
             }
             ActionMapping::Fixed {
                 duration,
@@ -185,6 +258,27 @@ impl ActionMapping {
             t_min + (u + 1.0) * 0.5 * (t_max - t_min)
         };
         match *self {
+            ActionMapping::VariableControls {
+                t_min,
+                t_max,
+                max_control,
+                ..
+            } => {
+                out[0] = duration(t_min, t_max, u[0]);
+                for (o, &x) in out[1..].iter_mut().zip(&u[1..]) {
+                    *o = x as f64 * max_control;
+                }
+            }
+            ActionMapping::FixedControls {
+                duration,
+                max_control,
+                ..
+            } => {
+                out[0] = duration;
+                for (o, &x) in out[1..].iter_mut().zip(u) {
+                    *o = x as f64 * max_control;
+                }
+            }
             ActionMapping::Variable {
                 t_min,
                 t_max,
