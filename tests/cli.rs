@@ -1604,6 +1604,40 @@ fn env_kind_pendulum_trains_resumes_and_evaluates_and_a_wrong_kind_or_key_exits_
         std::fs::read_to_string(&from_policy).unwrap(),
         std::fs::read_to_string(&eval).unwrap()
     );
+    // A rollout from a start state, a line of JSON per decision: the same from the run and from
+    // its policy file, cut at the 200 base steps of 10 s.
+    let lines = |source: &str, path: &Path| {
+        let out = run_ok(
+            vts()
+                .args(["rollout", "--task", "3.0,0.5", source])
+                .arg(path),
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let from_run = lines("--run", &run);
+    assert_eq!(from_run, lines("--policy", &policy));
+    let decisions: Vec<serde_json::Value> = from_run
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!((1..=200).contains(&decisions.len()), "{from_run}");
+    let elapsed: f64 = decisions
+        .iter()
+        .map(|d| d["elapsed"].as_f64().unwrap())
+        .sum();
+    assert!((elapsed - 10.0).abs() < 1e-9, "{elapsed}");
+    assert_eq!(decisions.last().unwrap()["truncated"], true);
+    let out = vts()
+        .args(["rollout", "--task", "3.0,9.0", "--run"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--task 3.0,9.0: theta must be finite and thetadot in [-8, 8]"),
+        "{err}"
+    );
     for (args, named) in [
         (vec!["--env-kind", "cartpole"], "cartpole"),
         (

@@ -14,7 +14,8 @@ use vts_plot::{TrajectoryPoint, TrajectoryTask};
 /// Arguments of `vts rollout`.
 #[derive(Args)]
 pub struct RolloutArgs {
-    /// The task: agent, goal and obstacle positions in metres, AX,AY,GX,GY,OX,OY.
+    /// The task: agent, goal and obstacle positions in metres, AX,AY,GX,GY,OX,OY; for a
+    /// pendulum run or policy, the start state THETA,THETADOT (radians, rad/s).
     #[arg(long, allow_hyphen_values = true)]
     task: String,
     /// A CSV file of actions, one `duration,fx,fy` per line (seconds, newtons).
@@ -176,6 +177,9 @@ fn changed_env(
 
 /// `vts rollout`.
 pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
+    if let Some(done) = pendulum_rollout(&args)? {
+        return Ok(done);
+    }
     if let Some(svg) = &args.svg {
         let ckpt = args
             .run
@@ -303,4 +307,120 @@ pub fn rollout(args: RolloutArgs) -> Result<(), Failure> {
         vts_plot::trajectory(path, &t, &points, &title).map_err(Failure::run)?;
     }
     Ok(())
+}
+
+/// One decision of a pendulum rollout, as a line of JSON.
+#[derive(serde::Serialize)]
+struct PendulumLine {
+    step: u64,
+    /// The angle after the decision, in radians (0 upright).
+    theta: f64,
+    /// The angular velocity after the decision, in rad/s.
+    thetadot: f64,
+    /// The duration held, in seconds.
+    duration: f64,
+    /// The torque held, in N m (before the environment's clamp).
+    torque: f64,
+    task_reward: f64,
+    elapsed: f64,
+    terminated: bool,
+    truncated: bool,
+}
+
+/// `vts rollout --run RUN` or `--policy FILE` of a pendulum run (its configuration's `[env] kind
+/// = "pendulum"`), from the start state `--task THETA,THETADOT`: a line of JSON per decision.
+/// `None` for a run or file of the kinematics task (and for actions mode), which the rest of
+/// [`rollout`] plays.
+fn pendulum_rollout(args: &RolloutArgs) -> Result<Option<()>, Failure> {
+    use baselines::{EnvKind, PendulumSection};
+    let policy_file = match (&args.run, &args.policy) {
+        (Some(run), _) => {
+            let kind = crate::envs::kind_of_run(run)
+                .map_err(|e| Failure::input(anyhow!("--run {}: {e}", run.display())))?;
+            if kind != EnvKind::Pendulum {
+                return Ok(None);
+            }
+            None
+        }
+        (None, Some(path)) => match vts_policy::PolicyFile::read(path) {
+            Ok(file) if EnvKind::of_toml(&file.info.config_toml) == Ok(EnvKind::Pendulum) => {
+                Some(file)
+            }
+            _ => return Ok(None),
+        },
+        (None, None) => return Ok(None),
+    };
+    if args.svg.is_some() || !args.envs.is_empty() {
+        return Err(Failure::input(anyhow!(
+            "--svg and --env draw and change the kinematics task's world; a pendulum rollout has neither"
+        )));
+    }
+    let numbers: Vec<f64> = args
+        .task
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| Failure::input(anyhow!("--task {}: {e}", args.task)))?;
+    let [theta, thetadot] = numbers[..] else {
+        return Err(Failure::input(anyhow!(
+            "--task {}: a pendulum's start is THETA,THETADOT (radians, rad/s), got {} numbers",
+            args.task,
+            numbers.len()
+        )));
+    };
+    let start = vts_pendulum::PendulumState { theta, thetadot };
+    let mut step = 0;
+    let mut on_decision = |env: &vts_pendulum::PendulumEnv, out: &baselines::Outcome| {
+        step += 1;
+        let s = env.state();
+        let line = PendulumLine {
+            step,
+            theta: s.theta,
+            thetadot: s.thetadot,
+            duration: out.duration,
+            torque: out.control.as_ref().map_or(f64::NAN, |c| c[0]),
+            task_reward: out.task_reward,
+            elapsed: out.elapsed,
+            terminated: out.terminated,
+            truncated: out.truncated,
+        };
+        crate::stdout::line(&serde_json::to_string(&line).expect("a rollout line serialises"));
+    };
+    let check = |cfg: &PendulumSection| {
+        baselines::EnvSpec::validate_task(cfg, 0, &start).map_err(|e| {
+            let why = match e {
+                baselines::ConfigError::InvalidTask { message, .. } => message,
+                other => other.to_string(),
+            };
+            Failure::input(anyhow!("--task {}: {why}", args.task))
+        })
+    };
+    match policy_file {
+        None => {
+            let run = args.run.as_ref().expect("matched above");
+            let mut trainer: baselines::Trainer<PendulumSection> =
+                baselines::Trainer::resume(&run.join(vts_run::files::CHECKPOINT))
+                    .map_err(Failure::input)?;
+            check(&trainer.config().env)?;
+            trainer.rollout(start, &mut on_decision)?;
+        }
+        Some(file) => {
+            let path = args.policy.as_ref().expect("matched above");
+            let bad = |e: &dyn std::fmt::Display| {
+                Failure::input(anyhow!("--policy {}: {e}", path.display()))
+            };
+            let (config, reward) =
+                baselines::policy_run_of::<PendulumSection>(&file).map_err(|e| bad(&e))?;
+            check(&config.env)?;
+            let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
+            let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
+            evaluator.rollout(
+                start,
+                &reward,
+                &mut |obs| Ok(policy.act_normalised(obs)?.to_vec()),
+                &mut on_decision,
+            )?;
+        }
+    }
+    Ok(Some(()))
 }
