@@ -342,7 +342,7 @@ fn write_policy(path: &Path, algo: &str, env_step: u64) {
         info: PolicyInfo {
             algorithm: algo.to_owned(),
             env_step,
-            config_toml: format!("algo = \"{algo}\"\n"),
+            config_toml: format!("algo = \"{algo}\"\nseed = 0\n"),
             commit: Some("abc1234".into()),
             reward_state: None,
         },
