@@ -717,7 +717,9 @@ pub fn policy_run_of<C: EnvSpec>(file: &PolicyFile) -> Result<(RunConfig<C>, Rew
             .map_err(|e| TrainError::PolicyConfig(format!("its reward state: {e}")))?,
         None => Reward::new(config.reward).map_err(crate::ConfigError::section("reward"))?,
     };
-    reward.fits(&config.reward).map_err(TrainError::PolicyConfig)?;
+    reward
+        .fits(&config.reward)
+        .map_err(TrainError::PolicyConfig)?;
     let mapping = mapping_of(&config)?;
     if file.mapping != mapping {
         return Err(TrainError::PolicyConfig(format!(

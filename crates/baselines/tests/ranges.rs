@@ -646,7 +646,9 @@ fn every_shipped_configuration_is_valid() {
     vts_env::EnvConfig::default().validate().unwrap();
     sac::SacConfig::default().validate().unwrap();
     moseac_sched::MoseacConfig::default().validate().unwrap();
-    baselines::LoopConfig::<vts_env::Task>::default().validate().unwrap();
+    baselines::LoopConfig::<vts_env::Task>::default()
+        .validate()
+        .unwrap();
 }
 
 /// A float key, the values it refuses (besides NaN and the infinities) and those it accepts.
