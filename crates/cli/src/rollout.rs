@@ -83,10 +83,28 @@ pub(crate) fn parse_task(text: &str) -> anyhow::Result<Task> {
     })
 }
 
+/// The longest `--actions` file read, in bytes: about 2.8 million of the shortest lines
+/// (`0,0,0`), thousands of times any episode's step limit; a longer file (or a device without
+/// end, `/dev/zero`) is refused before it fills the memory.
+pub(crate) const MAX_ACTIONS_BYTES: u64 = 16 << 20;
+
 fn read_actions(path: &PathBuf) -> anyhow::Result<Vec<Action>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("--actions {}", path.display()))?;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("--actions {}", path.display()))?;
+    let text = read_at_most(file, MAX_ACTIONS_BYTES)
+        .with_context(|| format!("--actions {}", path.display()))?;
     parse_actions(&text, &path.display().to_string())
+}
+
+/// The text of `reader`, refused past `limit` bytes or when it is not UTF-8.
+pub(crate) fn read_at_most(reader: impl std::io::Read, limit: u64) -> anyhow::Result<String> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    reader.take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        bail!("longer than {limit} bytes, the most an actions file may hold");
+    }
+    String::from_utf8(bytes).map_err(|e| anyhow!("not UTF-8 text ({e})"))
 }
 
 /// The actions of an `--actions` file's `text`, the file named `name` in errors.
@@ -428,4 +446,20 @@ fn pendulum_rollout(args: &RolloutArgs) -> Result<Option<()>, Failure> {
         }
     }
     Ok(Some(()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::read_at_most;
+
+    #[test]
+    fn an_actions_file_is_read_to_its_limit_and_no_further() {
+        let limit = 64;
+        let exact = "0.1,1,2\n".repeat(8);
+        assert_eq!(read_at_most(exact.as_bytes(), limit).unwrap(), exact);
+        let err = read_at_most(std::io::repeat(b'0'), limit).unwrap_err();
+        assert!(err.to_string().contains("longer than 64 bytes"), "{err}");
+        let err = read_at_most(&[0xff, 0xfe][..], limit).unwrap_err();
+        assert!(err.to_string().contains("not UTF-8"), "{err}");
+    }
 }
