@@ -15,7 +15,7 @@ use clap::builder::RangedU64ValueParser;
 use toml::Value;
 use tracing::{info, info_span, warn};
 use tracing_indicatif::span_ext::IndicatifSpanExt;
-use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, METRICS};
+use vts_run::files::{CHECKPOINT, CONFIG, DAMAGED_CHECKPOINT, METRICS, PREVIOUS_CHECKPOINT};
 use vts_run::{MetricsRow, MetricsWriter, Status};
 
 use crate::Failure;
@@ -329,17 +329,28 @@ fn save<C: CliEnv>(
     board: &mut Board,
     metrics: &mut MetricsWriter,
 ) -> Result<()> {
-    let kept = || {
-        format!(
-            "the checkpoint at step {} was not written; the last good one is kept, and \
-             `vts train --resume {}` continues from it once the cause is fixed",
-            trainer.env_steps(),
-            dir.display()
-        )
-    };
+    let kept = || not_written(trainer.env_steps(), dir);
     metrics.sync().with_context(kept)?;
     board.flush().with_context(kept)?;
     trainer.save(&dir.join(CHECKPOINT)).with_context(kept)
+}
+
+/// What a failed checkpoint write leaves: the last good checkpoint, to resume from, or none.
+fn not_written(step: u64, dir: &Path) -> String {
+    if dir.join(CHECKPOINT).exists() || dir.join(PREVIOUS_CHECKPOINT).exists() {
+        format!(
+            "the checkpoint at step {step} was not written; the last good one is kept, and \
+             `vts train --resume {}` continues from it once the cause is fixed",
+            dir.display()
+        )
+    } else {
+        format!(
+            "the checkpoint at step {step} was not written, and the run has no earlier one: \
+             it cannot resume; once the cause is fixed, start it again (in a new --run-dir, or \
+             after removing {})",
+            dir.display()
+        )
+    }
 }
 
 /// What `run` needs besides the trainer, its directory and its TensorBoard file.
@@ -492,4 +503,25 @@ fn run<C: CliEnv>(
         trainer.agent().worker_jobs()
     );
     Ok(Finish::Done)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_checkpoint_says_whether_there_is_one_to_resume_from() {
+        let dir = std::env::temp_dir().join(format!("vts-not-written-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let first = not_written(1000, &dir);
+        assert!(
+            first.contains("no earlier one: it cannot resume"),
+            "{first}"
+        );
+        std::fs::write(dir.join(PREVIOUS_CHECKPOINT), b"ckpt").unwrap();
+        let later = not_written(2000, &dir);
+        assert!(later.contains("the last good one is kept"), "{later}");
+        assert!(later.contains("--resume"), "{later}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
