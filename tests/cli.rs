@@ -1501,6 +1501,10 @@ fn rollout_ends_quietly_when_its_reader_goes_and_says_so_on_a_full_disk() {
         "--max-steps",
         "100000",
     ];
+    // The whole output is more than Linux's pipe buffer (64 KiB) holds, so the run below must
+    // meet the closed pipe: it cannot have written everything before the reader went.
+    let whole = run_ok(vts().args(args)).stdout.len();
+    assert!(whole > 2 * 65_536, "{whole} bytes");
     let mut child = vts()
         .args(args)
         .stdout(Stdio::piped())
@@ -1514,12 +1518,8 @@ fn rollout_ends_quietly_when_its_reader_goes_and_says_so_on_a_full_disk() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(err.is_empty(), "quiet: {err}");
-    if Path::new("/dev/full").exists() {
-        let out = vts()
-            .args(args)
-            .stdout(std::fs::File::create("/dev/full").unwrap())
-            .output()
-            .unwrap();
+    if let Ok(full) = std::fs::File::create("/dev/full") {
+        let out = vts().args(args).stdout(full).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{err}");
         assert!(
