@@ -171,14 +171,7 @@ fn eval_policy(path: &Path, args: &EvalArgs) -> Result<(), Failure> {
         evaluator = changed;
         tasks
     };
-    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
-        Ok(policy.act_normalised(obs)?.to_vec())
-    })?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
-    write_results(&out, &results, args.seed)
+    policy_into_eval_csv(&mut evaluator, &tasks, &reward, &mut policy, path, args)
 }
 
 /// The evaluation loop of `config` with each `--env KEY=VALUE` of `envs` set in its `[env]`
@@ -226,6 +219,26 @@ fn changed_for_eval(
 }
 
 /// Writes an evaluation's rows to `out` and its summary to stderr.
+/// The policy file at `path` evaluated on `tasks` by `evaluator`, written to `--out` (beside
+/// the file by default).
+fn policy_into_eval_csv<C: baselines::EnvSpec>(
+    evaluator: &mut baselines::Evaluator<C>,
+    tasks: &[baselines::TaskOf<C>],
+    reward: &baselines::Reward,
+    policy: &mut vts_policy::Policy,
+    path: &Path,
+    args: &EvalArgs,
+) -> Result<(), Failure> {
+    let results = evaluator.evaluate(tasks, reward, &mut |obs| {
+        Ok(policy.act_normalised(obs)?.to_vec())
+    })?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
+    write_results(&out, &results, args.seed)
+}
+
 fn write_results(
     out: &Path,
     results: &[baselines::EpisodeResult],
@@ -302,12 +315,12 @@ fn eval_pendulum_policy(
     let mut policy = vts_policy::Policy::new(file).map_err(|e| bad(&e))?;
     let mut evaluator = baselines::Evaluator::new(config).map_err(|e| bad(&e))?;
     let tasks = evaluator.tasks(args.seed, args.tasks);
-    let results = evaluator.evaluate(&tasks, &reward, &mut |obs| {
-        Ok(policy.act_normalised(obs)?.to_vec())
-    })?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| vts_run::files::eval_of_policy(path));
-    Ok(Some(write_results(&out, &results, args.seed)))
+    Ok(Some(policy_into_eval_csv(
+        &mut evaluator,
+        &tasks,
+        &reward,
+        &mut policy,
+        path,
+        args,
+    )))
 }
