@@ -136,6 +136,14 @@ pub fn merge(base: &mut toml::Table, over: toml::Table, path: &str) -> Result<()
                 }
             }
             (Some(slot), value) => *slot = value,
+            (None, _) if full == "reward.t_min" => {
+                return Err(ConfigError::Parse {
+                    key: full,
+                    message: "is not a key of its own: MOSEAC's t_min (R_tau = t_min / t) is the \
+                              environment's shortest duration, env.t_min; set that instead"
+                        .to_owned(),
+                });
+            }
             (None, _) => {
                 return Err(ConfigError::UnknownKey {
                     key: full,

@@ -29,7 +29,9 @@ impl RewardConfig {
                 if m.t_min != t_min {
                     return Err(vts_core::ConfigError::new(
                         "t_min",
-                        &format!("equal to env.t_min ({t_min}) seconds"),
+                        &format!(
+                            "equal to env.t_min ({t_min}) seconds (leave it out: it follows env.t_min)"
+                        ),
                         m.t_min,
                     ));
                 }
@@ -37,6 +39,16 @@ impl RewardConfig {
             }
             RewardConfig::Seac(s) => s.validate(),
             RewardConfig::Task {} => Ok(()),
+        }
+    }
+
+    /// This reward with MOSEAC's `t_min` set to `t_min`, the environment's shortest duration,
+    /// which it must equal; any other reward as it is.
+    #[must_use]
+    pub fn following(self, t_min: f64) -> Self {
+        match self {
+            RewardConfig::Moseac(m) => RewardConfig::Moseac(MoseacConfig { t_min, ..m }),
+            other => other,
         }
     }
 }

@@ -261,6 +261,22 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
     })
 }
 
+/// `text` with `reward.t_min` set to the environment's shortest duration, when the reward is
+/// MOSEAC's and does not give it: the environment's `t_min` is the one owner of the value
+/// (Definition 2's `R_tau = t_min / t`). `None` when there is nothing to add, or when the text
+/// or its `[env]` does not parse (the caller's parse then names the fault).
+fn with_reward_t_min<C: EnvSpec>(text: &str) -> Option<String> {
+    let mut table: toml::Table = toml::from_str(text).ok()?;
+    let env: C = table.get("env")?.clone().try_into().ok()?;
+    env.validate().ok()?;
+    let reward = table.get_mut("reward")?.as_table_mut()?;
+    if reward.get("kind")?.as_str()? != "moseac" || reward.contains_key("t_min") {
+        return None;
+    }
+    reward.insert("t_min".to_owned(), env.durations().min().into());
+    Some(toml::to_string(&table).expect("a TOML table serialises"))
+}
+
 impl RunConfig {
     /// [`RunConfig::parse`] for the paper's kinematics task, whose `[env]` is [`EnvConfig`]; a
     /// configuration of another environment (`[env] kind`, [`crate::EnvKind`]) is an error
@@ -306,6 +322,8 @@ impl<C: EnvSpec> RunConfig<C> {
     /// assert!(err.starts_with("env.max_steps: invalid value: integer `-1`"), "{err}");
     /// ```
     pub fn parse(text: &str) -> Result<Self, ConfigError> {
+        let derived = with_reward_t_min::<C>(text);
+        let text = derived.as_deref().unwrap_or(text);
         let cfg: RunConfig<C> = toml::from_str(text).map_err(|e| toml_error(text, e))?;
         cfg.validate()?;
         Ok(cfg)
@@ -367,8 +385,9 @@ impl<C: EnvSpec> RunConfig<C> {
         self.env.obs_dim()
     }
 
-    /// The same run in another environment, `env`: every other section as it is, and no
-    /// explicit training tasks (those were the old environment's). Checked as
+    /// The same run in another environment, `env`: every other section as it is but MOSEAC's
+    /// `reward.t_min`, which follows the new environment's shortest duration, and no explicit
+    /// training tasks (those were the old environment's). Checked as
     /// [`RunConfig::validate`] checks.
     ///
     /// ```
@@ -380,6 +399,7 @@ impl<C: EnvSpec> RunConfig<C> {
     /// ```
     pub fn with_env<D: EnvSpec>(self, env: D) -> Result<RunConfig<D>, ConfigError> {
         let t = self.train;
+        let env_t_min = env.durations().min();
         let config = RunConfig {
             algo: self.algo,
             seed: self.seed,
@@ -400,7 +420,7 @@ impl<C: EnvSpec> RunConfig<C> {
                 truncation: t.truncation,
                 warmup: t.warmup,
             },
-            reward: self.reward,
+            reward: self.reward.following(env_t_min),
             action: self.action,
         };
         config.validate()?;

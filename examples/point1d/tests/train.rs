@@ -55,9 +55,13 @@ fn a_task_outside_the_line_is_refused_by_its_key() {
         t_min: 0.02,
         ..Default::default()
     };
-    // MOSEAC's R_tau = t_min / t needs the environment's shortest duration.
-    let err = baselines::paper_config(baselines::Algo::Moseac)
+    // MOSEAC's R_tau = t_min / t needs the environment's shortest duration, which it takes.
+    let moved = baselines::paper_config(baselines::Algo::Moseac)
         .with_env(env)
-        .unwrap_err();
-    assert!(err.to_string().starts_with("reward.t_min"), "{err}");
+        .unwrap();
+    assert!(
+        matches!(moved.reward, baselines::RewardConfig::Moseac(m) if m.t_min == 0.02),
+        "{:?}",
+        moved.reward
+    );
 }
