@@ -1,5 +1,5 @@
 """Cuts the first steps of a published-code record (`drive.py`'s events.jsonl) into the CSV the
-differential test of moseac-sched reads (crates/moseac-sched/tests/published_schedule.rs).
+differential test of moseac-sched reads (crates/moseac-sched/tests/it/published_schedule.rs).
 
     python scripts/published/fixture.py EVENTS.jsonl --through 30000 --out FIXTURE.csv
 

@@ -26,3 +26,30 @@ pub fn run_with_env(root: &Path, args: &[&str], envs: &[(&str, &str)]) -> Result
     }
     Ok(())
 }
+
+/// The variables under which the tests' builds lint as they compile: clippy's driver wraps
+/// rustc for the workspace's own crates (as `cargo clippy` itself does, `RUSTC_WORKSPACE_WRAPPER`)
+/// with `-D warnings` (clippy's `CLIPPY_ARGS`, its arguments joined by `__CLIPPY_HACKERY__`),
+/// so one build both compiles the tests and runs clippy over them, instead of a second pass that
+/// type-checks every dependency again. The dependencies are compiled as without it; the
+/// workspace's crates carry the wrapper in their hashes, so every test build of xtask
+/// (`test`, `--cpu-levels`, `--repeat`, `fuzz`, the Python tests' `vts`) uses these same
+/// variables and shares one build.
+pub fn linted() -> Vec<(&'static str, String)> {
+    // The driver of the toolchain that runs this cargo (rustup's proxy otherwise).
+    let driver = std::env::var_os("CARGO")
+        .map(std::path::PathBuf::from)
+        .map(|cargo| cargo.with_file_name("clippy-driver"))
+        .filter(|d| d.exists())
+        .map_or_else(
+            || "clippy-driver".to_owned(),
+            |d| d.to_string_lossy().into_owned(),
+        );
+    vec![
+        ("RUSTC_WORKSPACE_WRAPPER", driver),
+        (
+            "CLIPPY_ARGS",
+            "-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__".to_owned(),
+        ),
+    ]
+}

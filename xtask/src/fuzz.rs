@@ -19,9 +19,9 @@ pub struct Args {
 
 /// The fuzz tests: a cargo test command's arguments after `test`.
 const TESTS: &[&[&str]] = &[
-    &["-p", "vts-policy", "--test", "fuzz"],
+    &["-p", "vts-policy", "--test", "it", "fuzz::"],
     &["-p", "cli", "--bin", "vts", "fuzz::"],
-    &["-p", "sac", "--test", "checkpoint", "refused_or_read"],
+    &["-p", "sac", "--test", "it", "refused_or_read"],
 ];
 
 /// Runs each fuzz test with `PROPTEST_CASES` = `args.cases`.
@@ -31,7 +31,10 @@ pub fn run(root: &Path, args: Args) -> Result<()> {
     for test in TESTS {
         let mut line = vec!["test"];
         line.extend_from_slice(test);
-        cargo::run_with_env(root, &line, &[("PROPTEST_CASES", &cases)])?;
+        let linted = cargo::linted();
+        let mut env: Vec<(&str, &str)> = linted.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        env.push(("PROPTEST_CASES", &cases));
+        cargo::run_with_env(root, &line, &env)?;
     }
     eprintln!("every fuzz test passed {cases} cases per property");
     Ok(())

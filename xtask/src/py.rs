@@ -18,13 +18,22 @@ const WHEELS: &str = "target/wheels";
 /// builds the package and installs it there.
 pub fn run(root: &Path) -> Result<()> {
     let python = python::run(root)?;
-    install(root, &python)
+    install(root, &python, Profile::Release)
 }
 
-/// Builds the wheel (release build, one wheel for CPython 3.10 and later) and installs it into
-/// the environment of `python`, replacing an earlier build; the installed package is what a user
-/// gets from `pip install crates/vts-env-py`.
-fn install(root: &Path, python: &Path) -> Result<()> {
+/// Which build of the package a wheel holds.
+#[derive(Debug, Clone, Copy)]
+enum Profile {
+    /// What a user installs: `maturin build --release`.
+    Release,
+    /// The dev profile under [`crate::cargo::linted`], whose build the test suite shares.
+    Dev,
+}
+
+/// Builds the wheel (one wheel for CPython 3.10 and later, of `profile`'s build) and installs
+/// it into the environment of `python`, replacing an earlier build; the release wheel is what a
+/// user gets from `pip install crates/vts-env-py`, the same code built as the tests are.
+fn install(root: &Path, python: &Path, profile: Profile) -> Result<()> {
     let out = root.join(WHEELS);
     // Only this build's wheel is left to install.
     for wheel in wheels(&out)? {
@@ -32,8 +41,15 @@ fn install(root: &Path, python: &Path) -> Result<()> {
     }
     let maturin = python.with_file_name("maturin");
     let mut build = Command::new(&maturin);
+    match profile {
+        Profile::Release => build.args(["build", "--release"]),
+        // The dev profile, whose settings the test profile shares (so the suite's build serves
+        // it), under the suite's clippy. Not `--profile test`: maturin builds through `cargo
+        // rustc`, where that name still means "compile the unit tests".
+        Profile::Dev => build.arg("build").envs(crate::cargo::linted()),
+    };
     build
-        .args(["build", "--release", "--manifest-path"])
+        .arg("--manifest-path")
         .arg(root.join(CRATE).join("Cargo.toml"))
         .arg("--out")
         .arg(&out)
@@ -68,16 +84,17 @@ fn install(root: &Path, python: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Builds and installs the package, builds the `vts` binary, and runs the package's tests
-/// (`crates/vts-env-py/tests`, pytest) with the binary's path in `VTS_BIN` for the comparison
-/// with `vts rollout`.
+/// Builds and installs the package, builds the `vts` binary (both in the dev profile, which
+/// the Rust tests' build serves), and runs the package's tests (`crates/vts-env-py/tests`,
+/// pytest) with the binary's path in `VTS_BIN` for the comparison with `vts rollout`.
 pub fn test(root: &Path) -> Result<()> {
     let python = python::run(root)?;
-    install(root, &python)?;
+    install(root, &python, Profile::Dev)?;
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut build = Command::new(cargo);
     build
         .args(["build", "--package", "cli", "--bin", "vts"])
+        .envs(crate::cargo::linted())
         .current_dir(root);
     status(&mut build, "cargo build --package cli --bin vts")?;
     let mut pytest = Command::new(&python);

@@ -79,7 +79,11 @@ pub fn test_binaries(messages: &str) -> Vec<TestBinary> {
         let Ok(m) = serde_json::from_str::<serde_json::Value>(line) else {
             continue;
         };
-        if m["reason"] != "compiler-artifact" || m["profile"]["test"] != true {
+        // Benches are built (so that clippy sees them) but are not tests.
+        if m["reason"] != "compiler-artifact"
+            || m["profile"]["test"] != true
+            || m["target"]["kind"][0] == "bench"
+        {
             continue;
         }
         let (Some(exe), Some(manifest)) = (m["executable"].as_str(), m["manifest_path"].as_str())
@@ -119,36 +123,52 @@ fn package_name(id: &str) -> Option<String> {
     id.split(' ').next().map(str::to_owned)
 }
 
-/// Runs `cmd` with its stdout and stderr merged, copying them into `log`; returns the output
-/// and whether it succeeded.
-fn run_logged(mut cmd: Command, log: &mut impl Write) -> Result<(String, bool)> {
+/// Runs `cmd` with its stdout and stderr merged into one pipe (so its lines keep the order they
+/// were written in, cargo's `Running` lines among the tests' own), handing each line to `each`
+/// as it comes; returns whether the command succeeded.
+pub fn run_lines(mut cmd: Command, mut each: impl FnMut(&str) -> Result<()>) -> Result<bool> {
     let (reader, writer) = std::io::pipe().context("creating a pipe")?;
     cmd.stdout(writer.try_clone()?).stderr(writer);
     let mut child = cmd.spawn().with_context(|| format!("starting {cmd:?}"))?;
     // The parent's copies of the pipe's writing end must be closed, or the read never ends.
     drop(cmd);
-    let mut text = String::new();
     for line in BufReader::new(reader).lines() {
-        let line = line.context("reading the tests' output")?;
-        writeln!(log, "{line}")?;
-        text.push_str(&line);
-        text.push('\n');
+        each(&line.context("reading the tests' output")?)?;
     }
-    Ok((text, child.wait()?.success()))
+    Ok(child.wait()?.success())
 }
 
-/// Builds the workspace's test binaries (`cargo test --workspace --no-run`, nothing new after a
-/// `cargo test --workspace`) and returns them as cargo's JSON messages name them.
+/// Runs `cmd` with its stdout and stderr merged, copying them into `log`; returns the output
+/// and whether it succeeded.
+fn run_logged(cmd: Command, log: &mut impl Write) -> Result<(String, bool)> {
+    let mut text = String::new();
+    let ok = run_lines(cmd, |line| {
+        writeln!(log, "{line}")?;
+        text.push_str(line);
+        text.push('\n');
+        Ok(())
+    })?;
+    Ok((text, ok))
+}
+
+/// Builds the workspace's test binaries, and its benches and examples for clippy's sake
+/// (`cargo test --workspace --all-targets --no-run` under [`crate::cargo::linted`]), and
+/// returns the test binaries as cargo's JSON messages name them.
 pub fn build_test_binaries(root: &Path) -> Result<Vec<TestBinary>> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    eprintln!("$ cargo test --workspace --no-run --message-format=json-render-diagnostics");
+    eprintln!(
+        "$ cargo test --workspace --all-targets --no-run --message-format=json-render-diagnostics \
+         (clippy -D warnings as it compiles)"
+    );
     let build = Command::new(&cargo)
         .args([
             "test",
             "--workspace",
+            "--all-targets",
             "--no-run",
             "--message-format=json-render-diagnostics",
         ])
+        .envs(crate::cargo::linted())
         .current_dir(root)
         .stderr(std::process::Stdio::inherit())
         .output()
@@ -178,6 +198,7 @@ pub fn run_suite(
     let doc = doctests.then(|| {
         let mut c = Command::new(&cargo);
         c.args(["test", "--workspace", "--doc", "--no-fail-fast"])
+            .envs(crate::cargo::linted())
             .current_dir(root);
         ("doctests".to_owned(), c)
     });
@@ -305,6 +326,8 @@ test crates/vts-env/src/lib.rs - (line 10) ... ok
             r#"{"reason":"compiler-artifact","package_id":"path+file:///w/crates/cli#0.1.0","manifest_path":"/w/crates/cli/Cargo.toml","target":{"kind":["test"],"name":"cli"},"profile":{"test":true},"executable":"/w/target/debug/deps/cli-1"}"#,
             "\n",
             r#"{"reason":"compiler-artifact","package_id":"path+file:///w/xtask#0.1.0","manifest_path":"/w/xtask/Cargo.toml","target":{"kind":["bin"],"name":"xtask"},"profile":{"test":false},"executable":"/w/target/debug/xtask"}"#,
+            "\n",
+            r#"{"reason":"compiler-artifact","package_id":"path+file:///w/crates/sac#0.1.0","manifest_path":"/w/crates/sac/Cargo.toml","target":{"kind":["bench"],"name":"update"},"profile":{"test":true},"executable":"/w/target/debug/deps/update-3"}"#,
             "\n",
             r#"{"reason":"compiler-artifact","package_id":"path+file:///w/crates/vts-env#vts-env@0.1.0","manifest_path":"/w/crates/vts-env/Cargo.toml","target":{"kind":["lib"],"name":"vts_env"},"profile":{"test":true},"executable":"/w/target/debug/deps/vts_env-2"}"#,
             "\n",

@@ -5,11 +5,14 @@
 //! reads the newest complete checkpoint, whole, beside a training that goes on undisturbed
 //! ([`writer`] tells it that one is running). The lock is the kernel's (`flock`), tied to the
 //! open file: it goes when the process ends, however it ends, so a run killed with SIGKILL leaves
-//! no stale lock, and the file itself means nothing while nobody holds it.
+//! no stale lock, and the file itself means nothing while nobody holds it. A lock on a file
+//! that was removed protects nothing, so a training checks before every step that `<dir>/lock`
+//! is still the file it locked ([`RunLock::keep`]): one removed is made and locked again, one
+//! replaced by another process's stops this one before it writes anything more.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, anyhow};
@@ -19,7 +22,66 @@ use crate::Failure;
 /// A held lock on a run directory, released when dropped or when the process ends.
 #[derive(Debug)]
 pub struct RunLock {
-    _file: File,
+    file: File,
+    path: PathBuf,
+}
+
+/// The lock file of a run was replaced while `vts train` held the old one, so another process
+/// may write the run now: this one must not write to it again.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{}: the run's lock file was replaced while this training ran{holder}; this process stops \
+     without writing to the run again, so that it overwrites nothing of the other's (resume with \
+     `vts train --resume {}` once no other process writes it)",
+    path.display(),
+    dir.display()
+)]
+pub struct LockLost {
+    path: PathBuf,
+    dir: PathBuf,
+    /// ", and pid N holds the new one", or empty.
+    holder: String,
+}
+
+impl RunLock {
+    /// Checks that `<dir>/lock` is still the file this process locked. A removed lock file is
+    /// made again and locked (no other writer can have started: every `vts train` makes the
+    /// file and none removes it), and `Ok(true)` says so; a lock file that is another file now
+    /// (someone removed it and another `vts train` made its own) is a [`LockLost`], whether or
+    /// not that process still runs, since it may have written the run in the meantime.
+    pub fn keep(&mut self) -> Result<bool, LockLost> {
+        let lost = |holder: String| LockLost {
+            path: self.path.clone(),
+            dir: self.path.parent().map(Path::to_owned).unwrap_or_default(),
+            holder,
+        };
+        match std::fs::metadata(&self.path) {
+            Ok(now) if same_file(&now, &self.file) => Ok(false),
+            Ok(_) => Err(lost(pid_in(&self.path).map_or_else(String::new, |p| {
+                format!(", and pid {p} holds the new one")
+            }))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                let dir = self.path.parent().unwrap_or(Path::new("."));
+                *self = lock(dir).map_err(|f| lost(format!(" ({:#})", f.error)))?;
+                Ok(true)
+            }
+            Err(e) => Err(lost(format!(" (it cannot be read: {e})"))),
+        }
+    }
+}
+
+/// Whether `now` (a path's metadata) is the file `file` has open.
+#[cfg(unix)]
+fn same_file(now: &std::fs::Metadata, file: &File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    file.metadata()
+        .is_ok_and(|held| (held.dev(), held.ino()) == (now.dev(), now.ino()))
+}
+
+/// Without inode numbers, a lock file that is there counts as the one held.
+#[cfg(not(unix))]
+fn same_file(_now: &std::fs::Metadata, _file: &File) -> bool {
+    true
 }
 
 /// How often, and how far apart, a writer tries a lock it finds held before it gives up: 2 s in
@@ -55,7 +117,7 @@ pub fn lock(dir: &Path) -> Result<RunLock, Failure> {
         .and_then(|()| writeln!(file, "{pid}"))
         .and_then(|()| file.flush())
         .with_context(|| format!("writing {}", path.display()))?;
-    Ok(RunLock { _file: file })
+    Ok(RunLock { file, path })
 }
 
 /// `attempt()` until it does not find the lock held, at most [`TRIES`] times.

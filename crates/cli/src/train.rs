@@ -22,7 +22,7 @@ use crate::Failure;
 use crate::board::Board;
 use crate::envs::CliEnv;
 use crate::logging::{init_logging, timestamp};
-use crate::rundir;
+use crate::rundir::{self, RunLock};
 use crate::steplog::StepLog;
 
 /// Arguments of `vts train`.
@@ -174,7 +174,7 @@ fn train_in<C: CliEnv>(args: TrainArgs) -> Result<(), Failure> {
         .map(StepLog::create)
         .transpose()
         .map_err(Failure::input)?;
-    let (mut trainer, dir, wall_offset, _lock, fallback) = if let Some(dir) = &args.resume {
+    let (mut trainer, dir, wall_offset, lock, fallback) = if let Some(dir) = &args.resume {
         let ckpt = dir.join(CHECKPOINT);
         if !ckpt.exists() && !sac::previous_checkpoint(&ckpt).exists() {
             return Err(Failure::input(anyhow!(
@@ -293,6 +293,7 @@ fn train_in<C: CliEnv>(args: TrainArgs) -> Result<(), Failure> {
         bar,
         pause_at: args.pause_at,
         step_log,
+        lock,
     };
     match run(&mut trainer, &dir, run_args, board) {
         Ok(Finish::Done) => {
@@ -309,7 +310,10 @@ fn train_in<C: CliEnv>(args: TrainArgs) -> Result<(), Failure> {
             Ok(())
         }
         Err(e) => {
-            write_status(&dir, &Status::Failed(format!("{e:#}")));
+            // A run whose lock another process took is that process's to say anything about.
+            if e.downcast_ref::<rundir::LockLost>().is_none() {
+                write_status(&dir, &Status::Failed(format!("{e:#}")));
+            }
             Err(Failure::run(e))
         }
     }
@@ -361,6 +365,8 @@ struct RunArgs {
     bar: bool,
     pause_at: Option<u64>,
     step_log: Option<StepLog>,
+    /// The run's lock, checked before every step ([`RunLock::keep`]).
+    lock: RunLock,
 }
 
 fn run<C: CliEnv>(
@@ -374,6 +380,7 @@ fn run<C: CliEnv>(
         bar,
         pause_at,
         mut step_log,
+        mut lock,
     } = args;
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -409,6 +416,19 @@ fn run<C: CliEnv>(
     let tasks = trainer.eval_tasks();
     let mut last_eval = None;
     while !trainer.finished() {
+        match lock.keep() {
+            Ok(false) => {}
+            Ok(true) => warn!(
+                "the run's lock file was removed while this training ran; it is made and held again"
+            ),
+            Err(lost) => {
+                // Their buffers would be flushed into files another process may write now.
+                std::mem::forget(board);
+                std::mem::forget(metrics);
+                std::mem::forget(step_log);
+                return Err(lost.into());
+            }
+        }
         if stop.load(Ordering::SeqCst) {
             save(trainer, dir, &mut board, &mut metrics)?;
             if let Some(log) = &mut step_log {

@@ -21,7 +21,7 @@ from test_rollout import step_line, vts_binary
 
 STEPS = 800
 
-# A run small enough for a test, as in the end-to-end tests of `vts` (tests/cli.rs).
+# A run small enough for a test, as in the end-to-end tests of `vts` (crates/cli/tests/cli.rs).
 TINY = [
     "--set", "sac.hidden=[32, 32]",
     "--set", "sac.batch_size=32",

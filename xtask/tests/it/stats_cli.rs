@@ -15,7 +15,7 @@ fn fixtures() -> PathBuf {
 
 fn xtask_stats(args: &[&str]) -> Output {
     let csv = fixtures().join("stats_paper_like.csv");
-    Command::new(workspace_tests::binary("xtask", "xtask"))
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
         .arg("stats")
         .arg(&csv)
         .args(args)

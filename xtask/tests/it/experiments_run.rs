@@ -121,7 +121,7 @@ fn experiments_with(
     fail: Option<&str>,
     extra: &[&str],
 ) -> Output {
-    let mut cmd = Command::new(workspace_tests::binary("xtask", "xtask"));
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_xtask"));
     cmd.args(["experiments", "--algos", algos, "--jobs", "2", "--out"])
         .arg(out)
         .arg("--vts")
@@ -353,7 +353,7 @@ fn write_policy(path: &Path, algo: &str, env_step: u64) {
 
 /// `cargo xtask report OUT`, which must succeed, and the `report.md` it wrote.
 fn xtask_report(out: &Path) -> String {
-    let o = Command::new(workspace_tests::binary("xtask", "xtask"))
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
         .arg("report")
         .arg(out)
         .output()

@@ -155,3 +155,66 @@ fn moseac_sched_constructors_are_the_run_presets() {
         assert_eq!(cfg.reward, RewardConfig::Moseac(want), "{preset}");
     }
 }
+
+/// MOSEAC's `t_min` of a configuration, which must be there.
+fn moseac_t_min(reward: RewardConfig) -> f64 {
+    match reward {
+        RewardConfig::Moseac(m) => m.t_min,
+        other => panic!("not MOSEAC's reward: {other:?}"),
+    }
+}
+
+#[test]
+fn moseacs_t_min_follows_the_environments() {
+    let mut table = Preset::Paper.table(Algo::Moseac).unwrap();
+    assert!(
+        !table["reward"].as_table().unwrap().contains_key("t_min"),
+        "configs/moseac.toml gives reward.t_min, which env.t_min owns"
+    );
+    let over: toml::Table = toml::from_str("[env]\nt_min = 0.02\n").unwrap();
+    baselines::merge(&mut table, over, "").unwrap();
+    let text = toml::to_string(&table).unwrap();
+    assert_eq!(
+        moseac_t_min(RunConfig::from_toml(&text).unwrap().reward),
+        0.02
+    );
+
+    let pendulum = baselines::pendulum_toml(Algo::Moseac).unwrap();
+    let cfg = RunConfig::<baselines::PendulumSection>::parse(pendulum).unwrap();
+    assert_eq!(moseac_t_min(cfg.reward), 0.05);
+
+    // A configuration that gives it (a run's own config.toml does) must agree.
+    let mut written: toml::Table =
+        toml::from_str(&toml::to_string(&RunConfig::from_toml(&text).unwrap()).unwrap()).unwrap();
+    let reward = written.get_mut("reward").unwrap().as_table_mut().unwrap();
+    assert_eq!(reward["t_min"].as_float(), Some(0.02));
+    reward.insert("t_min".to_owned(), 0.03.into());
+    let err = RunConfig::from_toml(&toml::to_string(&written).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("reward.t_min must be equal to env.t_min (0.02) seconds (leave it out"),
+        "{err}"
+    );
+
+    // `--set reward.t_min=...` is refused, pointing at env.t_min.
+    let over: toml::Table = toml::from_str("[reward]\nt_min = 0.02\n").unwrap();
+    let err = baselines::merge(&mut table, over, "")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("reward.t_min: is not a key of its own"),
+        "{err}"
+    );
+    assert!(err.contains("env.t_min"), "{err}");
+}
+
+#[test]
+fn a_moved_run_takes_the_new_environments_t_min() {
+    let cfg = baselines::paper_config(Algo::Moseac);
+    let env = vts_env::EnvConfig {
+        t_min: 0.02,
+        ..vts_env::EnvConfig::default()
+    };
+    assert_eq!(moseac_t_min(cfg.with_env(env).unwrap().reward), 0.02);
+}

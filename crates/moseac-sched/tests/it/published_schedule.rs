@@ -20,7 +20,7 @@
 use moseac_sched::{MoseacConfig, MoseacScheduler};
 use vts_core::{EpisodeStats, RewardScheme, UpdateTick};
 
-const FIXTURE: &str = include_str!("fixtures/published-schedule.csv");
+const FIXTURE: &str = include_str!("../fixtures/published-schedule.csv");
 
 /// main.py's `reward_buffer` slots: `ep_max_length`, 500.
 const SLOTS: u64 = 500;

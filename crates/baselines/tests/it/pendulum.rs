@@ -55,9 +55,16 @@ fn a_wrong_kind_or_a_key_the_pendulum_lacks_is_named() {
     let bad = text.replace("max_torque = 2.0", "max_torque = -1.0");
     let err = PendulumRun::parse(&bad).unwrap_err().to_string();
     assert!(err.starts_with("env.max_torque"), "{err}");
-    // MOSEAC's R_tau = t_min / t needs the environment's shortest duration.
+    // MOSEAC's R_tau = t_min / t needs the environment's shortest duration: the reward takes
+    // it from the environment, and refuses another given beside it.
+    assert_eq!(
+        PendulumRun::parse(&text).unwrap().reward,
+        PendulumRun::parse(&text.replace("kind = \"moseac\"", "kind = \"moseac\"\nt_min = 0.05"))
+            .unwrap()
+            .reward
+    );
     let err =
-        PendulumRun::parse(&text.replace("t_min = 0.05             # s, must", "t_min = 0.1 #"))
+        PendulumRun::parse(&text.replace("kind = \"moseac\"", "kind = \"moseac\"\nt_min = 0.1"))
             .unwrap_err()
             .to_string();
     assert!(err.starts_with("reward.t_min"), "{err}");

@@ -17,7 +17,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn xtask(args: &[&str]) -> Output {
-    Command::new(workspace_tests::binary("xtask", "xtask"))
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
         .args(args)
         .output()
         .expect("the xtask binary runs")

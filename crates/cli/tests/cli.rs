@@ -8,7 +8,7 @@ use std::process::{Child, ChildStderr, Command, Output, Stdio};
 fn vts() -> Command {
     // The tests read `vts train`'s log lines: a VTS_LOG filter in the user's shell must not
     // hide them.
-    let mut c = Command::new(workspace_tests::binary("cli", "vts"));
+    let mut c = Command::new(env!("CARGO_BIN_EXE_vts"));
     c.env_remove("VTS_LOG");
     c
 }
@@ -566,6 +566,71 @@ fn one_process_writes_a_run_directory_and_a_kill_releases_it() {
         vts()
             .args(["train", "--steps", "600", "--resume"])
             .arg(&dir),
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// A `vts train` of 800 steps into `dir`, paused at step 500 (its checkpoint of step 400
+/// written) with its stdin open for "continue", and the reader of its stderr.
+fn paused_writer(dir: &Path) -> (Child, BufReader<ChildStderr>) {
+    let mut cmd = tiny_train("moseac", 800, 1, dir);
+    cmd.stdin(Stdio::piped());
+    spawn_paused_at(&mut cmd, 500)
+}
+
+/// Lets a paused `vts train` go on, and returns its exit code and the rest of its stderr.
+fn go_on(mut child: Child, mut stderr: BufReader<ChildStderr>) -> (Option<i32>, String) {
+    use std::io::{Read, Write};
+    writeln!(child.stdin.take().unwrap(), "continue").unwrap();
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    (child.wait().unwrap().code(), rest)
+}
+
+#[test]
+fn a_training_whose_lock_file_was_replaced_stops_and_writes_nothing() {
+    let base = scratch("lock-replaced");
+    let dir = base.join("run");
+    let (first, stderr) = paused_writer(&dir);
+    // Someone removes the lock file, and a second training takes the run and finishes it.
+    std::fs::remove_file(dir.join("lock")).unwrap();
+    run_ok(vts().args(["train", "--resume"]).arg(&dir));
+    let finished: Vec<Vec<u8>> = ["metrics.csv", "checkpoint.ckpt", "events.out.tfevents.vts"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect();
+
+    let (code, said) = go_on(first, stderr);
+    assert_eq!(code, Some(1), "{said}");
+    assert!(said.contains("lock file was replaced"), "{said}");
+    let now: Vec<Vec<u8>> = ["metrics.csv", "checkpoint.ckpt", "events.out.tfevents.vts"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect();
+    assert!(
+        now == finished,
+        "the first training wrote into the second's run"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("status")).unwrap().trim(),
+        "finished"
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn a_training_whose_lock_file_was_removed_makes_it_again_and_goes_on() {
+    let base = scratch("lock-removed");
+    let dir = base.join("run");
+    let (first, stderr) = paused_writer(&dir);
+    std::fs::remove_file(dir.join("lock")).unwrap();
+    let (code, said) = go_on(first, stderr);
+    assert_eq!(code, Some(0), "{said}");
+    assert!(said.contains("lock file was removed"), "{said}");
+    assert!(dir.join("lock").exists());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("status")).unwrap().trim(),
+        "finished"
     );
     let _ = std::fs::remove_dir_all(&base);
 }
@@ -1288,7 +1353,7 @@ fn a_resume_under_other_arithmetic_says_so_and_one_under_the_same_does_not() {
 
 /// A shipped policy file copied into `dir`, for the tests that need one and no training.
 fn shipped_policy(dir: &Path) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let to = dir.join("moseac.safetensors");
     std::fs::copy(
         root.join("docs/results/paper-budget/policies/moseac.safetensors"),
