@@ -18,6 +18,33 @@ pub fn write(r: &Report<'_>, w: &mut String) {
     runs(r, w);
 }
 
+/// The seeds of the run folders, by algorithm in the paper's order (`moseac 0, 1; seac 0, 1`):
+/// what the folder holds, which a campaign's milestones may have added to the matrix's own.
+fn seeds_of(runs: &[crate::runs::Run]) -> String {
+    let mut by_algo: Vec<(&str, Vec<i64>)> = Vec::new();
+    for run in runs {
+        let Some(seed) = run.seed else { continue };
+        match by_algo.iter_mut().find(|(a, _)| *a == run.algo) {
+            Some((_, seeds)) => seeds.push(seed),
+            None => by_algo.push((&run.algo, vec![seed])),
+        }
+    }
+    let parts: Vec<String> = by_algo
+        .into_iter()
+        .map(|(algo, mut seeds)| {
+            seeds.sort_unstable();
+            seeds.dedup();
+            let list: Vec<String> = seeds.iter().map(i64::to_string).collect();
+            format!("{algo} {}", list.join(", "))
+        })
+        .collect();
+    if parts.is_empty() {
+        "none found".to_owned()
+    } else {
+        parts.join("; ")
+    }
+}
+
 /// The table of what the matrix was and where it ran.
 fn matrix(r: &Report<'_>, w: &mut String) {
     let _ = writeln!(w, "| | |\n| --- | --- |");
@@ -41,7 +68,7 @@ fn matrix(r: &Report<'_>, w: &mut String) {
                 }
             );
             let _ = writeln!(w, "| algorithms | {} |", m.algos.join(", "));
-            let _ = writeln!(w, "| seeds per algorithm | {} |", m.seeds);
+            let _ = writeln!(w, "| seeds | {} |", seeds_of(r.runs));
             let _ = writeln!(w, "| runs at a time | {} |", m.jobs);
             if let Some(t) = m.wall_time_s {
                 let _ = writeln!(w, "| wall time of the matrix | {:.0} s |", t);
@@ -157,6 +184,7 @@ mod tests {
             "| profile | `quick` |",
             "| preset | `paper` |",
             "| algorithms | moseac, seac |",
+            "| seeds | moseac 0; seac 0 |",
             "| wall time of the matrix | 61 s |",
             "| commit | `0123abc` (when the matrix started) |",
             "| evaluation | 300 tasks, `vts eval --seed 2024`, the same for every algorithm |",
@@ -167,6 +195,18 @@ mod tests {
             assert!(md.contains(line), "{line:?} missing:\n{md}");
         }
         assert!(!md.contains("where | prepared for Slurm"), "{md}");
+    }
+
+    #[test]
+    fn the_seeds_are_those_of_the_folders_runs() {
+        // A campaign's milestone adds seed 1 of MOSEAC to a matrix of one seed.
+        let mut runs = runs(12_000);
+        let mut extra = runs[0].clone();
+        extra.name = "moseac__seed1".into();
+        extra.seed = Some(1);
+        runs.insert(1, extra);
+        assert_eq!(seeds_of(&runs), "moseac 0, 1; seac 0");
+        assert_eq!(seeds_of(&[]), "none found");
     }
 
     #[test]
