@@ -140,6 +140,29 @@ fn experiments_with(
     cmd.output().expect("the xtask binary runs")
 }
 
+/// Puts the optimum of the evaluation tasks every report here is about (the 300 tasks of seed
+/// 2024 in the default environment, as the fake `vts` evaluates) into each of `folders` as its
+/// `bounds.csv`, which the report reads instead of searching again: `cargo xtask bounds` runs
+/// once per test process. The search itself is the subject of vts-optimum's tests, and the
+/// report's own search of experiments_report's.
+fn with_bounds(folders: &[PathBuf]) {
+    static BOUNDS: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    let file = BOUNDS.get_or_init(|| {
+        let path = temp_dir("experiments-bounds").join("bounds.csv");
+        let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+            .args(["bounds", "--out"])
+            .arg(&path)
+            .output()
+            .expect("the xtask binary runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        path
+    });
+    for folder in folders {
+        std::fs::create_dir_all(folder).unwrap();
+        std::fs::copy(file, folder.join("bounds.csv")).unwrap();
+    }
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -149,6 +172,7 @@ fn quick_matrix_trains_evaluates_reports_and_reruns_idempotently() {
     let root = temp_dir("experiments-run");
     let vts = fake_vts(&root);
     let out = root.join("results");
+    with_bounds(std::slice::from_ref(&out));
 
     let o = experiments(&out, &vts, "moseac,seac", None);
     let stderr = String::from_utf8_lossy(&o.stderr);
@@ -245,6 +269,11 @@ fn a_sweep_runs_every_point_reports_its_sensitivity_and_refuses_a_bad_key_before
     let root = temp_dir("experiments-sweep");
     let vts = fake_vts(&root);
     let out = root.join("results");
+    with_bounds(&[
+        out.clone(),
+        out.join("sweep/reward.psi=1e-3"),
+        out.join("sweep/reward.psi=1e-2"),
+    ]);
     let sweep = ["--seeds", "2", "--sweep", "reward.psi=1e-3,1e-2"];
 
     let o = experiments_with(&out, &vts, "moseac,seac", None, &sweep);
@@ -382,6 +411,7 @@ fn the_main_job_opens_with_the_shipped_policies_and_says_loudly_when_they_do_not
         assert!(ok.success());
     }
     let out = root.join("results");
+    with_bounds(std::slice::from_ref(&out));
     let with = ["--shipped", shipped.to_str().unwrap()];
 
     let o = experiments_with(&out, &vts, "moseac,seac", None, &with);
