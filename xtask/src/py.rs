@@ -84,19 +84,18 @@ fn install(root: &Path, python: &Path, profile: Profile) -> Result<()> {
     Ok(())
 }
 
-/// Builds and installs the package, builds the `vts` binary (both in the dev profile, which
-/// the Rust tests' build serves), and runs the package's tests (`crates/vts-env-py/tests`,
-/// pytest) with the binary's path in `VTS_BIN` for the comparison with `vts rollout`.
+/// Builds and installs the package (in the dev profile, which the Rust tests' build serves),
+/// makes sure of the `vts` binary that build made, and runs the package's tests
+/// (`crates/vts-env-py/tests`, pytest) with the binary's path in `VTS_BIN` for the comparison
+/// with `vts rollout`.
 pub fn test(root: &Path) -> Result<()> {
     let python = python::run(root)?;
+    // `target/debug/vts` as the suite's build left it (cli's tests need it): a `cargo build -p
+    // cli` of its own would resolve features for cli alone and compile dozens of crates again.
+    // Before the wheel, whose build configures pyo3 for its interpreter (after it, this build
+    // would compile pyo3 and what uses it once more).
+    crate::repeat::build_test_binaries(root)?;
     install(root, &python, Profile::Dev)?;
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let mut build = Command::new(cargo);
-    build
-        .args(["build", "--package", "cli", "--bin", "vts"])
-        .envs(crate::cargo::linted())
-        .current_dir(root);
-    status(&mut build, "cargo build --package cli --bin vts")?;
     let mut pytest = Command::new(&python);
     pytest
         .args(["-m", "pytest"])

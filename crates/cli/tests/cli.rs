@@ -595,20 +595,19 @@ fn a_training_whose_lock_file_was_replaced_stops_and_writes_nothing() {
     // Someone removes the lock file, and a second training takes the run and finishes it.
     std::fs::remove_file(dir.join("lock")).unwrap();
     run_ok(vts().args(["train", "--resume"]).arg(&dir));
-    let finished: Vec<Vec<u8>> = ["metrics.csv", "checkpoint.ckpt", "events.out.tfevents.vts"]
-        .iter()
-        .map(|f| std::fs::read(dir.join(f)).unwrap())
-        .collect();
+    let files = || -> Vec<Vec<u8>> {
+        ["metrics.csv", "checkpoint.ckpt", "events.out.tfevents.vts"]
+            .iter()
+            .map(|f| std::fs::read(dir.join(f)).unwrap())
+            .collect()
+    };
+    let finished = files();
 
     let (code, said) = go_on(first, stderr);
     assert_eq!(code, Some(1), "{said}");
     assert!(said.contains("lock file was replaced"), "{said}");
-    let now: Vec<Vec<u8>> = ["metrics.csv", "checkpoint.ckpt", "events.out.tfevents.vts"]
-        .iter()
-        .map(|f| std::fs::read(dir.join(f)).unwrap())
-        .collect();
     assert!(
-        now == finished,
+        files() == finished,
         "the first training wrote into the second's run"
     );
     assert_eq!(
