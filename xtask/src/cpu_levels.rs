@@ -30,8 +30,9 @@ use anyhow::{Context, Result, bail};
 use crate::repeat::{self, TestBinary};
 
 /// The packages whose tests run at every level: the learner, the policy file's loops, the
-/// training loop, the `vts` binary and the end-to-end tests (which train, resume and evaluate
-/// through `vts`).
+/// training loop, the `vts` binary with its end-to-end tests (which train, resume and evaluate
+/// through `vts`), and the cross-crate tests (the shipped and exported policies against
+/// libtorch).
 pub const PACKAGES: [&str; 5] = ["sac", "vts-policy", "baselines", "cli", "workspace-tests"];
 
 /// One way to run the suite as another CPU would.

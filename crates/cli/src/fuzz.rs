@@ -83,6 +83,24 @@ proptest! {
     }
 
     #[test]
+    fn any_pendulum_start_parses_and_starts_or_is_refused(
+        raw in "\\PC{0,32}",
+        numbers in prop::collection::vec(hostile_value(), 0..4),
+        use_raw in any::<bool>(),
+    ) {
+        let text = if use_raw { raw } else { numbers.join(",") };
+        if let Ok(start) = crate::rollout::parse_pendulum_start(&text) {
+            prop_assert_eq!(text.split(',').count(), 2);
+            // What `vts rollout` does next with it: the environment's own check, then a reset.
+            let cfg = baselines::PendulumSection(vts_pendulum::PendulumConfig::default());
+            if baselines::EnvSpec::validate_task(&cfg, 0, &start).is_ok() {
+                let mut env = baselines::EnvSpec::build(&cfg, 1).unwrap();
+                prop_assert!(env.reset_to(start.theta, start.thetadot).is_ok());
+            }
+        }
+    }
+
+    #[test]
     fn any_actions_file_parses_or_is_refused(
         raw in "(\\PC|\n){0,200}",
         lines in prop::collection::vec(prop::collection::vec(hostile_value(), 0..5), 0..6),

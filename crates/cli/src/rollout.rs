@@ -350,6 +350,23 @@ struct PendulumLine {
     truncated: bool,
 }
 
+/// A pendulum's start state from `--task THETA,THETADOT` (radians, rad/s), or the error naming
+/// the flag; whether the environment can start there is its own check (`validate_task`).
+pub(crate) fn parse_pendulum_start(text: &str) -> anyhow::Result<vts_pendulum::PendulumState> {
+    let numbers: Vec<f64> = text
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow!("--task {text}: {e}"))?;
+    let [theta, thetadot] = numbers[..] else {
+        anyhow::bail!(
+            "--task {text}: a pendulum's start is THETA,THETADOT (radians, rad/s), got {} numbers",
+            numbers.len()
+        );
+    };
+    Ok(vts_pendulum::PendulumState { theta, thetadot })
+}
+
 /// `vts rollout --run RUN` or `--policy FILE` of a pendulum run (its configuration's `[env] kind
 /// = "pendulum"`), from the start state `--task THETA,THETADOT`: a line of JSON per decision.
 /// `None` for a run or file of the kinematics task (and for actions mode), which the rest of
@@ -378,20 +395,7 @@ fn pendulum_rollout(args: &RolloutArgs) -> Result<Option<()>, Failure> {
             "--svg and --env draw and change the kinematics task's world; a pendulum rollout has neither"
         )));
     }
-    let numbers: Vec<f64> = args
-        .task
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| Failure::input(anyhow!("--task {}: {e}", args.task)))?;
-    let [theta, thetadot] = numbers[..] else {
-        return Err(Failure::input(anyhow!(
-            "--task {}: a pendulum's start is THETA,THETADOT (radians, rad/s), got {} numbers",
-            args.task,
-            numbers.len()
-        )));
-    };
-    let start = vts_pendulum::PendulumState { theta, thetadot };
+    let start = parse_pendulum_start(&args.task).map_err(Failure::input)?;
     let mut step = 0;
     let mut on_decision = |env: &vts_pendulum::PendulumEnv, out: &baselines::Outcome| {
         step += 1;

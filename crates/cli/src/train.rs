@@ -293,9 +293,10 @@ fn train_in<C: CliEnv>(args: TrainArgs) -> Result<(), Failure> {
         bar,
         pause_at: args.pause_at,
         step_log,
-        lock,
     };
-    match run(&mut trainer, &dir, run_args, board) {
+    // Held until the status below is written.
+    let mut lock = lock;
+    match run(&mut trainer, &dir, run_args, board, &mut lock) {
         Ok(Finish::Done) => {
             write_status(&dir, &Status::Finished);
             info!(dir = %dir.display(), "finished");
@@ -365,8 +366,6 @@ struct RunArgs {
     bar: bool,
     pause_at: Option<u64>,
     step_log: Option<StepLog>,
-    /// The run's lock, checked before every step ([`RunLock::keep`]).
-    lock: RunLock,
 }
 
 fn run<C: CliEnv>(
@@ -374,13 +373,14 @@ fn run<C: CliEnv>(
     dir: &Path,
     args: RunArgs,
     mut board: Board,
+    // Checked before every step ([`RunLock::keep`]).
+    lock: &mut RunLock,
 ) -> Result<Finish> {
     let RunArgs {
         wall_offset,
         bar,
         pause_at,
         mut step_log,
-        mut lock,
     } = args;
     let stop = Arc::new(AtomicBool::new(false));
     {
