@@ -399,6 +399,8 @@ impl<C: EnvSpec> RunConfig<C> {
     /// ```
     pub fn with_env<D: EnvSpec>(self, env: D) -> Result<RunConfig<D>, ConfigError> {
         let t = self.train;
+        // Its durations exist only once it is valid.
+        env.validate().map_err(ConfigError::section("env"))?;
         let env_t_min = env.durations().min();
         let config = RunConfig {
             algo: self.algo,

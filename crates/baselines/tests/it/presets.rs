@@ -216,5 +216,15 @@ fn a_moved_run_takes_the_new_environments_t_min() {
         t_min: 0.02,
         ..vts_env::EnvConfig::default()
     };
-    assert_eq!(moseac_t_min(cfg.with_env(env).unwrap().reward), 0.02);
+    assert_eq!(
+        moseac_t_min(cfg.clone().with_env(env).unwrap().reward),
+        0.02
+    );
+    // An environment without durations is an error, not a panic.
+    let bad = vts_env::EnvConfig {
+        t_min: 0.0,
+        ..vts_env::EnvConfig::default()
+    };
+    let err = cfg.with_env(bad).unwrap_err().to_string();
+    assert!(err.starts_with("env.t_min"), "{err}");
 }
