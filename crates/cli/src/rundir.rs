@@ -22,8 +22,11 @@ use crate::Failure;
 /// A held lock on a run directory, released when dropped or when the process ends.
 #[derive(Debug)]
 pub struct RunLock {
-    file: File,
+    /// Held open: the lock belongs to it.
+    _file: File,
     path: PathBuf,
+    /// Which file it is, taken once when locked ([`file_id`]), for [`RunLock::keep`] to compare.
+    id: Option<FileId>,
 }
 
 /// The lock file of a run was replaced while `vts train` held the old one, so another process
@@ -56,7 +59,7 @@ impl RunLock {
             holder,
         };
         match std::fs::metadata(&self.path) {
-            Ok(now) if same_file(&now, &self.file) => Ok(false),
+            Ok(now) if file_id(&now) == self.id => Ok(false),
             Ok(_) => Err(lost(pid_in(&self.path).map_or_else(String::new, |p| {
                 format!(", and pid {p} holds the new one")
             }))),
@@ -70,18 +73,20 @@ impl RunLock {
     }
 }
 
-/// Whether `now` (a path's metadata) is the file `file` has open.
+/// A file's identity: its device and inode.
+type FileId = (u64, u64);
+
+/// The identity of the file `meta` describes.
 #[cfg(unix)]
-fn same_file(now: &std::fs::Metadata, file: &File) -> bool {
+fn file_id(meta: &std::fs::Metadata) -> Option<FileId> {
     use std::os::unix::fs::MetadataExt;
-    file.metadata()
-        .is_ok_and(|held| (held.dev(), held.ino()) == (now.dev(), now.ino()))
+    Some((meta.dev(), meta.ino()))
 }
 
-/// Without inode numbers, a lock file that is there counts as the one held.
+/// Without inode numbers, every file is alike: a lock file that is there counts as the one held.
 #[cfg(not(unix))]
-fn same_file(_now: &std::fs::Metadata, _file: &File) -> bool {
-    true
+fn file_id(_meta: &std::fs::Metadata) -> Option<FileId> {
+    None
 }
 
 /// How often, and how far apart, a writer tries a lock it finds held before it gives up: 2 s in
@@ -117,7 +122,14 @@ pub fn lock(dir: &Path) -> Result<RunLock, Failure> {
         .and_then(|()| writeln!(file, "{pid}"))
         .and_then(|()| file.flush())
         .with_context(|| format!("writing {}", path.display()))?;
-    Ok(RunLock { file, path })
+    let meta = file
+        .metadata()
+        .with_context(|| format!("reading {}", path.display()))?;
+    Ok(RunLock {
+        id: file_id(&meta),
+        _file: file,
+        path,
+    })
 }
 
 /// `attempt()` until it does not find the lock held, at most [`TRIES`] times.
